@@ -1,0 +1,12 @@
+# sluice::app - scene loading, stage planning, output folder, run.json; and the sluice CLI.
+file(GLOB SLUICE_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(REMOVE_ITEM SLUICE_APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
+add_library(sluice_app STATIC ${SLUICE_APP_SOURCES})
+add_library(sluice::app ALIAS sluice_app)
+target_link_libraries(sluice_app PUBLIC sluice::common sluice::sim sluice::surface sluice::render
+                                        nlohmann_json::nlohmann_json CLI11::CLI11
+                                 PRIVATE TBB::tbb sluice::warnings)
+
+add_executable(sluice main.cpp)
+target_link_libraries(sluice PRIVATE sluice::app sluice::warnings)
+set_target_properties(sluice PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

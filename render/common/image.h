@@ -1,0 +1,24 @@
+#pragma once
+/// @file
+/// 8-bit RGB image, rows top to bottom. Plain value type shared by the renderer, PNG I/O and
+/// image diffing.
+
+#include <cstdint>
+#include <vector>
+
+namespace sluice::render {
+
+struct Image {
+  int width = 0;
+  int height = 0;
+  std::vector<std::uint8_t> rgb;  ///< width * height * 3 bytes, row-major, top row first
+
+  Image() = default;
+  Image(int w, int h) : width(w), height(h), rgb(static_cast<std::size_t>(w) * h * 3, 0) {}
+  std::uint8_t* pixel(int x, int y) { return &rgb[(static_cast<std::size_t>(y) * width + x) * 3]; }
+  const std::uint8_t* pixel(int x, int y) const {
+    return &rgb[(static_cast<std::size_t>(y) * width + x) * 3];
+  }
+};
+
+}  // namespace sluice::render

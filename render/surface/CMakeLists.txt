@@ -1,0 +1,7 @@
+# sluice::surface - particles to OpenVDB level set to mesh. The only module that sees OpenVDB,
+# and only in its .cpp files (each OpenVDB translation unit costs minutes to compile).
+file(GLOB SLUICE_SURFACE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(sluice_surface STATIC ${SLUICE_SURFACE_SOURCES})
+add_library(sluice::surface ALIAS sluice_surface)
+target_link_libraries(sluice_surface PUBLIC sluice::common sluice::sim
+                                     PRIVATE OpenVDB::openvdb TBB::tbb sluice::warnings)
