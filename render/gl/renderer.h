@@ -17,7 +17,7 @@ struct Camera {
   Eigen::Vector3f position{0.0f, 1.0f, 3.0f};  ///< m
   Eigen::Vector3f target{0.0f, 0.0f, 0.0f};    ///< m
   Eigen::Vector3f up{0.0f, 1.0f, 0.0f};
-  float fovYDegrees = 45.0f;                   ///< vertical field of view, degrees
+  float fovYDegrees = 45.0f;  ///< vertical field of view, degrees
 };
 
 struct Light {
@@ -33,6 +33,11 @@ struct View {
   Camera camera;
   Light light;
   Eigen::Vector3f waterColor{0.15f, 0.45f, 0.75f};  ///< linear RGB
+  /// Background gradient, linear RGB: the bottom image row is skyHorizonColor, the top row
+  /// skyZenithColor, linear in between (by pixel row). Water reflects the same two colours by the
+  /// elevation of the reflected ray.
+  Eigen::Vector3f skyHorizonColor{0.78f, 0.85f, 0.93f};
+  Eigen::Vector3f skyZenithColor{0.28f, 0.46f, 0.76f};
   bool drawContainer = true;                       ///< draw the tank floor (and wall outlines)
   Eigen::Vector3f containerMin{0.0f, 0.0f, 0.0f};  ///< m
   Eigen::Vector3f containerMax{1.0f, 1.0f, 1.0f};  ///< m

@@ -1,0 +1,177 @@
+// Renderer benchmark: context + shader set-up once, then the median of N frames for a wavy water
+// surface of ~200k triangles at 960x540, 2D disc scenes of 10k and 100k particles, and PNG
+// writing. Usage: bench_render [--frames N] [--out DIR] (DIR receives one PNG of each scene).
+// Results and the machine they were measured on: docs/rendering.md.
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "render/common/mesh.h"
+#include "render/gl/png_io.h"
+#include "render/gl/renderer.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using sluice::render::Image;
+using sluice::render::Mesh;
+using sluice::render::View;
+
+double seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+struct Timing {
+  double median = 0.0;
+  double min = 0.0;
+};
+
+Timing timeRuns(int runs, const std::function<void()>& body) {
+  std::vector<double> t;
+  for (int i = 0; i < runs; ++i) {
+    const auto start = Clock::now();
+    body();
+    t.push_back(seconds(start, Clock::now()));
+  }
+  std::sort(t.begin(), t.end());
+  return {t[t.size() / 2], t.front()};
+}
+
+/// Water slab over the left 60 % of the unit tank: a wavy top (n x n quads) and a flat bottom
+/// (sides left open),
+/// wound counter-clockwise from outside, without normals so the renderer computes them (the
+/// worst case it sees).
+Mesh waterSlab(int n) {
+  Mesh mesh;
+  const auto height = [](float x, float z) {
+    return 0.3f + 0.04f * std::sin(9.0f * x) * std::cos(7.0f * z) +
+           0.02f * std::sin(23.0f * x + 5.0f * z);
+  };
+  for (int j = 0; j <= n; ++j) {
+    for (int i = 0; i <= n; ++i) {
+      const float x = 0.6f * static_cast<float>(i) / n, z = static_cast<float>(j) / n;
+      mesh.vertices.emplace_back(x, height(x, z), z);
+    }
+  }
+  const auto top = [n](int i, int j) { return static_cast<std::uint32_t>(j * (n + 1) + i); };
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) {
+      // Seen from +y, (i,j) -> (i,j+1) -> (i+1,j+1) is counter-clockwise (z grows towards the
+      // viewer of a right-handed frame looking down).
+      mesh.triangles.push_back({top(i, j), top(i, j + 1), top(i + 1, j + 1)});
+      mesh.triangles.push_back({top(i, j), top(i + 1, j + 1), top(i + 1, j)});
+    }
+  }
+  const std::uint32_t base = static_cast<std::uint32_t>(mesh.vertices.size());
+  for (const Eigen::Vector3f& c : {Eigen::Vector3f(0, 0, 0), Eigen::Vector3f(0.6f, 0, 0),
+                                   Eigen::Vector3f(0.6f, 0, 1), Eigen::Vector3f(0, 0, 1)}) {
+    mesh.vertices.push_back(c);
+  }
+  mesh.triangles.push_back({base, base + 1, base + 2});
+  mesh.triangles.push_back({base, base + 2, base + 3});
+  return mesh;
+}
+
+View mesh3dView() {
+  View view;
+  view.width = 960;
+  view.height = 540;
+  view.camera.position = {1.6f, 1.0f, 1.7f};
+  view.camera.target = {0.5f, 0.2f, 0.5f};
+  view.camera.fovYDegrees = 40.0f;
+  view.containerMin = {0.0f, 0.0f, 0.0f};
+  view.containerMax = {1.0f, 0.6f, 1.0f};
+  return view;
+}
+
+View discView() {
+  View view;
+  view.width = 960;
+  view.height = 540;
+  view.camera.position = {0.5f, 0.3f, 1.4f};
+  view.camera.target = {0.5f, 0.3f, 0.0f};
+  view.camera.fovYDegrees = 40.0f;
+  view.containerMin = {0.0f, 0.0f, 0.0f};
+  view.containerMax = {1.0f, 0.6f, 0.0f};
+  return view;
+}
+
+std::vector<Eigen::Vector3f> discBlock(int count, float& spacing) {
+  // A square-ish block of fluid filling the left of the tank, like a dam break's column.
+  const int nx = static_cast<int>(std::sqrt(count * 0.5));
+  const int ny = (count + nx - 1) / nx;
+  spacing = 0.5f / ny;
+  std::vector<Eigen::Vector3f> centres;
+  for (int j = 0; j < ny; ++j) {
+    for (int i = 0; i < nx && static_cast<int>(centres.size()) < count; ++i) {
+      centres.emplace_back((i + 0.5f) * spacing, (j + 0.5f) * spacing, 0.0f);
+    }
+  }
+  return centres;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int frames = 9;
+  std::filesystem::path out;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--frames" && i + 1 < argc) {
+      frames = std::max(1, std::atoi(argv[++i]));
+    } else if (arg == "--out" && i + 1 < argc) {
+      out = argv[++i];
+    } else {
+      std::fprintf(stderr, "usage: bench_render [--frames N] [--out DIR]\n");
+      return 1;
+    }
+  }
+  const char* threads = std::getenv("LP_NUM_THREADS");
+  std::printf("LP_NUM_THREADS=%s, median (min) of %d runs\n", threads ? threads : "(unset)",
+              frames);
+
+  auto start = Clock::now();
+  sluice::render::Renderer renderer(960, 540);
+  std::printf("context + shaders            %8.1f ms   %s\n", 1e3 * seconds(start, Clock::now()),
+              renderer.rendererString().c_str());
+
+  const Mesh slab = waterSlab(316);
+  const View view3d = mesh3dView();
+  Image image;
+  renderer.renderMesh(slab, view3d);  // warm-up: first use of each program JIT-compiles it
+  Timing t = timeRuns(frames, [&] { image = renderer.renderMesh(slab, view3d); });
+  std::printf("mesh %zu tris 960x540       %8.1f ms (%.1f)\n", slab.triangles.size(),
+              1e3 * t.median, 1e3 * t.min);
+  if (!out.empty()) sluice::render::writePng(out / "bench_mesh.png", image);
+
+  const std::filesystem::path pngPath =
+      (out.empty() ? std::filesystem::temp_directory_path() : out) / "bench_write.png";
+  t = timeRuns(frames, [&] { sluice::render::writePng(pngPath, image); });
+  std::printf("writePng 960x540             %8.1f ms (%.1f)   %ju bytes\n", 1e3 * t.median,
+              1e3 * t.min, static_cast<std::uintmax_t>(std::filesystem::file_size(pngPath)));
+  t = timeRuns(frames, [&] { image = sluice::render::readPng(pngPath); });
+  std::printf("readPng 960x540              %8.1f ms (%.1f)\n", 1e3 * t.median, 1e3 * t.min);
+  if (out.empty()) std::filesystem::remove(pngPath);
+
+  for (int count : {10000, 100000}) {
+    float spacing = 0.0f;
+    const std::vector<Eigen::Vector3f> centres = discBlock(count, spacing);
+    const View view = discView();
+    renderer.renderDiscs(centres, 0.5f * spacing, view);
+    t = timeRuns(frames, [&] { image = renderer.renderDiscs(centres, 0.5f * spacing, view); });
+    std::printf("discs %6d 960x540         %8.1f ms (%.1f)\n", count, 1e3 * t.median, 1e3 * t.min);
+    if (!out.empty()) {
+      sluice::render::writePng(out / ("bench_discs_" + std::to_string(count) + ".png"), image);
+    }
+  }
+  return 0;
+}
