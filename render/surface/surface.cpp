@@ -1,10 +1,282 @@
+// The only translation unit that includes OpenVDB (each one costs about two minutes to compile).
+
 #include "render/surface/surface.h"
+
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/Interpolation.h>
+#include <openvdb/tools/LevelSetFilter.h>
+#include <openvdb/tools/LevelSetUtil.h>
+#include <openvdb/tools/Morphology.h>
+#include <openvdb/tools/ParticlesToLevelSet.h>
+#include <openvdb/tools/Prune.h>
+#include <openvdb/tools/VolumeToMesh.h>
+#include <openvdb/tree/LeafManager.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <mutex>
+#include <sstream>
+
+#include <Eigen/Geometry>
 
 #include "common/errors.h"
 
 namespace sluice::surface {
-std::vector<std::string> SurfaceParams::validate() const { return {}; }  // placeholder
-render::Mesh reconstructSurface(const sim::ParticleFrame&, const SurfaceParams&, SurfaceStats*) {
-  throw Error("surface reconstruction: not built yet");  // placeholder, surface owner
+namespace {
+
+using GridT = openvdb::FloatGrid;
+
+/// Narrow-band half width in voxels: OpenVDB's default, wide enough for the second-order
+/// stencils of LevelSetFilter and the half-voxel steps of its offset.
+constexpr double kHalfWidth = 3.0;
+
+/// OpenVDB's ParticlesToLevelSet ignores spheres under this radius in voxels (its mRmin,
+/// "the Nyquist grid sampling frequency").
+constexpr double kMinRadiusVoxels = 1.5;
+
+/// Below sqrt(3)/2 spacings the spheres of a cubic lattice leave a void at every cell centre.
+const double kMinRadiusRatio = std::sqrt(3.0) / 2.0;
+
+/// Dilation of the smoothing chain, in particle spacings: closes creases narrower than one
+/// spacing; gaps between drops wider than that stay open.
+constexpr double kDilationRatio = 0.5;
+
+/// Reinitialisation iterations run once after rasterising (see reconstructSurface).
+constexpr int kInitialNormalizations = 2;
+
+std::string fmt(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
 }
+
+void initializeOpenVdb() {
+  // openvdb::initialize registers grid types in process-wide tables; once is enough and it is not
+  // safe to race, so several reconstructions on several threads share one call.
+  static std::once_flag once;
+  std::call_once(once, [] { openvdb::initialize(); });
+}
+
+/// ParticlesToLevelSet's particle-list concept over a ParticleFrame (positions only: every sphere
+/// has the same radius).
+class ParticleList {
+ public:
+  using PosType = openvdb::Vec3R;
+  explicit ParticleList(const std::vector<Eigen::Vector3f>& positions) : mPositions(positions) {}
+  std::size_t size() const { return mPositions.size(); }
+  void getPos(std::size_t n, openvdb::Vec3R& xyz) const {
+    const Eigen::Vector3f& p = mPositions[n];
+    xyz = openvdb::Vec3R(p.x(), p.y(), p.z());
+  }
+
+ private:
+  const std::vector<Eigen::Vector3f>& mPositions;
+};
+
+/// Mean height above the particle-centre plane of the union of spheres of radius r over one
+/// face cell of a cubic lattice of spacing dp: the integral of sqrt(r^2 - x^2 - y^2) over the
+/// square |x|, |y| <= dp/2 (every point of it lies in the sphere of the particle below it when
+/// r >= dp/sqrt(2)). Midpoint rule, deterministic.
+double meanFaceHeight(double r, double dp) {
+  constexpr int kSamples = 64;
+  double sum = 0.0;
+  for (int i = 0; i < kSamples; ++i) {
+    for (int j = 0; j < kSamples; ++j) {
+      const double x = ((i + 0.5) / kSamples - 0.5) * dp;
+      const double y = ((j + 0.5) / kSamples - 0.5) * dp;
+      sum += std::sqrt(std::max(0.0, r * r - x * x - y * y));
+    }
+  }
+  return sum / (kSamples * kSamples);
+}
+
+/// Deactivates the voxels whose whole (2w+1)^3 neighbourhood is inside: ParticlesToLevelSet
+/// leaves every voxel of a block of fluid active (a sphere's inside value never goes below -r),
+/// and the filters would otherwise work on the volume instead of the band.
+void trimInterior(GridT& grid) {
+  const float inside = -grid.background();
+  auto mask = openvdb::tools::sdfInteriorMask(grid.tree(), 0.0f);
+  openvdb::tools::erodeActiveValues(*mask, static_cast<int>(kHalfWidth),
+                                    openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                    openvdb::tools::IGNORE_TILES);
+  openvdb::tree::LeafManager<GridT::TreeType> leaves(grid.tree());
+  leaves.foreach ([&](GridT::TreeType::LeafNodeType& leaf, std::size_t) {
+    const auto* maskLeaf = mask->probeConstLeaf(leaf.origin());
+    if (!maskLeaf) return;
+    for (auto it = maskLeaf->cbeginValueOn(); it; ++it)
+      leaf.setValueOff(it.pos(), inside);
+  });
+  openvdb::tools::pruneLevelSet(grid.tree());
+}
+
+}  // namespace
+
+std::vector<std::string> SurfaceParams::validate() const {
+  std::vector<std::string> errors;
+  const bool voxelOk = std::isfinite(voxelRatio) && voxelRatio > 0.0;
+  const bool radiusOk = std::isfinite(radiusRatio) && radiusRatio >= kMinRadiusRatio;
+  if (!voxelOk) errors.push_back("/surface/voxel_ratio: must be > 0, got " + fmt(voxelRatio));
+  if (!radiusOk) {
+    errors.push_back("/surface/radius_ratio: must be >= " + fmt(kMinRadiusRatio) +
+                     " (sqrt(3)/2: smaller spheres leave holes inside a block of particles), got " +
+                     fmt(radiusRatio));
+  }
+  if (voxelOk && radiusOk && radiusRatio / voxelRatio < kMinRadiusVoxels) {
+    errors.push_back("/surface/voxel_ratio: voxel too coarse for the particle radius: radius is " +
+                     fmt(radiusRatio / voxelRatio) + " voxels, OpenVDB drops particles under " +
+                     fmt(kMinRadiusVoxels) + " voxels (need voxel_ratio <= radius_ratio / 1.5 = " +
+                     fmt(radiusRatio / kMinRadiusVoxels) + "), got " + fmt(voxelRatio));
+  }
+  if (!(std::isfinite(adaptivity) && adaptivity >= 0.0 && adaptivity <= 1.0)) {
+    errors.push_back("/surface/adaptivity: must be in [0, 1], got " + fmt(adaptivity));
+  }
+  if (smoothIterations < 0) {
+    errors.push_back("/surface/smooth_iterations: must be >= 0, got " +
+                     std::to_string(smoothIterations));
+  }
+  return errors;
+}
+
+render::Mesh reconstructSurface(const sim::ParticleFrame& frame, const SurfaceParams& params,
+                                SurfaceStats* stats) {
+  if (auto errors = params.validate(); !errors.empty()) throw InputError(std::move(errors));
+  SurfaceStats local;
+  SurfaceStats& st = stats ? *stats : local;
+  st = SurfaceStats{};
+  render::Mesh mesh;
+  if (frame.positions.empty()) return mesh;
+  if (frame.dimension != 3) {
+    throw Error("surface reconstruction needs a 3D frame, got dimension " +
+                std::to_string(frame.dimension));
+  }
+  if (!(std::isfinite(frame.spacing) && frame.spacing > 0.0)) {
+    throw InputError("surface reconstruction: particle spacing must be > 0, got " +
+                     fmt(frame.spacing));
+  }
+  for (std::size_t i = 0; i < frame.positions.size(); ++i) {
+    if (!frame.positions[i].allFinite()) {
+      throw NumericalError("surface reconstruction: particle " + std::to_string(i) +
+                           " has a non-finite position");
+    }
+  }
+  initializeOpenVdb();
+
+  const double dp = frame.spacing;
+  const double voxel = params.voxelRatio * dp;
+  const double radius = params.radiusRatio * dp;
+
+  auto grid = GridT::create(static_cast<float>(kHalfWidth * voxel));
+  grid->setTransform(openvdb::math::Transform::createLinearTransform(voxel));
+  grid->setGridClass(openvdb::GRID_LEVEL_SET);
+
+  {
+    openvdb::tools::ParticlesToLevelSet<GridT> raster(*grid);
+    raster.rasterizeSpheres(ParticleList(frame.positions), radius);
+    raster.finalize(/*prune=*/true);
+    st.particlesDropped = raster.getMinCount() + raster.getMaxCount();
+    st.particlesRasterized = frame.positions.size() - st.particlesDropped;
+  }
+  if (st.particlesRasterized == 0) return mesh;
+  trimInterior(*grid);
+
+  {
+    openvdb::tools::LevelSetFilter<GridT> filter(*grid);
+    // A union of spheres is a signed distance only outside: inside a block the values never go
+    // below -(r - 0.87 dp), so an erosion would open bubbles at the lattice cell centres. Two
+    // reinitialisation sweeps make the band a distance field before anything moves it.
+    const int normCount = filter.getNormCount();
+    filter.setNormCount(kInitialNormalizations);
+    filter.normalize();
+    filter.setNormCount(normCount);
+
+    // Closing-style chain per pass: dilate, one mean-curvature-flow step, erode. Smoothing the
+    // dilated surface flattens the bumps between spheres and fills the creases, while small
+    // drops, seen at a larger radius, shrink less than they would under bare curvature flow.
+    const double dilation = kDilationRatio * dp;
+    for (int i = 0; i < params.smoothIterations; ++i) {
+      filter.offset(static_cast<float>(-dilation));
+      filter.meanCurvature();
+      filter.offset(static_cast<float>(dilation));
+    }
+    // Spheres of radius r on a cubic lattice put a flat face at the mean height h(r) above the
+    // outer particle centres, the fluid's face is at dp/2 (each particle owns a cube of side
+    // dp): erode by the difference so the mesh encloses N dp^3.
+    const double volumeErosion = meanFaceHeight(radius, dp) - 0.5 * dp;
+    if (volumeErosion > 0.0) filter.offset(static_cast<float>(volumeErosion));
+  }
+  st.activeVoxels = grid->activeVoxelCount();
+
+  std::vector<openvdb::Vec3s> points;
+  std::vector<openvdb::Vec3I> tris;
+  std::vector<openvdb::Vec4I> quads;
+  openvdb::tools::volumeToMesh(*grid, points, tris, quads, 0.0, params.adaptivity);
+
+  mesh.vertices.resize(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    mesh.vertices[i] = Eigen::Vector3f(points[i].x(), points[i].y(), points[i].z());
+  }
+  // volumeToMesh winds its polygons clockwise seen from outside (the Houdini convention);
+  // OpenGL's front faces are counter-clockwise, so every polygon is reversed.
+  mesh.triangles.reserve(tris.size() + 2 * quads.size());
+  for (const auto& t : tris)
+    mesh.triangles.push_back({t[2], t[1], t[0]});
+  for (const auto& q : quads) {
+    // Split along the shorter diagonal: better-shaped triangles, and a rule that depends on the
+    // geometry only, so the split is as deterministic as the points.
+    const float d02 = (points[q[0]] - points[q[2]]).lengthSqr();
+    const float d13 = (points[q[1]] - points[q[3]]).lengthSqr();
+    if (d02 <= d13) {
+      mesh.triangles.push_back({q[2], q[1], q[0]});
+      mesh.triangles.push_back({q[0], q[3], q[2]});
+    } else {
+      mesh.triangles.push_back({q[3], q[1], q[0]});
+      mesh.triangles.push_back({q[3], q[2], q[1]});
+    }
+  }
+
+  // Normals: the level set's gradient (central differences of trilinear samples, half a voxel
+  // apart) points out of the fluid because the inside is negative.
+  mesh.normals.resize(points.size());
+  const GridT& g = *grid;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 1024),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      auto acc = g.getConstAccessor();
+                      const openvdb::math::Transform& xf = g.transform();
+                      for (std::size_t i = r.begin(); i < r.end(); ++i) {
+                        const openvdb::Vec3d p = xf.worldToIndex(openvdb::Vec3d(points[i]));
+                        openvdb::Vec3d n;
+                        for (int a = 0; a < 3; ++a) {
+                          openvdb::Vec3d e(0.0);
+                          e[a] = 0.5;
+                          n[a] = openvdb::tools::BoxSampler::sample(acc, p + e) -
+                                 openvdb::tools::BoxSampler::sample(acc, p - e);
+                        }
+                        const double len = n.length();
+                        mesh.normals[i] =
+                            len > 0 ? Eigen::Vector3f(float(n.x() / len), float(n.y() / len),
+                                                      float(n.z() / len))
+                                    : Eigen::Vector3f::Zero();
+                      }
+                    });
+  // A vertex on a flat spot of the field (a crease where two fronts meet) has no gradient: fall
+  // back to its area-weighted face normal. Serial, so the sums are deterministic.
+  if (std::any_of(mesh.normals.begin(), mesh.normals.end(),
+                  [](const Eigen::Vector3f& n) { return n.isZero(); })) {
+    std::vector<Eigen::Vector3f> faceSum(points.size(), Eigen::Vector3f::Zero());
+    for (const auto& t : mesh.triangles) {
+      const Eigen::Vector3f& a = mesh.vertices[t[0]];
+      const Eigen::Vector3f n = (mesh.vertices[t[1]] - a).cross(mesh.vertices[t[2]] - a);
+      for (std::uint32_t v : t)
+        faceSum[v] += n;
+    }
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      if (mesh.normals[i].isZero()) mesh.normals[i] = faceSum[i].normalized();
+    }
+  }
+  st.triangles = mesh.triangles.size();
+  return mesh;
+}
+
 }  // namespace sluice::surface
