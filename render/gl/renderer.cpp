@@ -165,6 +165,16 @@ Eigen::Matrix4f viewProjection(const View& view, const Bounds& bounds) {
   return perspective(view.camera.fovYDegrees, aspect, zNear, zFar) * lookAt(view.camera);
 }
 
+/// Unbinds the context when a call returns or throws, so the next call may come from another
+/// thread (a context must not be current in two threads) and two Renderers never see each
+/// other's state.
+struct ReleaseContext {
+  ReleaseContext() = default;
+  ReleaseContext(const ReleaseContext&) = delete;
+  ReleaseContext& operator=(const ReleaseContext&) = delete;
+  ~ReleaseContext() { OSMesaMakeCurrent(nullptr, nullptr, 0, 0, 0); }
+};
+
 }  // namespace
 
 struct Renderer::Impl {
@@ -488,6 +498,7 @@ Renderer::Renderer(int width, int height) : mImpl(std::make_unique<Impl>()) {
     throw InputError("renderer: image size must be positive, got " + std::to_string(width) + "x" +
                      std::to_string(height));
   }
+  const ReleaseContext release;
   mImpl->createContext();
   mImpl->createPrograms();
   mImpl->createTargets(width, height);
@@ -524,6 +535,7 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
   }
   const Eigen::Matrix4f viewProj = viewProjection(view, bounds);
 
+  const ReleaseContext release;
   r.beginFrame(view);
   r.drawSky(view);
   glEnable(GL_DEPTH_TEST);
@@ -584,6 +596,7 @@ Image Renderer::renderDiscs(const std::vector<Eigen::Vector3f>& centres, float r
   }
   const Eigen::Matrix4f viewProj = viewProjection(view, bounds);
 
+  const ReleaseContext release;
   r.beginFrame(view);
   r.drawSky(view);
   // Everything lies in (or near) one plane facing the camera: painter's order, no depth test.

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <thread>
 
 #include "common/errors.h"
 #include "render/common/mesh_normals.h"
@@ -204,6 +205,19 @@ TEST(RenderMesh, RepeatedRendersAreByteIdentical) {
   Renderer second(view.width, view.height);
   const Image d = second.renderMesh(mesh, view);
   EXPECT_TRUE(a.rgb == d.rgb) << "second renderer differs";
+}
+
+TEST(RenderMesh, RendererMayMoveBetweenThreads) {
+  // The context is released after every call, so a worker thread can render the next frame.
+  const View view = sphereView();
+  const Mesh mesh = sphere();
+  Renderer renderer(view.width, view.height);
+  const Image here = renderer.renderMesh(mesh, view);
+  Image there;
+  std::thread worker([&] { there = renderer.renderMesh(mesh, view); });
+  worker.join();
+  EXPECT_TRUE(here.rgb == there.rgb);
+  EXPECT_TRUE(renderer.renderMesh(mesh, view).rgb == here.rgb);
 }
 
 TEST(RenderMesh, RendererStringNamesGlRendererAndVersion) {
