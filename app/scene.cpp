@@ -1,0 +1,805 @@
+#include "app/scene.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <initializer_list>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <vector>
+
+#include "app/sha256.h"
+#include "common/errors.h"
+
+namespace sluice::app {
+namespace {
+
+using nlohmann::json;
+using Keys = std::initializer_list<const char*>;
+
+/// Beyond this many fluid particles a scene is refused at load time: it would not fit the memory
+/// of the machines Sluice targets, and the user should hear so before a long run starts.
+constexpr double kMaxFluidParticles = 5.0e7;
+constexpr int kMaxFrames = 100000;
+constexpr int kMaxImageSide = 16384;
+
+std::string formatNumber(double v) {
+  std::ostringstream out;
+  out.precision(12);
+  out << v;
+  return out.str();
+}
+
+std::string describe(const json& v) {
+  switch (v.type()) {
+    case json::value_t::null:
+      return "null";
+    case json::value_t::boolean:
+      return v.get<bool>() ? "true" : "false";
+    case json::value_t::string:
+      return "a string";
+    case json::value_t::array:
+      return "an array";
+    case json::value_t::object:
+      return "an object";
+    case json::value_t::number_integer:
+    case json::value_t::number_unsigned:
+    case json::value_t::number_float:
+      return "a number";
+    default:
+      return "an unsupported value";
+  }
+}
+
+/// The hint for a misspelt key or enum value: the closest allowed word, if it is close enough
+/// to be a plausible typo.
+std::string didYouMean(std::string_view word, const std::vector<std::string>& allowed) {
+  std::string best;
+  std::size_t bestDistance = std::string::npos;
+  for (const auto& candidate : allowed) {
+    const std::size_t d = editDistance(word, candidate);
+    if (d < bestDistance) {
+      bestDistance = d;
+      best = candidate;
+    }
+  }
+  const std::size_t limit = std::max<std::size_t>(2, word.size() / 3);
+  if (best.empty() || bestDistance > limit) return {};
+  return best;
+}
+
+std::string quotedList(const std::vector<std::string>& words) {
+  std::string out;
+  for (const auto& w : words) {
+    if (!out.empty()) out += ", ";
+    out += "'" + w + "'";
+  }
+  return out;
+}
+
+/// Collects every problem of one file; each message names the file and the JSON path.
+class Reader {
+ public:
+  explicit Reader(std::string file) : mFile(std::move(file)) {}
+
+  void error(const std::string& ptr, const std::string& message) {
+    const std::string where = ptr.empty() ? "/" : ptr;
+    mPaths.insert(where);
+    mErrors.push_back(mFile + ": " + where + ": " + message);
+  }
+  /// True when a loader message already names `ptr`, a parent or a child of it (a broken
+  /// value leaves its parent incomplete, so the modules' checks would report it again).
+  bool reported(const std::string& ptr) const {
+    auto within = [](const std::string& child, const std::string& parent) {
+      return parent == "/" || child == parent ||
+             (child.size() > parent.size() && child.compare(0, parent.size(), parent) == 0 &&
+              child[parent.size()] == '/');
+    };
+    for (const auto& p : mPaths) {
+      if (within(ptr, p) || within(p, ptr)) return true;
+    }
+    return false;
+  }
+  void addExternal(const std::vector<std::string>& messages) {
+    for (const auto& m : messages) {
+      const std::string path = m.substr(0, m.find(": "));
+      if (!reported(path)) mErrors.push_back(mFile + ": " + m);
+    }
+  }
+  const std::vector<std::string>& errors() const { return mErrors; }
+  const std::string& file() const { return mFile; }
+
+  /// Checks that v is an object and that all its keys are allowed; unknown keys get a hint.
+  bool object(const json& v, const std::string& ptr, Keys allowed) {
+    if (!v.is_object()) {
+      error(ptr, "expected an object, got " + describe(v));
+      return false;
+    }
+    std::vector<std::string> names(allowed.begin(), allowed.end());
+    for (const auto& item : v.items()) {
+      if (std::find(names.begin(), names.end(), item.key()) != names.end()) continue;
+      const std::string hint = didYouMean(item.key(), names);
+      error(ptr + "/" + item.key(), hint.empty()
+                                        ? "unknown key (allowed here: " + quotedList(names) + ")"
+                                        : "unknown key (did you mean '" + hint + "'?)");
+    }
+    return true;
+  }
+
+  std::optional<double> number(const json& v, const std::string& ptr) {
+    if (!v.is_number()) {
+      error(ptr, "expected a number, got " + describe(v));
+      return std::nullopt;
+    }
+    const double d = v.get<double>();
+    if (!std::isfinite(d)) {
+      error(ptr, "expected a finite number, got " + formatNumber(d));
+      return std::nullopt;
+    }
+    return d;
+  }
+
+  std::optional<long long> integer(const json& v, const std::string& ptr) {
+    if (v.is_number_integer()) return v.get<long long>();
+    if (v.is_number_float()) {
+      const double d = v.get<double>();
+      if (std::isfinite(d) && d == std::floor(d) && std::abs(d) < 9.0e15)
+        return static_cast<long long>(d);
+      error(ptr, "expected an integer, got " + formatNumber(d));
+      return std::nullopt;
+    }
+    error(ptr, "expected an integer, got " + describe(v));
+    return std::nullopt;
+  }
+
+  std::optional<bool> boolean(const json& v, const std::string& ptr) {
+    if (!v.is_boolean()) {
+      error(ptr, "expected true or false, got " + describe(v));
+      return std::nullopt;
+    }
+    return v.get<bool>();
+  }
+
+  std::optional<std::string> string(const json& v, const std::string& ptr) {
+    if (!v.is_string()) {
+      error(ptr, "expected a string, got " + describe(v));
+      return std::nullopt;
+    }
+    return v.get<std::string>();
+  }
+
+  /// A string that must be one of `allowed`.
+  std::optional<std::string> choice(const json& v, const std::string& ptr,
+                                    const std::vector<std::string>& allowed) {
+    auto s = string(v, ptr);
+    if (!s) return std::nullopt;
+    if (std::find(allowed.begin(), allowed.end(), *s) != allowed.end()) return s;
+    const std::string hint = didYouMean(*s, allowed);
+    error(ptr, "expected one of " + quotedList(allowed) + ", got '" + *s + "'" +
+                   (hint.empty() ? "" : " (did you mean '" + hint + "'?)"));
+    return std::nullopt;
+  }
+
+  /// A vector of `n` numbers (n = 0: 2 or 3, used when the dimension itself is broken). Missing
+  /// components (2D) are 0.
+  std::optional<Eigen::Vector3d> vector(const json& v, const std::string& ptr, int n) {
+    const std::string expected = n == 0 ? "2 or 3 numbers" : std::to_string(n) + " numbers";
+    if (!v.is_array()) {
+      error(ptr, "expected " + expected + ", got " + describe(v));
+      return std::nullopt;
+    }
+    const std::size_t size = v.size();
+    if ((n == 0 && size != 2 && size != 3) || (n != 0 && size != static_cast<std::size_t>(n))) {
+      error(ptr, "expected " + expected + ", got " + std::to_string(size));
+      return std::nullopt;
+    }
+    Eigen::Vector3d out = Eigen::Vector3d::Zero();
+    bool ok = true;
+    for (std::size_t i = 0; i < size; ++i) {
+      auto c = number(v[i], ptr + "/" + std::to_string(i));
+      if (c)
+        out[static_cast<int>(i)] = *c;
+      else
+        ok = false;
+    }
+    if (!ok) return std::nullopt;
+    return out;
+  }
+
+  // Range checks: report and return false when violated.
+  bool greater(const std::string& ptr, double v, double lo) {
+    if (v > lo) return true;
+    error(ptr, "must be > " + formatNumber(lo) + ", got " + formatNumber(v));
+    return false;
+  }
+  bool atLeast(const std::string& ptr, double v, double lo) {
+    if (v >= lo) return true;
+    error(ptr, "must be >= " + formatNumber(lo) + ", got " + formatNumber(v));
+    return false;
+  }
+  bool within(const std::string& ptr, double v, double lo, double hi) {
+    if (v >= lo && v <= hi) return true;
+    error(ptr, "must be in [" + formatNumber(lo) + ", " + formatNumber(hi) + "], got " +
+                   formatNumber(v));
+    return false;
+  }
+  bool openClosed(const std::string& ptr, double v, double lo, double hi) {
+    if (v > lo && v <= hi) return true;
+    error(ptr, "must be in (" + formatNumber(lo) + ", " + formatNumber(hi) + "], got " +
+                   formatNumber(v));
+    return false;
+  }
+
+ private:
+  std::string mFile;
+  std::vector<std::string> mErrors;
+  std::set<std::string> mPaths;
+};
+
+/// Calls f(value, path) when obj has the key.
+template <class F>
+void with(const json& obj, const std::string& ptr, const char* key, F&& f) {
+  auto it = obj.find(key);
+  if (it != obj.end()) f(*it, ptr + "/" + key);
+}
+
+std::string vectorText(const Eigen::Vector3d& v, int n) {
+  std::string out = "[";
+  for (int i = 0; i < n; ++i)
+    out += (i ? ", " : "") + formatNumber(v[i]);
+  return out + "]";
+}
+
+/// Tracks the JSON path during parsing so duplicate keys (which nlohmann::json would silently
+/// resolve to the last value) can be reported with their path.
+class DuplicateKeyFinder {
+ public:
+  bool operator()(int /*depth*/, json::parse_event_t event, json& parsed) {
+    switch (event) {
+      case json::parse_event_t::object_start:
+        mStack.push_back({false, {}, 0, {}});
+        break;
+      case json::parse_event_t::array_start:
+        mStack.push_back({true, {}, 0, {}});
+        break;
+      case json::parse_event_t::key:
+        if (!mStack.empty()) {
+          auto& level = mStack.back();
+          level.key = parsed.get<std::string>();
+          if (!level.keys.insert(level.key).second) mDuplicates.push_back(pointer());
+        }
+        break;
+      case json::parse_event_t::object_end:
+      case json::parse_event_t::array_end:
+        if (!mStack.empty()) mStack.pop_back();
+        advance();
+        break;
+      case json::parse_event_t::value:
+        advance();
+        break;
+    }
+    return true;
+  }
+  const std::vector<std::string>& duplicates() const { return mDuplicates; }
+
+ private:
+  struct Level {
+    bool array;
+    std::string key;
+    std::size_t index;
+    std::set<std::string> keys;
+  };
+  void advance() {
+    if (!mStack.empty() && mStack.back().array) ++mStack.back().index;
+  }
+  std::string pointer() const {
+    std::string out;
+    for (const auto& level : mStack)
+      out += "/" + (level.array ? std::to_string(level.index) : level.key);
+    return out;
+  }
+  std::vector<Level> mStack;
+  std::vector<std::string> mDuplicates;
+};
+
+/// "line 3, column 5: syntax error ..." from nlohmann's parse_error text.
+std::string syntaxMessage(const json::parse_error& e) {
+  std::string what = e.what();
+  const std::string marker = "parse error at ";
+  auto at = what.find(marker);
+  if (at != std::string::npos) return what.substr(at + marker.size());
+  return "byte " + std::to_string(e.byte) + ": " + what;
+}
+
+Eigen::Vector3f toFloat(const Eigen::Vector3d& v) {
+  return v.cast<float>();
+}
+
+/// Whether s is safe as a folder name under out/.
+bool isSafeName(const std::string& s) {
+  if (s.empty() || s.size() > 100 || s[0] == '.') return false;
+  return std::all_of(s.begin(), s.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
+  });
+}
+
+}  // namespace
+
+std::size_t editDistance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j)
+    row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      const std::size_t cost = a[i - 1] == b[j - 1] ? 0 : 1;
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + cost});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+int Scene::frameCount() const {
+  // The small epsilon keeps end = k / fps from losing its last frame to rounding.
+  return static_cast<int>(std::floor(sim.endTime * fps * (1.0 + 1e-12) + 1e-9)) + 1;
+}
+
+double Scene::frameTime(int i) const {
+  return std::min(i / fps, sim.endTime);
+}
+
+render::Camera autoCamera(const sim::Box& container, int dimension, float fovYDegrees,
+                          double aspect) {
+  constexpr double kPi = 3.14159265358979323846;
+  render::Camera camera;
+  camera.fovYDegrees = fovYDegrees;
+  camera.up = Eigen::Vector3f(0.0f, 1.0f, 0.0f);
+  const double halfY = 0.5 * fovYDegrees * kPi / 180.0;
+  const double halfX = std::atan(std::tan(halfY) * aspect);
+  Eigen::Vector3d centre = 0.5 * (container.min + container.max);
+  Eigen::Vector3d extent = container.max - container.min;
+  if (dimension == 2) {
+    centre.z() = 0.0;
+    // Fit the rectangle in both directions, with a 10 % margin.
+    const double distance =
+        1.1 * std::max(0.5 * extent.y() / std::tan(halfY), 0.5 * extent.x() / std::tan(halfX));
+    camera.target = toFloat(centre);
+    camera.position = toFloat(centre + Eigen::Vector3d(0.0, 0.0, distance));
+    return camera;
+  }
+  // 3D: the container's bounding sphere fits the narrower field of view, seen from the front
+  // (+z), right (+x) and above, like the example scene.
+  const double radius = 0.5 * extent.norm();
+  const double distance = 1.02 * radius / std::sin(std::min(halfX, halfY));
+  const Eigen::Vector3d direction = Eigen::Vector3d(0.7, 0.55, 1.0).normalized();
+  camera.target = toFloat(centre);
+  camera.position = toFloat(centre + distance * direction);
+  return camera;
+}
+
+Scene parseScene(std::string_view text, const std::string& displayName,
+                 const std::filesystem::path& path) {
+  Reader r(displayName);
+  DuplicateKeyFinder duplicates;
+  json root;
+  try {
+    root = json::parse(text.begin(), text.end(), std::ref(duplicates), /*allow_exceptions=*/true,
+                       /*ignore_comments=*/true);
+  } catch (const json::parse_error& e) {
+    throw InputError(displayName + ": " + syntaxMessage(e));
+  } catch (const json::exception& e) {
+    // out_of_range.406: a number literal too large for a double (e.g. 1e400).
+    std::string what = e.what();
+    if (auto at = what.find("] "); at != std::string::npos) what = what.substr(at + 2);
+    throw InputError(displayName + ": " + what + " (numbers must fit a double)");
+  }
+  for (const auto& ptr : duplicates.duplicates())
+    r.error(ptr, "duplicate key (a second value would silently replace the first)");
+
+  Scene scene;
+  scene.path = path;
+  scene.sha256 = sha256Hex(text);
+  scene.name = path.stem().string();
+  sim::SimParams& sp = scene.sim;
+
+  if (!r.object(root, "",
+                {"name", "dimension", "gravity", "container", "fluid", "physics", "solver", "time",
+                 "output", "camera", "light", "material", "surface"}))
+    throw InputError(r.errors());
+
+  with(root, "", "name", [&](const json& v, const std::string& p) {
+    if (auto s = r.string(v, p)) {
+      if (isSafeName(*s))
+        scene.name = *s;
+      else
+        r.error(p,
+                "expected a name of letters, digits, '_', '-' and '.' (it names the output "
+                "folder), got '" +
+                    *s + "'");
+    }
+  });
+  if (!isSafeName(scene.name) && !root.contains("name"))
+    r.error("/name", "the file name '" + scene.name +
+                         "' cannot name the output folder; give a "
+                         "\"name\" of letters, digits, '_', '-' and '.'");
+
+  // The dimension decides every vector length below; 0 while unknown accepts 2 or 3 numbers so
+  // one broken key does not cascade into a message per vector.
+  int dim = 0;
+  if (auto it = root.find("dimension"); it == root.end()) {
+    r.error("/dimension", "missing (required): 2 or 3");
+  } else if (auto d = r.integer(*it, "/dimension")) {
+    if (*d == 2 || *d == 3)
+      dim = static_cast<int>(*d);
+    else
+      r.error("/dimension", "must be 2 or 3, got " + std::to_string(*d));
+  }
+  sp.dimension = dim == 0 ? 3 : dim;
+  const int n = dim;
+  const int shown = dim == 0 ? 3 : dim;
+
+  sp.gravity = Eigen::Vector3d(0.0, -9.81, 0.0);
+  with(root, "", "gravity", [&](const json& v, const std::string& p) {
+    if (auto g = r.vector(v, p, n)) sp.gravity = *g;
+  });
+
+  // Container.
+  bool containerOk = false;
+  if (auto it = root.find("container"); it == root.end()) {
+    r.error("/container", "missing (required): {\"min\": [...], \"max\": [...]}");
+  } else if (r.object(*it, "/container", {"min", "max"})) {
+    std::optional<Eigen::Vector3d> lo, hi;
+    for (const char* key : {"min", "max"}) {
+      const std::string p = std::string("/container/") + key;
+      auto v = it->find(key);
+      if (v == it->end()) {
+        r.error(p, "missing (required): " + std::to_string(shown) + " numbers, m");
+        continue;
+      }
+      (key[1] == 'i' ? lo : hi) = r.vector(*v, p, n);
+    }
+    if (lo && hi) {
+      containerOk = true;
+      for (int i = 0; i < shown; ++i) {
+        if (!((*hi)[i] > (*lo)[i])) {
+          r.error("/container", "min must be below max in every axis, got min " +
+                                    vectorText(*lo, shown) + " and max " + vectorText(*hi, shown));
+          containerOk = false;
+          break;
+        }
+      }
+      sp.container.min = *lo;
+      sp.container.max = *hi;
+    }
+  }
+
+  // Solver (read before the fluid: the spacing checks the blocks).
+  bool spacingOk = true;
+  with(root, "", "solver", [&](const json& v, const std::string& p) {
+    if (!r.object(v, p,
+                  {"spacing", "smoothing_ratio", "kernel", "cfl", "viscosity", "boundary_layers"}))
+      return;
+    with(v, p, "spacing", [&](const json& x, const std::string& q) {
+      auto s = r.number(x, q);
+      spacingOk = s && r.greater(q, *s, 0.0);
+      if (spacingOk) sp.spacing = *s;
+    });
+    with(v, p, "smoothing_ratio", [&](const json& x, const std::string& q) {
+      if (auto s = r.number(x, q); s && r.within(q, *s, 0.5, 4.0)) sp.smoothingRatio = *s;
+    });
+    with(v, p, "kernel", [&](const json& x, const std::string& q) {
+      if (auto s = r.choice(x, q, {"cubic_spline", "wendland"}))
+        sp.kernel = *s == "wendland" ? sim::KernelType::Wendland : sim::KernelType::CubicSpline;
+    });
+    with(v, p, "cfl", [&](const json& x, const std::string& q) {
+      if (auto s = r.number(x, q); s && r.openClosed(q, *s, 0.0, 1.0)) sp.cfl = *s;
+    });
+    with(v, p, "boundary_layers", [&](const json& x, const std::string& q) {
+      if (auto s = r.integer(x, q); s && r.within(q, static_cast<double>(*s), 1, 10))
+        sp.boundaryLayers = static_cast<int>(*s);
+    });
+    with(v, p, "viscosity", [&](const json& x, const std::string& q) {
+      if (!r.object(x, q, {"type", "alpha", "beta"})) return;
+      with(x, q, "type", [&](const json& t, const std::string& tp) {
+        if (auto s = r.choice(t, tp, {"artificial", "none"}))
+          sp.viscosity = *s == "none" ? sim::ViscosityType::None : sim::ViscosityType::Artificial;
+      });
+      for (const char* key : {"alpha", "beta"}) {
+        with(x, q, key, [&](const json& c, const std::string& cp) {
+          if (sp.viscosity == sim::ViscosityType::None && x.contains("type")) {
+            r.error(cp, "does not apply when the viscosity type is 'none'");
+            return;
+          }
+          if (auto s = r.number(c, cp); s && r.atLeast(cp, *s, 0.0))
+            (key[0] == 'a' ? sp.alpha : sp.beta) = *s;
+        });
+      }
+    });
+  });
+
+  // Fluid blocks.
+  if (auto it = root.find("fluid"); it == root.end()) {
+    r.error("/fluid", "missing (required): a list of blocks {\"min\", \"max\"}");
+  } else if (!it->is_array() || it->empty()) {
+    r.error("/fluid", "expected a non-empty list of blocks, got " +
+                          (it->is_array() ? std::string("an empty list") : describe(*it)));
+  } else {
+    double estimated = 0.0;
+    for (std::size_t b = 0; b < it->size(); ++b) {
+      const json& block = (*it)[b];
+      const std::string p = "/fluid/" + std::to_string(b);
+      if (!r.object(block, p, {"min", "max", "velocity"})) continue;
+      std::optional<Eigen::Vector3d> lo, hi;
+      for (const char* key : {"min", "max"}) {
+        const std::string q = p + "/" + key;
+        auto v = block.find(key);
+        if (v == block.end()) {
+          r.error(q, "missing (required): " + std::to_string(shown) + " numbers, m");
+          continue;
+        }
+        (key[1] == 'i' ? lo : hi) = r.vector(*v, q, n);
+      }
+      sim::FluidBlock fb;
+      with(block, p, "velocity", [&](const json& v, const std::string& q) {
+        if (auto u = r.vector(v, q, n)) fb.velocity = *u;
+      });
+      if (!lo || !hi) continue;
+      fb.box.min = *lo;
+      fb.box.max = *hi;
+      sp.fluid.push_back(fb);
+      bool ordered = true;
+      for (int i = 0; i < shown; ++i)
+        ordered = ordered && (*hi)[i] > (*lo)[i];
+      if (!ordered) {
+        r.error(p, "min must be below max in every axis, got min " + vectorText(*lo, shown) +
+                       " and max " + vectorText(*hi, shown));
+        continue;
+      }
+      if (containerOk) {
+        // A block may touch the walls; a tolerance of 1e-9 of the container size forgives
+        // decimal rounding in the file.
+        const double tol = 1e-9 * (sp.container.max - sp.container.min).norm();
+        for (int i = 0; i < shown; ++i) {
+          if ((*lo)[i] < sp.container.min[i] - tol || (*hi)[i] > sp.container.max[i] + tol) {
+            r.error(p, "fluid block " + vectorText(*lo, shown) + " .. " + vectorText(*hi, shown) +
+                           " is not inside the container " + vectorText(sp.container.min, shown) +
+                           " .. " + vectorText(sp.container.max, shown));
+            break;
+          }
+        }
+      }
+      if (spacingOk) {
+        double count = 1.0;
+        static constexpr const char* kAxis = "xyz";
+        for (int i = 0; i < shown; ++i) {
+          const double extent = (*hi)[i] - (*lo)[i];
+          if (extent < sp.spacing * (1.0 - 1e-9)) {
+            r.error(p, "block is " + formatNumber(extent) + " m thick along " + kAxis[i] +
+                           ", less than the particle spacing /solver/spacing = " +
+                           formatNumber(sp.spacing) + " m");
+            count = 0.0;
+            break;
+          }
+          count *= std::floor(extent / sp.spacing + 1e-9);
+        }
+        estimated += count;
+      }
+    }
+    if (estimated > kMaxFluidParticles) {
+      r.error("/solver/spacing", "the fluid blocks would hold about " +
+                                     formatNumber(std::round(estimated)) +
+                                     " particles, more than the limit of " +
+                                     formatNumber(kMaxFluidParticles) + "; use a larger spacing");
+    }
+  }
+
+  // Physics.
+  with(root, "", "physics", [&](const json& v, const std::string& p) {
+    if (!r.object(v, p, {"rest_density", "sound_speed", "sound_speed_factor"})) return;
+    with(v, p, "rest_density", [&](const json& x, const std::string& q) {
+      if (auto s = r.number(x, q); s && r.greater(q, *s, 0.0)) sp.restDensity = *s;
+    });
+    if (v.contains("sound_speed") && v.contains("sound_speed_factor")) {
+      r.error(p, "give either sound_speed or sound_speed_factor, not both");
+      return;
+    }
+    with(v, p, "sound_speed", [&](const json& x, const std::string& q) {
+      if (auto s = r.number(x, q); s && r.greater(q, *s, 0.0)) sp.soundSpeed = *s;
+    });
+    with(v, p, "sound_speed_factor", [&](const json& x, const std::string& q) {
+      if (auto s = r.number(x, q); s && r.greater(q, *s, 0.0)) sp.soundSpeedFactor = *s;
+    });
+  });
+
+  // Time.
+  sp.endTime = 1.0;
+  with(root, "", "time", [&](const json& v, const std::string& p) {
+    if (!r.object(v, p, {"end", "fps"})) return;
+    with(v, p, "end", [&](const json& x, const std::string& q) {
+      if (auto s = r.number(x, q); s && r.greater(q, *s, 0.0)) sp.endTime = *s;
+    });
+    with(v, p, "fps", [&](const json& x, const std::string& q) {
+      if (auto s = r.number(x, q); s && r.openClosed(q, *s, 0.0, 10000.0)) scene.fps = *s;
+    });
+  });
+  if (sp.endTime * scene.fps > kMaxFrames) {
+    r.error("/time", "end * fps asks for " + formatNumber(std::floor(sp.endTime * scene.fps) + 1) +
+                         " frames, more than the limit of " + std::to_string(kMaxFrames));
+  }
+
+  // Output.
+  render::View& view = scene.view;
+  with(root, "", "output", [&](const json& v, const std::string& p) {
+    if (!r.object(v, p, {"frames", "width", "height"})) return;
+    with(v, p, "frames", [&](const json& x, const std::string& q) {
+      if (auto b = r.boolean(x, q)) scene.output.frames = *b;
+    });
+    for (const char* key : {"width", "height"}) {
+      with(v, p, key, [&](const json& x, const std::string& q) {
+        if (auto s = r.integer(x, q); s && r.within(q, static_cast<double>(*s), 16, kMaxImageSide))
+          (key[0] == 'w' ? view.width : view.height) = static_cast<int>(*s);
+      });
+    }
+  });
+
+  // Camera: every key optional; position and target absent -> framed automatically.
+  std::optional<Eigen::Vector3d> camPos, camTarget;
+  Eigen::Vector3d camUp(0.0, 1.0, 0.0);
+  double fov = 40.0;
+  bool cameraOk = true;
+  with(root, "", "camera", [&](const json& v, const std::string& p) {
+    if (!r.object(v, p, {"position", "target", "up", "fov"})) {
+      cameraOk = false;
+      return;
+    }
+    with(v, p, "position", [&](const json& x, const std::string& q) {
+      camPos = r.vector(x, q, 3);
+      cameraOk = cameraOk && camPos.has_value();
+    });
+    with(v, p, "target", [&](const json& x, const std::string& q) {
+      camTarget = r.vector(x, q, 3);
+      cameraOk = cameraOk && camTarget.has_value();
+    });
+    with(v, p, "up", [&](const json& x, const std::string& q) {
+      auto u = r.vector(x, q, 3);
+      if (!u) {
+        cameraOk = false;
+      } else if (u->norm() == 0.0) {
+        r.error(q, "must not be the zero vector");
+        cameraOk = false;
+      } else {
+        camUp = *u;
+      }
+    });
+    with(v, p, "fov", [&](const json& x, const std::string& q) {
+      auto s = r.number(x, q);
+      if (s && s > 0.0 && s < 180.0) {
+        fov = *s;
+      } else {
+        if (s) r.error(q, "must be in (0, 180) degrees, got " + formatNumber(*s));
+        cameraOk = false;
+      }
+    });
+  });
+  {
+    const double aspect = static_cast<double>(view.width) / view.height;
+    render::Camera framed = autoCamera(sp.container, sp.dimension, static_cast<float>(fov), aspect);
+    scene.cameraAuto = !camPos.has_value();
+    view.camera.fovYDegrees = static_cast<float>(fov);
+    view.camera.up = toFloat(camUp.normalized());
+    view.camera.target = camTarget ? toFloat(*camTarget) : framed.target;
+    if (camPos) {
+      view.camera.position = toFloat(*camPos);
+    } else if (camTarget) {
+      // Keep the automatic viewing direction and distance, aimed at the given target.
+      view.camera.position = view.camera.target + (framed.position - framed.target);
+    } else {
+      view.camera.position = framed.position;
+    }
+    // An automatic camera is well formed by construction (and meaningless while the container
+    // is broken); only check what the user gave.
+    if (cameraOk && (camPos || camTarget || camUp != Eigen::Vector3d(0.0, 1.0, 0.0))) {
+      const Eigen::Vector3f forward = view.camera.target - view.camera.position;
+      if (forward.norm() < 1e-9f) {
+        r.error("/camera", "position and target must differ");
+      } else if (forward.normalized().cross(view.camera.up).norm() < 1e-6f) {
+        r.error("/camera/up", "must not be parallel to the viewing direction (target - position)");
+      }
+    }
+  }
+
+  with(root, "", "light", [&](const json& v, const std::string& p) {
+    if (!r.object(v, p, {"direction", "color", "intensity"})) return;
+    with(v, p, "direction", [&](const json& x, const std::string& q) {
+      if (auto d = r.vector(x, q, 3)) {
+        if (d->norm() == 0.0)
+          r.error(q, "must not be the zero vector");
+        else
+          view.light.direction = toFloat(d->normalized());
+      }
+    });
+    with(v, p, "color", [&](const json& x, const std::string& q) {
+      if (auto c = r.vector(x, q, 3)) {
+        if (c->minCoeff() < 0.0 || c->maxCoeff() > 1.0)
+          r.error(q, "components must be in [0, 1], got " + vectorText(*c, 3));
+        else
+          view.light.color = toFloat(*c);
+      }
+    });
+    with(v, p, "intensity", [&](const json& x, const std::string& q) {
+      if (auto s = r.number(x, q); s && r.within(q, *s, 0.0, 100.0))
+        view.light.intensity = static_cast<float>(*s);
+    });
+  });
+
+  with(root, "", "material", [&](const json& v, const std::string& p) {
+    if (!r.object(v, p, {"water_color"})) return;
+    with(v, p, "water_color", [&](const json& x, const std::string& q) {
+      if (auto c = r.vector(x, q, 3)) {
+        if (c->minCoeff() < 0.0 || c->maxCoeff() > 1.0)
+          r.error(q, "components must be in [0, 1], got " + vectorText(*c, 3));
+        else
+          view.waterColor = toFloat(*c);
+      }
+    });
+  });
+
+  with(root, "", "surface", [&](const json& v, const std::string& p) {
+    if (dim == 2) {
+      r.error(p, "applies to 3D scenes only (2D scenes draw the particles as discs)");
+      return;
+    }
+    if (!r.object(v, p, {"voxel_ratio", "radius_ratio", "smooth_iterations", "adaptivity"})) return;
+    surface::SurfaceParams& s = scene.surface;
+    with(v, p, "voxel_ratio", [&](const json& x, const std::string& q) {
+      if (auto d = r.number(x, q); d && r.openClosed(q, *d, 0.0, 4.0)) s.voxelRatio = *d;
+    });
+    with(v, p, "radius_ratio", [&](const json& x, const std::string& q) {
+      if (auto d = r.number(x, q); d && r.openClosed(q, *d, 0.0, 4.0)) s.radiusRatio = *d;
+    });
+    with(v, p, "smooth_iterations", [&](const json& x, const std::string& q) {
+      if (auto d = r.integer(x, q); d && r.within(q, static_cast<double>(*d), 0, 50))
+        s.smoothIterations = static_cast<int>(*d);
+    });
+    with(v, p, "adaptivity", [&](const json& x, const std::string& q) {
+      if (auto d = r.number(x, q); d && r.within(q, *d, 0.0, 1.0)) s.adaptivity = *d;
+    });
+  });
+
+  view.drawContainer = true;
+  view.containerMin = toFloat(sp.container.min);
+  view.containerMax = toFloat(sp.container.max);
+
+  // The modules' own checks are the second line of defence; skip what the loader already
+  // reported so a bad value is not named twice.
+  r.addExternal(sp.validate());
+  if (sp.dimension == 3) r.addExternal(scene.surface.validate());
+
+  if (!r.errors().empty()) throw InputError(r.errors());
+  return scene;
+}
+
+Scene loadScene(const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec))
+    throw InputError("cannot read scene '" + path.string() + "': no such file");
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError("cannot read scene '" + path.string() + "': it is a directory");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError("cannot read scene '" + path.string() + "': " + std::strerror(errno));
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad())
+    throw InputError("cannot read scene '" + path.string() + "': " + std::strerror(errno));
+  return parseScene(text, path.filename().string(), path);
+}
+
+}  // namespace sluice::app

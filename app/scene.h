@@ -1,0 +1,62 @@
+#pragma once
+/// @file
+/// Scene files: JSON with comments, SI units, loaded strictly. Every key is documented in
+/// docs/scene-format.md (a unit test parses that table against this loader).
+///
+/// Errors are collected over the whole file and thrown together as one sluice::InputError whose
+/// messages each read `<file name>: <JSON path>: <what is wrong>`, e.g.
+/// `dam.json: /fluid/0/max: expected 3 numbers, got 2`.
+
+#include <filesystem>
+#include <string>
+#include <string_view>
+
+#include "render/gl/renderer.h"
+#include "render/surface/surface.h"
+#include "sim/params.h"
+
+namespace sluice::app {
+
+/// Which outputs a scene asks for. A stage no output needs is never run.
+struct OutputOptions {
+  bool frames = true;  ///< rendered PNG frames in DIR/frames/
+};
+
+/// A loaded, validated scene: plain structs in SI units, ready for the stages.
+struct Scene {
+  std::string name;                ///< from "name", else the file stem; names DIR out/<name>/
+  std::filesystem::path path;      ///< the file it was loaded from (as given)
+  std::string sha256;              ///< lowercase hex SHA-256 of the file's bytes
+  sim::SimParams sim;              ///< physics and solver (endTime = time.end)
+  surface::SurfaceParams surface;  ///< 3D surface reconstruction
+  render::View view;               ///< camera, light, water colour, image size, container
+  bool cameraAuto = false;         ///< true when the camera was framed automatically
+  double fps = 30.0;               ///< output frames per simulated second, 1/s
+  OutputOptions output;
+
+  double endTime() const { return sim.endTime; }
+  /// Output frames: frame 0 at t = 0, then every 1/fps up to and including the end time.
+  int frameCount() const;
+  /// Simulated time of output frame i, s.
+  double frameTime(int i) const;
+};
+
+/// Loads and validates a scene file. Throws InputError (all problems of the file at once) for a
+/// missing or unreadable file, a syntax error (with line and column), an unknown key (with a
+/// "did you mean" hint), a wrong type, an out-of-range value or an inconsistent combination.
+Scene loadScene(const std::filesystem::path& path);
+
+/// Same as loadScene, from text already in memory. `displayName` prefixes every message
+/// (normally the file name); `path` is stored in the Scene and names its default stem.
+Scene parseScene(std::string_view text, const std::string& displayName,
+                 const std::filesystem::path& path);
+
+/// Camera that frames the container: 3D looks at its centre from the front-right and above;
+/// 2D looks along -z at the container rectangle. Used when the scene has no camera position.
+render::Camera autoCamera(const sim::Box& container, int dimension, float fovYDegrees,
+                          double aspect);
+
+/// Levenshtein distance, for "did you mean" hints.
+std::size_t editDistance(std::string_view a, std::string_view b);
+
+}  // namespace sluice::app

@@ -1,0 +1,448 @@
+// Scene loading: example scenes load, docs/scene-format.md and the loader agree key for key, and
+// every kind of bad input gives its message (the corpus in tests/app/bad_scenes/).
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "app/scene.h"
+#include "app/sha256.h"
+#include "common/errors.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using sluice::InputError;
+using sluice::app::loadScene;
+using sluice::app::parseScene;
+using sluice::app::Scene;
+
+namespace {
+
+const fs::path kSource = SLUICE_SOURCE_DIR;
+
+std::string readText(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::vector<fs::path> exampleScenes() {
+  std::vector<fs::path> out;
+  for (const fs::path& dir : {kSource / "scenes", kSource / "scenes" / "test"}) {
+    for (const auto& entry : fs::directory_iterator(dir)) {
+      if (entry.is_regular_file() && entry.path().extension() == ".json")
+        out.push_back(entry.path());
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+/// Messages of the InputError that parsing `text` throws (empty if it does not throw).
+std::vector<std::string> errorsOf(const std::string& text, const std::string& name = "dam.json") {
+  try {
+    parseScene(text, name, name);
+  } catch (const InputError& e) {
+    return e.messages();
+  }
+  return {};
+}
+
+bool contains(const std::vector<std::string>& messages, const std::string& needle) {
+  return std::any_of(messages.begin(), messages.end(),
+                     [&](const std::string& m) { return m.find(needle) != std::string::npos; });
+}
+
+std::string joined(const std::vector<std::string>& messages) {
+  std::string out;
+  for (const auto& m : messages)
+    out += "  " + m + "\n";
+  return out;
+}
+
+/// One row of the key table in docs/scene-format.md.
+struct DocKey {
+  std::string pointer;  ///< e.g. /fluid/*/max
+  std::string type;
+  json example;
+};
+
+std::string trim(std::string s) {
+  const auto b = s.find_first_not_of(" \t");
+  const auto e = s.find_last_not_of(" \t");
+  return b == std::string::npos ? std::string() : s.substr(b, e - b + 1);
+}
+
+std::string stripBackticks(std::string s) {
+  s = trim(s);
+  if (s.size() >= 2 && s.front() == '`' && s.back() == '`') s = s.substr(1, s.size() - 2);
+  return s;
+}
+
+std::vector<DocKey> documentedKeys() {
+  std::ifstream in(kSource / "docs" / "scene-format.md");
+  std::vector<DocKey> keys;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("| `/", 0) != 0) continue;
+    std::vector<std::string> cells;
+    std::stringstream ss(line.substr(1));
+    std::string cell;
+    while (std::getline(ss, cell, '|'))
+      cells.push_back(trim(cell));
+    // Key | Type | Unit | Default | Allowed | Example | Meaning
+    if (cells.size() < 7) {
+      ADD_FAILURE() << "malformed key row: " << line;
+      continue;
+    }
+    DocKey key;
+    key.pointer = stripBackticks(cells[0]);
+    key.type = cells[1];
+    try {
+      key.example = json::parse(stripBackticks(cells[5]));
+    } catch (const json::exception& e) {
+      ADD_FAILURE() << key.pointer << ": Example column is not JSON: " << cells[5];
+      continue;
+    }
+    keys.push_back(key);
+  }
+  return keys;
+}
+
+/// Every key path used in a scene, with list indices written as '*'.
+void collectKeys(const json& v, const std::string& ptr, std::set<std::string>& out) {
+  if (v.is_object()) {
+    for (const auto& item : v.items()) {
+      const std::string p = ptr + "/" + item.key();
+      out.insert(p);
+      collectKeys(item.value(), p, out);
+    }
+  } else if (v.is_array()) {
+    for (const auto& element : v) {
+      if (element.is_object()) collectKeys(element, ptr + "/*", out);
+    }
+  }
+}
+
+/// The smallest valid 3D scene: only the required keys.
+json minimalScene() {
+  return json::parse(R"({
+    "dimension": 3,
+    "container": { "min": [0, 0, 0], "max": [1, 1, 1] },
+    "fluid": [ { "min": [0, 0, 0], "max": [0.5, 0.5, 0.5] } ],
+    "solver": { "spacing": 0.05 }
+  })");
+}
+
+std::string replaceStars(std::string ptr) {
+  std::string::size_type at;
+  while ((at = ptr.find('*')) != std::string::npos)
+    ptr.replace(at, 1, "0");
+  return ptr;
+}
+
+}  // namespace
+
+TEST(SceneExamples, EveryExampleSceneLoads) {
+  const auto scenes = exampleScenes();
+  ASSERT_GE(scenes.size(), 4u) << "expected scenes/*.json and scenes/test/*.json";
+  for (const auto& path : scenes) {
+    SCOPED_TRACE(path.string());
+    try {
+      Scene s = loadScene(path);
+      EXPECT_FALSE(s.sim.fluid.empty());
+      EXPECT_GE(s.frameCount(), 2);
+      EXPECT_EQ(s.sha256, sluice::app::sha256Hex(readText(path)));
+    } catch (const InputError& e) {
+      ADD_FAILURE() << "does not load:\n" << joined(e.messages());
+    }
+  }
+}
+
+TEST(SceneExamples, ValuesLandInTheStructs) {
+  const Scene s = loadScene(kSource / "scenes" / "dam_break_3d.json");
+  EXPECT_EQ(s.name, "dam_break_3d");
+  EXPECT_EQ(s.sim.dimension, 3);
+  EXPECT_DOUBLE_EQ(s.sim.spacing, 0.01);
+  EXPECT_DOUBLE_EQ(s.sim.smoothingRatio, 1.3);
+  EXPECT_DOUBLE_EQ(s.sim.gravity.y(), -9.81);
+  ASSERT_EQ(s.sim.fluid.size(), 1u);
+  EXPECT_DOUBLE_EQ(s.sim.fluid[0].box.max.x(), 0.2);
+  EXPECT_DOUBLE_EQ(s.sim.fluid[0].box.max.y(), 0.4);
+  EXPECT_DOUBLE_EQ(s.sim.container.max.x(), 0.8);
+  EXPECT_DOUBLE_EQ(s.sim.soundSpeed, 0.0);  // 0: the factor decides
+  EXPECT_DOUBLE_EQ(s.sim.soundSpeedFactor, 10.0);
+  EXPECT_EQ(s.sim.kernel, sluice::sim::KernelType::CubicSpline);
+  EXPECT_EQ(s.sim.viscosity, sluice::sim::ViscosityType::Artificial);
+  EXPECT_DOUBLE_EQ(s.sim.alpha, 0.01);
+  EXPECT_DOUBLE_EQ(s.sim.endTime, 1.5);
+  EXPECT_DOUBLE_EQ(s.fps, 30.0);
+  EXPECT_EQ(s.frameCount(), 46);  // t = 0, 1/30, ..., 1.5
+  EXPECT_NEAR(s.frameTime(45), 1.5, 1e-12);
+  EXPECT_EQ(s.view.width, 960);
+  EXPECT_EQ(s.view.height, 540);
+  EXPECT_FALSE(s.cameraAuto);
+  EXPECT_FLOAT_EQ(s.view.camera.position.x(), 1.25f);
+  EXPECT_FLOAT_EQ(s.view.camera.fovYDegrees, 40.0f);
+  EXPECT_NEAR(s.view.light.direction.norm(), 1.0f, 1e-6f);
+  EXPECT_FLOAT_EQ(s.view.waterColor.z(), 0.72f);
+  EXPECT_FLOAT_EQ(s.view.containerMax.x(), 0.8f);
+  EXPECT_DOUBLE_EQ(s.surface.voxelRatio, 0.5);
+  EXPECT_EQ(s.surface.smoothIterations, 2);
+  EXPECT_TRUE(s.output.frames);
+
+  const Scene s2 = loadScene(kSource / "scenes" / "dam_break_2d.json");
+  EXPECT_EQ(s2.sim.dimension, 2);
+  EXPECT_DOUBLE_EQ(s2.sim.gravity.z(), 0.0);
+  EXPECT_DOUBLE_EQ(s2.sim.container.max.z(), 0.0);
+  EXPECT_EQ(s2.frameCount(), 31);
+}
+
+TEST(SceneExamples, DefaultsOfAMinimalScene) {
+  const Scene s = parseScene(minimalScene().dump(), "min.json", "some/dir/min.json");
+  EXPECT_EQ(s.name, "min");  // the file stem
+  EXPECT_DOUBLE_EQ(s.sim.gravity.y(), -9.81);
+  EXPECT_DOUBLE_EQ(s.sim.restDensity, 1000.0);
+  EXPECT_DOUBLE_EQ(s.sim.cfl, 0.2);
+  EXPECT_DOUBLE_EQ(s.sim.endTime, 1.0);
+  EXPECT_DOUBLE_EQ(s.fps, 30.0);
+  EXPECT_EQ(s.view.width, 640);
+  EXPECT_EQ(s.view.height, 360);
+  EXPECT_TRUE(s.cameraAuto);
+  EXPECT_TRUE(s.output.frames);
+}
+
+TEST(SceneExamples, ViscosityNoneAndSoundSpeed) {
+  json j = minimalScene();
+  j["solver"]["viscosity"] = {{"type", "none"}};
+  j["solver"]["kernel"] = "wendland";
+  j["physics"] = {{"sound_speed", 25.0}};
+  const Scene s = parseScene(j.dump(), "v.json", "v.json");
+  EXPECT_EQ(s.sim.viscosity, sluice::sim::ViscosityType::None);
+  EXPECT_EQ(s.sim.kernel, sluice::sim::KernelType::Wendland);
+  EXPECT_DOUBLE_EQ(s.sim.soundSpeed, 25.0);
+}
+
+TEST(SceneDoc, EveryKeyOfTheExampleScenesIsDocumented) {
+  std::set<std::string> documented;
+  for (const auto& k : documentedKeys())
+    documented.insert(k.pointer);
+  ASSERT_GE(documented.size(), 40u);
+  for (const auto& path : exampleScenes()) {
+    std::set<std::string> used;
+    collectKeys(json::parse(readText(path), nullptr, true, true), "", used);
+    for (const auto& key : used)
+      EXPECT_TRUE(documented.count(key))
+          << key << " (used in " << path.filename().string() << ") is not in docs/scene-format.md";
+  }
+}
+
+TEST(SceneDoc, EveryDocumentedKeyIsAcceptedWithItsExampleValue) {
+  for (const auto& key : documentedKeys()) {
+    SCOPED_TRACE(key.pointer);
+    json j = minimalScene();
+    j[json::json_pointer(replaceStars(key.pointer))] = key.example;
+    const auto errors = errorsOf(j.dump(), "doc.json");
+    EXPECT_TRUE(errors.empty()) << "example value " << key.example.dump() << " rejected:\n"
+                                << joined(errors);
+  }
+}
+
+TEST(SceneDoc, EveryDocumentedObjectRejectsUnknownKeys) {
+  // Shows the loader really reads each documented section (strictly) rather than skipping it.
+  int objects = 0;
+  for (const auto& key : documentedKeys()) {
+    if (key.type != "object" && key.type != "list of objects") continue;
+    ++objects;
+    SCOPED_TRACE(key.pointer);
+    json j = minimalScene();
+    const std::string ptr = replaceStars(key.pointer) + (key.type == "object" ? "" : "/0");
+    json::json_pointer p(ptr);
+    if (!j.contains(p)) j[p] = json::object();
+    j[p]["bogus_key"] = 1;
+    const auto errors = errorsOf(j.dump(), "doc.json");
+    EXPECT_TRUE(contains(errors, "doc.json: " + ptr + "/bogus_key: unknown key")) << joined(errors);
+  }
+  EXPECT_GE(objects, 10);
+}
+
+TEST(SceneErrors, WrongVectorLengthHasTheExactMessage) {
+  json j = minimalScene();
+  j["fluid"][0]["max"] = {0.5, 0.5};
+  const auto errors = errorsOf(j.dump(), "X.json");
+  ASSERT_EQ(errors.size(), 1u) << joined(errors);
+  EXPECT_EQ(errors[0], "X.json: /fluid/0/max: expected 3 numbers, got 2");
+}
+
+TEST(SceneErrors, UnknownKeyGetsAHint) {
+  json j = minimalScene();
+  j["solver"]["smothing_ratio"] = 1.3;
+  j["camra"] = json::object();
+  const auto errors = errorsOf(j.dump());
+  EXPECT_TRUE(contains(errors,
+                       "dam.json: /solver/smothing_ratio: unknown key (did you mean "
+                       "'smoothing_ratio'?)"))
+      << joined(errors);
+  EXPECT_TRUE(contains(errors, "dam.json: /camra: unknown key (did you mean 'camera'?)"))
+      << joined(errors);
+}
+
+TEST(SceneErrors, SyntaxErrorNamesLineAndColumn) {
+  const std::string text = "{\n  \"dimension\": 3,\n  \"container\": { \"min\": [0, 0, 0] ]\n}\n";
+  const auto errors = errorsOf(text);
+  ASSERT_EQ(errors.size(), 1u) << joined(errors);
+  EXPECT_EQ(errors[0].rfind("dam.json: line 3, column ", 0), 0u) << errors[0];
+  EXPECT_NE(errors[0].find("syntax error"), std::string::npos) << errors[0];
+}
+
+TEST(SceneErrors, EmptyInputIsASyntaxError) {
+  const auto errors = errorsOf("");
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_NE(errors[0].find("dam.json: line 1, column 1: syntax error"), std::string::npos)
+      << errors[0];
+}
+
+TEST(SceneErrors, CommentsAreAllowed) {
+  const std::string text = "// a comment\n/* block */" + minimalScene().dump();
+  EXPECT_TRUE(errorsOf(text).empty());
+}
+
+TEST(SceneErrors, AllErrorsOfAFileAreReportedTogether) {
+  json j = minimalScene();
+  j["solver"]["cfl"] = -1;
+  j["gravity"] = {0, -9.81};
+  j["time"] = {{"fps", "thirty"}};
+  j["light"] = {{"intensity", -2}};
+  const auto errors = errorsOf(j.dump());
+  EXPECT_EQ(errors.size(), 4u) << joined(errors);
+  EXPECT_TRUE(contains(errors, "dam.json: /solver/cfl: must be in (0, 1], got -1"));
+  EXPECT_TRUE(contains(errors, "dam.json: /gravity: expected 3 numbers, got 2"));
+  EXPECT_TRUE(contains(errors, "dam.json: /time/fps: expected a number, got a string"));
+  EXPECT_TRUE(contains(errors, "dam.json: /light/intensity: must be in [0, 100], got -2"));
+}
+
+TEST(SceneErrors, MissingFileNamesThePath) {
+  const fs::path missing = kSource / "scenes" / "no_such_scene.json";
+  try {
+    loadScene(missing);
+    FAIL() << "no exception";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(missing.string()), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(loadScene(kSource / "scenes"), InputError);  // a directory
+}
+
+// Each file in tests/app/bad_scenes/ states its expected messages in "// expect: ..." lines and
+// the exact number of messages in "// expect-count: N".
+TEST(SceneErrors, BadSceneCorpus) {
+  int files = 0;
+  for (const auto& entry : fs::directory_iterator(kSource / "tests" / "app" / "bad_scenes")) {
+    if (entry.path().extension() != ".json") continue;
+    ++files;
+    SCOPED_TRACE(entry.path().filename().string());
+    const std::string text = readText(entry.path());
+    std::vector<std::string> expected;
+    int expectedCount = -1;
+    std::stringstream lines(text);
+    std::string line;
+    while (std::getline(lines, line)) {
+      if (line.rfind("// expect: ", 0) == 0) expected.push_back(line.substr(11));
+      if (line.rfind("// expect-count: ", 0) == 0) expectedCount = std::stoi(line.substr(17));
+    }
+    ASSERT_FALSE(expected.empty()) << "corpus file without an expect line";
+    std::vector<std::string> errors;
+    try {
+      loadScene(entry.path());
+      ADD_FAILURE() << "loaded without error";
+      continue;
+    } catch (const InputError& e) {
+      errors = e.messages();
+    }
+    for (const auto& needle : expected) {
+      EXPECT_TRUE(contains(errors, needle)) << "missing: " << needle << "\ngot:\n"
+                                            << joined(errors);
+    }
+    if (expectedCount >= 0) {
+      EXPECT_EQ(static_cast<int>(errors.size()), expectedCount) << joined(errors);
+    }
+  }
+  EXPECT_GE(files, 20);
+}
+
+namespace {
+/// Projects p with a look-at camera and returns normalised device coordinates (x, y in [-1, 1]
+/// when visible).
+Eigen::Vector2d project(const sluice::render::Camera& c, double aspect, const Eigen::Vector3d& p) {
+  const Eigen::Vector3d eye = c.position.cast<double>();
+  const Eigen::Vector3d f = (c.target.cast<double>() - eye).normalized();
+  const Eigen::Vector3d s = f.cross(c.up.cast<double>()).normalized();
+  const Eigen::Vector3d u = s.cross(f);
+  const Eigen::Vector3d d = p - eye;
+  const double depth = d.dot(f);
+  EXPECT_GT(depth, 0.0) << "point behind the camera";
+  const double t = std::tan(0.5 * c.fovYDegrees * 3.14159265358979323846 / 180.0);
+  return {d.dot(s) / (depth * t * aspect), d.dot(u) / (depth * t)};
+}
+}  // namespace
+
+TEST(SceneCamera, AutomaticFramingShowsTheWholeContainer) {
+  for (int dim : {2, 3}) {
+    for (double aspect : {16.0 / 9.0, 1.0, 0.5}) {
+      SCOPED_TRACE("dimension " + std::to_string(dim) + ", aspect " + std::to_string(aspect));
+      sluice::sim::Box box;
+      box.min = Eigen::Vector3d(-0.2, 0.0, dim == 3 ? 0.1 : 0.0);
+      box.max = Eigen::Vector3d(1.4, 0.5, dim == 3 ? 0.4 : 0.0);
+      const auto camera = sluice::app::autoCamera(box, dim, 40.0f, aspect);
+      double largest = 0.0;
+      for (int corner = 0; corner < 8; ++corner) {
+        const Eigen::Vector3d p((corner & 1) ? box.max.x() : box.min.x(),
+                                (corner & 2) ? box.max.y() : box.min.y(),
+                                (corner & 4) ? box.max.z() : box.min.z());
+        const Eigen::Vector2d ndc = project(camera, aspect, p);
+        EXPECT_LE(std::abs(ndc.x()), 1.0) << "corner " << corner;
+        EXPECT_LE(std::abs(ndc.y()), 1.0) << "corner " << corner;
+        largest = std::max({largest, std::abs(ndc.x()), std::abs(ndc.y())});
+      }
+      // Framed, not lost in the distance: the container fills a good part of the image.
+      EXPECT_GT(largest, dim == 2 ? 0.85 : 0.5);
+    }
+  }
+}
+
+TEST(SceneCamera, GivenTargetKeepsTheAutomaticDirection) {
+  json j = minimalScene();
+  j["camera"] = {{"target", {0.2, 0.1, 0.3}}};
+  const Scene s = parseScene(j.dump(), "c.json", "c.json");
+  EXPECT_TRUE(s.cameraAuto);
+  EXPECT_FLOAT_EQ(s.view.camera.target.x(), 0.2f);
+  EXPECT_GT((s.view.camera.position - s.view.camera.target).norm(), 0.5f);
+}
+
+TEST(SceneMisc, FrameCountIncludesBothEnds) {
+  json j = minimalScene();
+  j["time"] = {{"end", 0.1}, {"fps", 30}};
+  EXPECT_EQ(parseScene(j.dump(), "t.json", "t.json").frameCount(), 4);  // 0, 1/30, 2/30, 3/30
+  j["time"] = {{"end", 1.0}, {"fps", 24}};
+  EXPECT_EQ(parseScene(j.dump(), "t.json", "t.json").frameCount(), 25);
+  j["time"] = {{"end", 0.05}, {"fps", 30}};
+  EXPECT_EQ(parseScene(j.dump(), "t.json", "t.json").frameCount(), 2);  // 0 and 1/30
+}
+
+TEST(SceneMisc, EditDistance) {
+  using sluice::app::editDistance;
+  EXPECT_EQ(editDistance("", ""), 0u);
+  EXPECT_EQ(editDistance("spacing", "spacing"), 0u);
+  EXPECT_EQ(editDistance("spaceing", "spacing"), 1u);
+  EXPECT_EQ(editDistance("kitten", "sitting"), 3u);
+  EXPECT_EQ(editDistance("", "abc"), 3u);
+}
