@@ -33,32 +33,50 @@ struct View {
   Camera camera;
   Light light;
   Eigen::Vector3f waterColor{0.15f, 0.45f, 0.75f};  ///< linear RGB
-  /// Background gradient, linear RGB: the bottom image row is skyHorizonColor, the top row
-  /// skyZenithColor, linear in between (by pixel row). Water reflects the same two colours by the
-  /// elevation of the reflected ray.
+  /// Background gradient, linear RGB, blended by pixel row from skyHorizonColor at the bottom
+  /// edge to skyZenithColor at the top edge: row r (top first) of an h-row image gets
+  /// t = (h - r - 0.5) / h. Water reflects the same two colours by the reflected ray's elevation.
   Eigen::Vector3f skyHorizonColor{0.78f, 0.85f, 0.93f};
   Eigen::Vector3f skyZenithColor{0.28f, 0.46f, 0.76f};
-  bool drawContainer = true;                       ///< draw the tank floor (and wall outlines)
+  bool drawContainer = true;  ///< draw the tank floor, wall edges and faint walls
   Eigen::Vector3f containerMin{0.0f, 0.0f, 0.0f};  ///< m
   Eigen::Vector3f containerMax{1.0f, 1.0f, 1.0f};  ///< m
 };
 
-/// Owns one OSMesa context and its compiled shaders; reuse it for every frame of a run.
+/// Owns one OSMesa context (OpenGL 3.3+ core profile on llvmpipe), its compiled shaders and its
+/// framebuffers; reuse it for every frame of a run. The context is current only during a call,
+/// so a Renderer may be used from any thread, one call at a time. Output is deterministic: the
+/// same input gives the same bytes, whatever the call history or LP_NUM_THREADS. See
+/// docs/rendering.md for the shading model and the measured speed.
 class Renderer {
  public:
-  /// Creates the context for images of the given size. Throws Error if OSMesa fails.
+  /// Creates the context, compiles the shaders and allocates framebuffers of the given size
+  /// (a View of another size reallocates them). Throws InputError for a non-positive size and
+  /// Error, with the GL info log, if OSMesa or a shader fails.
   Renderer(int width, int height);
   ~Renderer();
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
 
-  /// Shades a water mesh with one light and a sky gradient, with the container floor.
+  /// Shades a water mesh (diffuse + Blinn-Phong + Schlick-Fresnel sky reflection) under one
+  /// directional light over a sky gradient, with the container floor, edges and faint walls when
+  /// view.drawContainer. The mesh is drawn two-sided with the normal turned towards the eye, so
+  /// flipped winding or normals still show the surface; missing normals are computed
+  /// (area-weighted). An empty mesh gives background and container only. Returns a
+  /// view.width x view.height image, top row first. Throws InputError for an unusable camera
+  /// (target == position, up parallel to the view direction, fov outside (0, 180)) and Error
+  /// for a triangle index out of range.
   Image renderMesh(const Mesh& mesh, const View& view);
 
-  /// 2D scenes: particles drawn as discs of the given radius (m) seen from the front (+z).
+  /// 2D scenes: particles drawn as discs of the given radius (m, > 0, else InputError) in the
+  /// plane z = centre.z, seen through view.camera (normally on +z looking along -z), water
+  /// coloured and darker towards the container floor; the container's back panel, floor and
+  /// side walls are drawn around them when view.drawContainer. A radius of about 0.75 x the
+  /// particle spacing reads as continuous water.
   Image renderDiscs(const std::vector<Eigen::Vector3f>& centres, float radius, const View& view);
 
-  /// GL_RENDERER and GL_VERSION strings, for run.json.
+  /// "GL_RENDERER; OpenGL GL_VERSION", e.g. "llvmpipe (LLVM 15.0.6, 256 bits); OpenGL 4.5
+  /// (Core Profile) Mesa 22.3.6", for run.json.
   std::string rendererString() const;
 
  private:
