@@ -573,8 +573,13 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
     glEnable(GL_BLEND);
     glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
     glDepthMask(GL_FALSE);
+    // Water lying against a wall shares its plane: pushed back, the wall loses that depth test
+    // everywhere instead of z-fighting into stripes.
+    glEnable(GL_POLYGON_OFFSET_FILL);
+    glPolygonOffset(1.0f, 1.0f);
     r.drawFlat(boxSideWalls(lo, hi), GL_TRIANGLES, viewProj,
                Eigen::Vector4f(0.85f, 0.92f, 1.0f, 0.06f));
+    glDisable(GL_POLYGON_OFFSET_FILL);
     glDepthMask(GL_TRUE);
     glDisable(GL_BLEND);
   }

@@ -183,6 +183,59 @@ TEST(RenderMesh, FloorCheckerShowsTwoShades) {
   EXPECT_GT(std::max(a, b), 1.2f * std::min(a, b));
 }
 
+/// Axis-aligned box, faces counter-clockwise from outside, no normals (computed).
+Mesh box(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
+  Mesh m;
+  const auto quad = [&m](const Eigen::Vector3f& a, const Eigen::Vector3f& b,
+                         const Eigen::Vector3f& c, const Eigen::Vector3f& d) {
+    const auto s = static_cast<std::uint32_t>(m.vertices.size());
+    m.vertices.insert(m.vertices.end(), {a, b, c, d});
+    m.triangles.push_back({s, s + 1, s + 2});
+    m.triangles.push_back({s, s + 2, s + 3});
+  };
+  Eigen::Vector3f p[8];
+  for (int i = 0; i < 8; ++i) {
+    p[i] = {i & 1 ? hi.x() : lo.x(), i & 2 ? hi.y() : lo.y(), i & 4 ? hi.z() : lo.z()};
+  }
+  quad(p[0], p[2], p[3], p[1]);  // z = lo
+  quad(p[4], p[5], p[7], p[6]);  // z = hi
+  quad(p[0], p[4], p[6], p[2]);  // x = lo
+  quad(p[1], p[3], p[7], p[5]);  // x = hi
+  quad(p[0], p[1], p[5], p[4]);  // y = lo
+  quad(p[2], p[6], p[7], p[3]);  // y = hi
+  return m;
+}
+
+TEST(RenderMesh, WaterAgainstAWallDoesNotZFight) {
+  // The default 3D dam break at t = 0: a water column touching the front wall (z = 0.3), seen
+  // at an angle. The column's front face is flat, so neighbouring pixels inside it differ by at
+  // most a level or two (Fresnel varies smoothly); if the faint glass wall and the water fought
+  // for the same depth, stripes of glass would show through with jumps of several levels.
+  View view;
+  view.width = 480;
+  view.height = 270;
+  view.camera.position = {1.25f, 0.75f, 1.05f};
+  view.camera.target = {0.4f, 0.1f, 0.15f};
+  view.camera.fovYDegrees = 40.0f;
+  view.containerMin = {0.0f, 0.0f, 0.0f};
+  view.containerMax = {0.8f, 0.5f, 0.3f};
+  Renderer renderer(view.width, view.height);
+  const Image image = renderer.renderMesh(box({0.0f, 0.0f, 0.0f}, {0.2f, 0.4f, 0.3f}), view);
+  int worst = 0;
+  for (float x = 0.03f; x <= 0.17f; x += 0.005f) {
+    for (float y = 0.03f; y <= 0.37f; y += 0.005f) {
+      const Eigen::Vector2f p = test::project(view, {x, y, 0.3f});
+      const std::uint8_t* here = image.pixel(int(p.x()), int(p.y()));
+      for (const auto& [dx, dy] : {std::pair{1, 0}, {0, 1}}) {
+        const std::uint8_t* next = image.pixel(int(p.x()) + dx, int(p.y()) + dy);
+        for (int c = 0; c < 3; ++c)
+          worst = std::max(worst, std::abs(here[c] - next[c]));
+      }
+    }
+  }
+  EXPECT_LE(worst, 2) << "largest step between neighbouring pixels on the wall-touching face";
+}
+
 TEST(RenderMesh, RepeatedRendersAreByteIdentical) {
   const View view = sphereView();
   const Mesh mesh = sphere();
