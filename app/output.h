@@ -1,0 +1,26 @@
+#pragma once
+/// @file
+/// The output folder of a run: refusing to mix into an earlier run, replacing one cleanly on
+/// request, and atomic file writes (a file that exists is always complete).
+
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace sluice::app {
+
+/// Writes `bytes` to a temporary name in the same folder, then renames it into place.
+/// Throws InputError naming the path if the folder is not writable.
+void writeFileAtomic(const std::filesystem::path& path, std::string_view bytes);
+
+/// The entries of `dir` that show an earlier run (run.json, last_good_state.csv, a frames/
+/// folder with files in it), relative to dir. Empty when there is none.
+std::vector<std::string> earlierRunFiles(const std::filesystem::path& dir);
+
+/// Makes `dir` ready for a run. An earlier run is refused (InputError mentioning --overwrite)
+/// unless `overwrite`, in which case its outputs (and only those) are removed first. Creates
+/// dir, and dir/frames when `frames`; checks that dir is writable. Throws InputError.
+void prepareOutputFolder(const std::filesystem::path& dir, bool overwrite, bool frames);
+
+}  // namespace sluice::app

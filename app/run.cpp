@@ -1,0 +1,373 @@
+#include "app/run.h"
+
+#include <tbb/global_control.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+
+#include "app/output.h"
+#include "app/progress.h"
+#include "common/errors.h"
+#include "common/version.h"
+#include "render/gl/png_io.h"
+#include "render/gl/renderer.h"
+#include "render/surface/surface.h"
+#include "sim/simulation.h"
+
+namespace sluice::app {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+/// Disc radius of a 2D particle over the spacing: slightly more than half so neighbouring discs
+/// overlap and the water reads as one region.
+constexpr float kDiscRadiusRatio = 0.55f;
+
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+std::string utcNow() {
+  std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+std::string frameName(int i) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "frame_%05d.png", i);
+  return buf;
+}
+
+std::string csvOf(const sim::ParticleFrame& frame) {
+  std::ostringstream out;
+  out.precision(9);
+  out << "x,y,z,vx,vy,vz,rho,p\n";
+  for (std::size_t i = 0; i < frame.size(); ++i) {
+    const auto& x = frame.positions[i];
+    const auto& v = frame.velocities[i];
+    out << x.x() << ',' << x.y() << ',' << x.z() << ',' << v.x() << ',' << v.y() << ',' << v.z()
+        << ',' << (i < frame.densities.size() ? frame.densities[i] : NAN) << ','
+        << (i < frame.pressures.size() ? frame.pressures[i] : NAN) << '\n';
+  }
+  return out.str();
+}
+
+/// JSON has no NaN or infinity; a failed run may hold them.
+json finiteOrNull(double v) {
+  return std::isfinite(v) ? json(v) : json(nullptr);
+}
+
+/// Everything run.json reports, filled in as the run goes.
+struct Report {
+  std::string status = "running";
+  std::string error;
+  double simulationSeconds = 0.0;
+  double surfaceSeconds = 0.0;
+  double renderSeconds = 0.0;
+  double writingSeconds = 0.0;
+  int framesPlanned = 0;
+  int framesWritten = 0;
+  std::string renderer;
+  std::size_t surfaceFrames = 0;
+  std::size_t particlesRasterized = 0;  // last frame
+  std::size_t particlesDroppedTotal = 0;
+  std::size_t particlesDroppedMax = 0;
+  std::size_t trianglesMin = 0;
+  std::size_t trianglesMax = 0;
+  std::size_t trianglesLast = 0;
+  std::size_t activeVoxelsLast = 0;
+  std::optional<double> lastGoodTime;
+  std::string lastGoodFile;
+};
+
+json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan& plan,
+                 const Report& report, const sim::Simulation* simulation,
+                 const std::string& started, double wallSeconds) {
+  json j;
+  j["sluice_version"] = kVersion;
+  j["status"] = report.status;
+  j["error"] = report.error.empty() ? json(nullptr) : json(report.error);
+  j["started_utc"] = started;
+  j["finished_utc"] = utcNow();
+  j["scene"] = {{"name", scene.name},
+                {"path", scene.path.string()},
+                {"sha256", scene.sha256},
+                {"dimension", scene.sim.dimension}};
+  j["threads"] = options.threads;
+  j["stages"] = plan.names();
+  j["frames_planned"] = report.framesPlanned;
+  j["frames_written"] = report.framesWritten;
+  j["fps"] = scene.fps;
+  j["end_time"] = scene.endTime();
+  j["image"] = {{"width", scene.view.width}, {"height", scene.view.height}};
+  j["wall_seconds"] = {{"simulation", report.simulationSeconds},
+                       {"surface", report.surfaceSeconds},
+                       {"render", report.renderSeconds},
+                       {"writing", report.writingSeconds},
+                       {"total", wallSeconds}};
+  if (simulation) {
+    const sim::SimStats& s = simulation->stats();
+    j["particles"] = {{"fluid", s.fluidParticles},
+                      {"boundary", s.boundaryParticles},
+                      {"removed", s.removedParticles}};
+    j["steps"] = s.steps;
+    j["simulated_time"] = finiteOrNull(s.time);
+    j["time_step"] = {{"min", finiteOrNull(s.minTimeStep)}, {"last", finiteOrNull(s.lastTimeStep)}};
+    j["density_deviation"] = {{"max", finiteOrNull(s.maxDensityDeviation)},
+                              {"mean", finiteOrNull(s.meanDensityDeviation)}};
+    j["sound_speed"] = finiteOrNull(simulation->soundSpeed());
+    json stages = json::object();
+    for (const auto& [name, seconds] : s.stageSeconds)
+      stages[name] = seconds;
+    j["solver_stage_seconds"] = stages;
+  } else {
+    j["particles"] = nullptr;
+  }
+  j["renderer"] = report.renderer.empty() ? json(nullptr) : json(report.renderer);
+  if (plan.surface) {
+    j["surface"] = {{"frames", report.surfaceFrames},
+                    {"particles_rasterized_last_frame", report.particlesRasterized},
+                    {"particles_dropped_total", report.particlesDroppedTotal},
+                    {"particles_dropped_max_per_frame", report.particlesDroppedMax},
+                    {"triangles_min", report.trianglesMin},
+                    {"triangles_max", report.trianglesMax},
+                    {"triangles_last_frame", report.trianglesLast},
+                    {"active_voxels_last_frame", report.activeVoxelsLast}};
+  } else {
+    j["surface"] = nullptr;
+  }
+  if (report.lastGoodTime) {
+    j["last_good_state"] = {{"file", report.lastGoodFile}, {"time", *report.lastGoodTime}};
+  }
+  return j;
+}
+
+}  // namespace
+
+std::vector<std::string> StagePlan::names() const {
+  std::vector<std::string> out;
+  if (simulate) out.push_back("simulate");
+  if (surface) out.push_back("surface");
+  if (render) out.push_back("render");
+  if (write) out.push_back("write");
+  return out;
+}
+
+StagePlan planStages(const Scene& scene) {
+  StagePlan plan;
+  plan.render = scene.output.frames;
+  plan.write = scene.output.frames;
+  plan.surface = scene.output.frames && scene.sim.dimension == 3;
+  return plan;
+}
+
+fs::path defaultOutputDir(const Scene& scene) {
+  return fs::path("out") / scene.name;
+}
+
+void checkScene(const Scene& scene, const fs::path& outputDir, std::ostream& out) {
+  const auto simulation = sim::Simulation::create(scene.sim);
+  const sim::SimStats& stats = simulation->stats();
+  const sim::ParticleFrame frame = simulation->frame();
+  const double dt = simulation->estimateTimeStep();
+  const StagePlan plan = planStages(scene);
+  std::string stages;
+  for (const auto& s : plan.names())
+    stages += (stages.empty() ? "" : ", ") + s;
+
+  char line[256];
+  out << "scene: " << scene.name << '\n';
+  out << "file: " << scene.path.string() << '\n';
+  out << "sha256: " << scene.sha256 << '\n';
+  out << "dimension: " << scene.sim.dimension << '\n';
+  out << "fluid particles: " << stats.fluidParticles << '\n';
+  out << "boundary particles: " << stats.boundaryParticles << '\n';
+  std::snprintf(line, sizeof line, "spacing: %g m\n", scene.sim.spacing);
+  out << line;
+  std::snprintf(line, sizeof line, "smoothing length: %g m (%g x spacing)\n", frame.smoothingLength,
+                scene.sim.smoothingRatio);
+  out << line;
+  std::snprintf(line, sizeof line, "particle mass: %g kg%s\n", frame.particleMass,
+                scene.sim.dimension == 2 ? "/m" : "");
+  out << line;
+  std::snprintf(line, sizeof line, "sound speed: %g m/s\n", simulation->soundSpeed());
+  out << line;
+  std::snprintf(line, sizeof line, "time step (estimated at t = 0): %g s\n", dt);
+  out << line;
+  const double steps = dt > 0 ? std::ceil(scene.endTime() / dt) : 0.0;
+  std::snprintf(line, sizeof line, "steps (estimated): %.0f to t = %g s\n", steps, scene.endTime());
+  out << line;
+  std::snprintf(line, sizeof line, "memory (particles and neighbour lists): %.1f MiB\n",
+                simulation->memoryBytes() / (1024.0 * 1024.0));
+  out << line;
+  std::snprintf(line, sizeof line, "frames: %d (%g fps, t = 0 .. %g s)\n", scene.frameCount(),
+                scene.fps, scene.frameTime(scene.frameCount() - 1));
+  out << line;
+  if (scene.output.frames) {
+    out << "image size: " << scene.view.width << " x " << scene.view.height << '\n';
+    const auto& c = scene.view.camera;
+    std::snprintf(
+        line, sizeof line, "camera: %s, position (%g, %g, %g), target (%g, %g, %g), fov %g deg\n",
+        scene.cameraAuto ? "framed automatically" : "from the scene", c.position.x(),
+        c.position.y(), c.position.z(), c.target.x(), c.target.y(), c.target.z(), c.fovYDegrees);
+    out << line;
+  } else {
+    out << "image size: none (output.frames is false)\n";
+  }
+  out << "stages: " << stages << '\n';
+  out << "output: " << outputDir.string() << '\n';
+}
+
+void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, std::ostream& log) {
+  const auto wallStart = Clock::now();
+  const std::string started = utcNow();
+  const StagePlan plan = planStages(scene);
+  const fs::path& dir = options.outputDir;
+  // Throws before anything is written: an earlier run stays untouched.
+  prepareOutputFolder(dir, options.overwrite, plan.write);
+
+  // One limit for every TBB user in the process: the solver and OpenVDB's surface tools.
+  std::optional<tbb::global_control> threadLimit;
+  if (options.threads > 0) {
+    threadLimit.emplace(tbb::global_control::max_allowed_parallelism,
+                        static_cast<std::size_t>(options.threads));
+    // llvmpipe sizes its own thread pool from this when the context is created.
+    ::setenv("LP_NUM_THREADS", std::to_string(options.threads).c_str(), /*overwrite=*/0);
+  }
+
+  sim::SimParams params = scene.sim;
+  params.threads = options.threads;
+  Report report;
+  report.framesPlanned = scene.frameCount();
+  std::unique_ptr<sim::Simulation> simulation;
+
+  auto writeRunJson = [&] {
+    const json j = makeRunJson(scene, options, plan, report, simulation.get(), started,
+                               secondsSince(wallStart));
+    writeFileAtomic(dir / "run.json", j.dump(2) + "\n");
+  };
+  // On failure the original error matters more than a run.json that cannot be written either.
+  auto writeRunJsonQuietly = [&] {
+    try {
+      writeRunJson();
+    } catch (const std::exception& e) {
+      log << "sluice: error: " << e.what() << '\n';
+    }
+  };
+
+  Progress progress(Progress::modeForStderr(options.quiet), log, report.framesPlanned,
+                    scene.endTime());
+  try {
+    simulation = sim::Simulation::create(params);
+    std::unique_ptr<render::Renderer> renderer;
+    if (plan.render) {
+      renderer = std::make_unique<render::Renderer>(scene.view.width, scene.view.height);
+      report.renderer = renderer->rendererString();
+    }
+    const float discRadius = kDiscRadiusRatio * static_cast<float>(scene.sim.spacing);
+
+    for (int i = 0; i < report.framesPlanned; ++i) {
+      auto t0 = Clock::now();
+      const double t = scene.frameTime(i);
+      if (t > simulation->stats().time) simulation->advanceTo(t);
+      const sim::ParticleFrame frame = simulation->frame();
+      report.simulationSeconds += secondsSince(t0);
+
+      if (plan.render) {
+        render::Image image;
+        if (plan.surface) {
+          t0 = Clock::now();
+          surface::SurfaceStats stats;
+          const render::Mesh mesh = surface::reconstructSurface(frame, scene.surface, &stats);
+          report.surfaceSeconds += secondsSince(t0);
+          report.particlesRasterized = stats.particlesRasterized;
+          report.particlesDroppedTotal += stats.particlesDropped;
+          report.particlesDroppedMax = std::max(report.particlesDroppedMax, stats.particlesDropped);
+          report.trianglesMin = report.surfaceFrames == 0
+                                    ? stats.triangles
+                                    : std::min(report.trianglesMin, stats.triangles);
+          report.trianglesMax = std::max(report.trianglesMax, stats.triangles);
+          report.trianglesLast = stats.triangles;
+          report.activeVoxelsLast = stats.activeVoxels;
+          ++report.surfaceFrames;
+          t0 = Clock::now();
+          image = renderer->renderMesh(mesh, scene.view);
+        } else {
+          t0 = Clock::now();
+          image = renderer->renderDiscs(frame.positions, discRadius, scene.view);
+        }
+        report.renderSeconds += secondsSince(t0);
+        if (plan.write) {
+          t0 = Clock::now();
+          render::writePng(dir / "frames" / frameName(i), image);
+          report.writingSeconds += secondsSince(t0);
+          ++report.framesWritten;
+        }
+      }
+      progress.frameDone(i, simulation->stats().time, simulation->stats().steps);
+    }
+    // end need not be a whole number of frame intervals; the run still simulates to it.
+    if (scene.endTime() > simulation->stats().time) {
+      const auto t0 = Clock::now();
+      simulation->advanceTo(scene.endTime());
+      report.simulationSeconds += secondsSince(t0);
+    }
+    progress.finish();
+  } catch (const NumericalError& e) {
+    progress.finish();
+    report.status = "numerical_failure";
+    report.error = e.what();
+    if (simulation) {
+      try {
+        const sim::ParticleFrame good = simulation->lastGoodFrame();
+        writeFileAtomic(dir / "last_good_state.csv", csvOf(good));
+        report.lastGoodTime = good.time;
+        report.lastGoodFile = "last_good_state.csv";
+      } catch (const std::exception& inner) {
+        log << "sluice: error: could not write the last good state: " << inner.what() << '\n';
+      }
+    }
+    writeRunJsonQuietly();
+    throw;
+  } catch (const InputError& e) {
+    progress.finish();
+    report.status = "input_error";
+    report.error = e.what();
+    writeRunJsonQuietly();
+    throw;
+  } catch (const std::exception& e) {
+    progress.finish();
+    report.status = "error";
+    report.error = e.what();
+    writeRunJsonQuietly();
+    throw;
+  }
+
+  report.status = "ok";
+  writeRunJson();
+  if (!options.quiet) {
+    const sim::SimStats& s = simulation->stats();
+    char line[256];
+    std::snprintf(line, sizeof line, "%d frames, %llu steps, t = %g s, %.1f s wall",
+                  report.framesWritten, static_cast<unsigned long long>(s.steps), s.time,
+                  secondsSince(wallStart));
+    out << "sluice: done: " << line << "; results in " << dir.string() << "/ (run.json"
+        << (plan.write ? ", frames/" : "") << ")\n";
+  }
+}
+
+}  // namespace sluice::app
