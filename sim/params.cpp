@@ -1,5 +1,156 @@
+#include <cmath>
+#include <sstream>
+#include <string>
+
 #include "sim/params.h"
 
 namespace sluice::sim {
-std::vector<std::string> SimParams::validate() const { return {}; }  // placeholder, sim owner
+namespace {
+
+std::string fmt(double v) {
+  std::ostringstream s;
+  s.precision(6);
+  s << v;
+  return s.str();
+}
+
+std::string fmtVec(const Eigen::Vector3d& v, int dim) {
+  std::string out = "[";
+  for (int d = 0; d < dim; ++d)
+    out += (d ? ", " : "") + fmt(v[d]);
+  return out + "]";
+}
+
+bool finite(const Eigen::Vector3d& v, int dim) {
+  for (int d = 0; d < dim; ++d) {
+    if (!std::isfinite(v[d])) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+std::vector<std::string> SimParams::validate() const {
+  std::vector<std::string> errors;
+  auto add = [&](const std::string& path, const std::string& what) {
+    errors.push_back(path + ": " + what);
+  };
+  // Positive and finite: NaN fails every comparison, so it is rejected too.
+  auto positive = [&](const std::string& path, double v) {
+    if (!(v > 0.0) || !std::isfinite(v)) add(path, "must be > 0, got " + fmt(v));
+  };
+  auto nonNegative = [&](const std::string& path, double v) {
+    if (!(v >= 0.0) || !std::isfinite(v)) add(path, "must be >= 0, got " + fmt(v));
+  };
+
+  const bool dimensionOk = dimension == 2 || dimension == 3;
+  if (!dimensionOk) add("/dimension", "must be 2 or 3, got " + std::to_string(dimension));
+  const int dim = dimensionOk ? dimension : 3;
+
+  if (!finite(gravity, dim)) add("/gravity", "must be finite, got " + fmtVec(gravity, dim));
+
+  bool containerOk = finite(container.min, dim) && finite(container.max, dim);
+  if (!containerOk) {
+    add("/container", "must be finite");
+  } else {
+    for (int d = 0; d < dim; ++d) {
+      if (!(container.max[d] > container.min[d])) containerOk = false;
+    }
+    if (!containerOk) {
+      add("/container/max", "must be greater than /container/min in every axis, got min " +
+                                fmtVec(container.min, dim) + ", max " + fmtVec(container.max, dim));
+    }
+  }
+
+  const bool spacingOk = spacing > 0.0 && std::isfinite(spacing);
+  positive("/solver/spacing", spacing);
+  if (!(smoothingRatio >= 1.0 && smoothingRatio <= 3.0)) {
+    add("/solver/smoothing_ratio", "must be in [1, 3], got " + fmt(smoothingRatio));
+  }
+  positive("/physics/rest_density", restDensity);
+  nonNegative("/physics/sound_speed", soundSpeed);
+  if (!(taitGamma >= 1.0 && taitGamma <= 10.0)) {
+    add("/physics/tait_gamma", "must be in [1, 10], got " + fmt(taitGamma));
+  }
+  if (!(cfl > 0.0 && cfl <= 1.0)) add("/solver/cfl", "must be in (0, 1], got " + fmt(cfl));
+  if (viscosity == ViscosityType::Artificial) {
+    nonNegative("/solver/viscosity/alpha", alpha);
+    nonNegative("/solver/viscosity/beta", beta);
+  }
+  if (boundaryLayers < 1 || boundaryLayers > 16) {
+    add("/solver/boundary_layers", "must be in [1, 16], got " + std::to_string(boundaryLayers));
+  }
+  positive("/time/end", endTime);
+  if (threads < 0) add("/threads", "must be >= 0 (0: all cores), got " + std::to_string(threads));
+
+  if (fluid.empty()) add("/fluid", "needs at least one fluid block");
+  double fluidTop = -INFINITY;
+  double particles = 0.0;
+  for (std::size_t i = 0; i < fluid.size(); ++i) {
+    const std::string path = "/fluid/" + std::to_string(i);
+    const Box& b = fluid[i].box;
+    if (!finite(b.min, dim) || !finite(b.max, dim)) {
+      add(path, "must be finite");
+      continue;
+    }
+    if (!finite(fluid[i].velocity, dim)) add(path + "/velocity", "must be finite");
+    bool ordered = true;
+    for (int d = 0; d < dim; ++d)
+      ordered = ordered && b.max[d] > b.min[d];
+    if (!ordered) {
+      add(path + "/max", "must be greater than " + path + "/min in every axis, got min " +
+                             fmtVec(b.min, dim) + ", max " + fmtVec(b.max, dim));
+      continue;
+    }
+    fluidTop = std::max(fluidTop, b.max[1]);
+    if (containerOk) {
+      const double tol = spacingOk ? 1e-9 + 1e-6 * spacing : 1e-9;
+      bool inside = true;
+      for (int d = 0; d < dim; ++d) {
+        inside = inside && b.min[d] >= container.min[d] - tol && b.max[d] <= container.max[d] + tol;
+      }
+      if (!inside) {
+        add(path, "must lie inside the container " + fmtVec(container.min, dim) + " - " +
+                      fmtVec(container.max, dim) + ", got " + fmtVec(b.min, dim) + " - " +
+                      fmtVec(b.max, dim));
+      }
+    }
+    if (spacingOk) {
+      double count = 1.0;
+      for (int d = 0; d < dim; ++d) {
+        const double n = std::floor((b.max[d] - b.min[d]) / spacing + 1e-6);
+        if (n < 1.0) {
+          add(path + "/max", "block is thinner than one spacing (" + fmt(spacing) + " m)");
+        }
+        count *= n;
+      }
+      particles += count;
+    }
+    for (std::size_t j = 0; j < i; ++j) {
+      const Box& o = fluid[j].box;
+      bool overlap = true;
+      for (int d = 0; d < dim; ++d)
+        overlap = overlap && b.min[d] < o.max[d] && o.min[d] < b.max[d];
+      if (overlap) add(path, "overlaps /fluid/" + std::to_string(j));
+    }
+  }
+  // A guard against a typo in the spacing turning into an out-of-memory crash.
+  constexpr double kMaxParticles = 5.0e7;
+  if (particles > kMaxParticles) {
+    add("/solver/spacing",
+        "would create " + fmt(particles) + " fluid particles (limit " + fmt(kMaxParticles) + ")");
+  }
+  if (soundSpeed == 0.0) {
+    positive("/physics/sound_speed_factor", soundSpeedFactor);
+    const double g = gravity.head(dim).norm();
+    const double height = containerOk && std::isfinite(fluidTop) ? fluidTop - container.min[1] : 0;
+    if (std::isfinite(g) && containerOk && !fluid.empty() && !(g * height > 0.0)) {
+      add("/physics/sound_speed",
+          "must be given (> 0) when gravity or the fluid height is zero: the default "
+          "sound_speed_factor * sqrt(2 g H) would be 0");
+    }
+  }
+  return errors;
+}
+
 }  // namespace sluice::sim

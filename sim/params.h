@@ -19,31 +19,31 @@ enum class ViscosityType { None, Artificial };
 
 /// A block of fluid particles filling the box [min, max] on a simple cubic lattice.
 struct FluidBlock {
-  Box box;                                              ///< m
+  Box box;                                             ///< m
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  ///< m/s, initial velocity
 };
 
 struct SimParams {
-  int dimension = 3;                                     ///< 2 or 3
-  Eigen::Vector3d gravity{0.0, -9.81, 0.0};              ///< m/s^2 (y is up)
-  Box container;                                         ///< m, interior of the tank (open top)
-  std::vector<FluidBlock> fluid;                         ///< at least one block
-  double spacing = 0.02;                                 ///< m, particle spacing dp
-  double smoothingRatio = 1.3;                           ///< h / dp (dimensionless)
-  double restDensity = 1000.0;                           ///< kg/m^3
-  double soundSpeed = 0.0;                               ///< m/s; 0: soundSpeedFactor * vmax
-  double soundSpeedFactor = 10.0;                        ///< c0 / sqrt(2 g H_fluid)
-  double cfl = 0.2;                                      ///< Courant number (dimensionless)
+  int dimension = 3;                         ///< 2 or 3
+  Eigen::Vector3d gravity{0.0, -9.81, 0.0};  ///< m/s^2 (y is up)
+  Box container;                             ///< m, interior of the tank (open top)
+  std::vector<FluidBlock> fluid;             ///< at least one block
+  double spacing = 0.02;                     ///< m, particle spacing dp
+  double smoothingRatio = 1.3;               ///< h / dp (dimensionless)
+  double restDensity = 1000.0;               ///< kg/m^3
+  double soundSpeed = 0.0;                   ///< m/s; 0: soundSpeedFactor * sqrt(2 g H)
+  double soundSpeedFactor = 10.0;  ///< c0 / sqrt(2 g H), H = highest fluid top above the floor
+  double cfl = 0.2;                ///< Courant number (dimensionless)
   KernelType kernel = KernelType::CubicSpline;
   EquationOfState eos = EquationOfState::Tait;
-  double taitGamma = 7.0;                                ///< Tait exponent (dimensionless)
+  double taitGamma = 7.0;  ///< Tait exponent (dimensionless)
   Integrator integrator = Integrator::Symplectic;
   ViscosityType viscosity = ViscosityType::Artificial;
-  double alpha = 0.01;                                   ///< artificial viscosity alpha
-  double beta = 0.0;                                     ///< artificial viscosity beta
-  int boundaryLayers = 3;                                ///< layers of dynamic boundary particles
-  double endTime = 1.0;                                  ///< s
-  int threads = 0;                                       ///< 0: all cores
+  double alpha = 0.01;     ///< artificial viscosity alpha
+  double beta = 0.0;       ///< artificial viscosity beta
+  int boundaryLayers = 3;  ///< layers of dynamic boundary particles
+  double endTime = 1.0;    ///< s
+  int threads = 0;         ///< 0: all cores
 
   /// Every problem found, as "<json path>: <what is wrong>". Empty when valid.
   std::vector<std::string> validate() const;

@@ -17,13 +17,13 @@ namespace sluice::sim {
 struct SimStats {
   std::size_t fluidParticles = 0;
   std::size_t boundaryParticles = 0;
-  std::size_t removedParticles = 0;       ///< fluid particles that left the domain (removed)
+  std::size_t removedParticles = 0;  ///< fluid particles that left the domain (removed)
   std::uint64_t steps = 0;
-  double time = 0.0;                      ///< s, simulated
-  double lastTimeStep = 0.0;              ///< s
-  double minTimeStep = 0.0;               ///< s
-  double maxDensityDeviation = 0.0;       ///< max over steps and fluid particles of |rho/rho0-1|
-  double meanDensityDeviation = 0.0;      ///< mean over fluid particles, averaged over steps
+  double time = 0.0;                  ///< s, simulated
+  double lastTimeStep = 0.0;          ///< s
+  double minTimeStep = 0.0;           ///< s
+  double maxDensityDeviation = 0.0;   ///< max over steps and fluid particles of |rho/rho0-1|
+  double meanDensityDeviation = 0.0;  ///< mean over fluid particles, averaged over steps
   std::map<std::string, double> stageSeconds;  ///< wall seconds per solver stage
 };
 
@@ -48,6 +48,25 @@ class Simulation {
 
   /// Speed of sound used by the equation of state, m/s.
   virtual double soundSpeed() const = 0;
+
+  /// One time step of the size estimateTimeStep() would give at the start of the step.
+  /// Throws NumericalError like advanceTo().
+  virtual void step() = 0;
+
+  /// The fluid as it was after the last step that passed the finiteness and blow-up checks.
+  /// The state is only committed when a step passes them, so after a NumericalError this is the
+  /// state just before the failing step (for app/ to write to disk).
+  virtual ParticleFrame lastGoodFrame() const = 0;
+
+  /// Smoothing length h, m (support radius 2h).
+  virtual double smoothingLength() const = 0;
+
+  /// Bytes held by particle state, neighbour lists and step scratch arrays.
+  virtual std::size_t memoryBytes() const = 0;
+
+  /// Test and debugging hook: sets the velocity of fluid particle `index` (the index in
+  /// frame() order). Lets tests inject a non-finite state. Throws InputError on a bad index.
+  virtual void setFluidVelocity(std::size_t index, const Eigen::Vector3d& velocity) = 0;
 };
 
 }  // namespace sluice::sim

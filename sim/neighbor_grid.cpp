@@ -1,0 +1,123 @@
+#include "sim/neighbor_grid.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace sluice::sim {
+
+NeighborGrid::NeighborGrid(int dimension, const Eigen::Vector3d& lower,
+                           const Eigen::Vector3d& upper, double cellSize)
+    : mDimension(dimension),
+      mCellSize(cellSize),
+      mInvCellSize(1.0 / cellSize),
+      mLower(lower),
+      mUpper(upper) {
+  for (int d = 0; d < 3; ++d) {
+    if (d < dimension) {
+      const int interior =
+          std::max(1, static_cast<int>(std::ceil((upper[d] - lower[d]) * mInvCellSize)));
+      mCells[d] = interior + 2;
+    } else {
+      mCells[d] = 1;
+    }
+  }
+  if (dimension == 2) {
+    mLower[2] = 0.0;
+    mUpper[2] = 0.0;
+  }
+}
+
+void NeighborGrid::countingSort(const std::vector<std::uint32_t>& keys,
+                                std::vector<std::uint32_t>& order,
+                                std::vector<std::uint32_t>& cellStart) const {
+  const std::size_t n = keys.size();
+  const std::size_t cells = cellCount();
+  // A few chunks per thread; each chunk counts its own histogram, so no atomics and the
+  // (cell, chunk, index) order of the scatter keeps the sort stable.
+  constexpr std::size_t kMinChunk = 8192;
+  const std::size_t threads = static_cast<std::size_t>(tbb::this_task_arena::max_concurrency());
+  const std::size_t chunks = std::clamp<std::size_t>(n / kMinChunk, 1, 2 * threads);
+  const std::size_t chunkSize = (n + chunks - 1) / chunks;
+
+  mChunkCounts.assign(chunks * cells, 0);
+  auto chunkBody = [&](auto&& perKey) {
+    tbb::parallel_for(std::size_t(0), chunks, [&](std::size_t t) {
+      const std::size_t begin = t * chunkSize;
+      const std::size_t end = std::min(n, begin + chunkSize);
+      std::uint32_t* counts = mChunkCounts.data() + t * cells;
+      for (std::size_t i = begin; i < end; ++i) {
+        if (keys[i] != kOutside) perKey(counts, i);
+      }
+    });
+  };
+  chunkBody([&](std::uint32_t* counts, std::size_t i) { ++counts[keys[i]]; });
+
+  cellStart.resize(cells + 1);
+  std::uint32_t running = 0;
+  for (std::size_t c = 0; c < cells; ++c) {
+    cellStart[c] = running;
+    for (std::size_t t = 0; t < chunks; ++t) {
+      const std::uint32_t count = mChunkCounts[t * cells + c];
+      mChunkCounts[t * cells + c] = running;  // becomes the chunk's write cursor
+      running += count;
+    }
+  }
+  cellStart[cells] = running;
+  order.resize(running);
+  chunkBody([&](std::uint32_t* cursor, std::size_t i) {
+    order[cursor[keys[i]]++] = static_cast<std::uint32_t>(i);
+  });
+}
+
+std::vector<std::vector<std::uint32_t>> bruteForceNeighbours(
+    const std::vector<Eigen::Vector3d>& points, double radius, int dimension) {
+  std::vector<std::vector<std::uint32_t>> result(points.size());
+  const double r2 = radius * radius;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    for (std::size_t j = 0; j < points.size(); ++j) {
+      if (i == j) continue;
+      if ((points[i] - points[j]).head(dimension).squaredNorm() < r2) {
+        result[i].push_back(static_cast<std::uint32_t>(j));
+      }
+    }
+  }
+  return result;
+}
+
+std::vector<std::vector<std::uint32_t>> gridNeighbours(const std::vector<Eigen::Vector3d>& points,
+                                                       double radius, int dimension) {
+  std::vector<std::vector<std::uint32_t>> result(points.size());
+  if (points.empty()) return result;
+  Eigen::Vector3d lower = points[0], upper = points[0];
+  for (const auto& p : points) {
+    lower = lower.cwiseMin(p);
+    upper = upper.cwiseMax(p);
+  }
+  const NeighborGrid grid(dimension, lower, upper, radius);
+  std::vector<std::uint32_t> keys(points.size()), order, cellStart;
+  for (std::size_t i = 0; i < points.size(); ++i)
+    keys[i] = grid.cellOf(points[i].data());
+  grid.countingSort(keys, order, cellStart);
+  const double r2 = radius * radius;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size()), [&](const auto& range) {
+    for (std::size_t i = range.begin(); i < range.end(); ++i) {
+      auto& list = result[i];
+      grid.forEachNeighbourRow(keys[i], [&](std::uint32_t first, std::uint32_t end) {
+        for (std::uint32_t k = cellStart[first]; k < cellStart[end]; ++k) {
+          const std::uint32_t j = order[k];
+          if (j != i && (points[i] - points[j]).head(dimension).squaredNorm() < r2) {
+            list.push_back(j);
+          }
+        }
+      });
+      std::sort(list.begin(), list.end());
+    }
+  });
+  return result;
+}
+
+}  // namespace sluice::sim

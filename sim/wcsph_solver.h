@@ -1,0 +1,891 @@
+#pragma once
+/// @file
+/// The weakly compressible SPH solver, templated on dimension and kernel (instantiated once in
+/// Simulation::create(), so the pair loops carry no runtime branches on options). Formulation of
+/// SPHysics / DualSPHysics (Crespo et al. 2015, Dominguez et al. 2022):
+/// - continuity:  drho_a/dt = sum_b m_b v_ab . grad_a W_ab
+/// - momentum:    dv_a/dt = -sum_b m_b (p_a/rho_a^2 + p_b/rho_b^2 + Pi_ab) grad_a W_ab + g
+/// - Monaghan (1992) artificial viscosity: for v_ab . r_ab < 0,
+///     Pi_ab = (-alpha c0 mu_ab + beta mu_ab^2) / rho_ab,  mu_ab = h v_ab.r_ab / (r_ab^2 + eta^2),
+///     eta^2 = 0.01 h^2, rho_ab = (rho_a + rho_b)/2 (c_ab taken as c0)
+/// - Tait equation of state (eos.h)
+/// - dynamic boundary particles (Crespo et al. 2007): fixed particles whose density follows the
+///   continuity equation and whose pressure follows the EOS; their density is kept >= rho0 as
+///   in DualSPHysics, so that walls never pull fluid in
+/// - symplectic position-Verlet time stepping (Leimkuhler 1996, as in DualSPHysics) with the
+///   variable time step of Monaghan & Kos (1999):
+///     dt = CFL min(min_a sqrt(h/|f_a|), h / (c0 + max_ab |h v_ab.r_ab/(r_ab^2+eta^2)|)).
+///
+/// Pair arithmetic is float (positions are double in the state and converted once per force
+/// evaluation; the domain is metres, so float keeps ~1e-7 m); time and positions integrate in
+/// double.
+
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "common/errors.h"
+#include "sim/eos.h"
+#include "sim/neighbor_grid.h"
+#include "sim/particles.h"
+#include "sim/simulation.h"
+
+namespace sluice::sim {
+
+template <int Dim, class Kernel>
+class WcsphSolver final : public Simulation {
+ public:
+  using VecD = Eigen::Matrix<double, Dim, 1>;
+  using VecF = Eigen::Matrix<float, Dim, 1>;
+
+  explicit WcsphSolver(const SimParams& params);
+
+  void advanceTo(double t) override;
+  void step() override {
+    mArena.execute([&] { stepImpl(std::numeric_limits<double>::infinity()); });
+  }
+  ParticleFrame frame() const override;
+  ParticleFrame lastGoodFrame() const override { return frame(); }
+  const SimStats& stats() const override { return mStats; }
+  double estimateTimeStep() const override { return mDtEstimate; }
+  double soundSpeed() const override { return mEos.c0; }
+  double smoothingLength() const override { return mH; }
+  std::size_t memoryBytes() const override;
+  void setFluidVelocity(std::size_t index, const Eigen::Vector3d& velocity) override;
+
+ private:
+  /// What the pair loop reads of a neighbour: one 24 or 32-byte record per particle.
+  struct alignas(Dim == 3 ? 32 : 8) PairData {
+    float x[Dim];
+    float v[Dim];
+    float rho;
+    float pTerm;  ///< p / rho^2
+  };
+  struct Rates {
+    float maxMu = 0.0f;    ///< max |h v_ab.r_ab/(r^2+eta^2)|, m/s
+    float maxAcc2 = 0.0f;  ///< max |dv/dt|^2, m^2/s^4
+  };
+  struct Failure {
+    std::size_t index = std::numeric_limits<std::size_t>::max();
+    const char* quantity = "";
+    double value[3] = {0, 0, 0};
+    int components = 1;
+    const char* reason = "is not finite";
+  };
+
+  using Clock = std::chrono::steady_clock;
+  void addStage(const char* name, Clock::time_point since) {
+    mStats.stageSeconds[name] += std::chrono::duration<double>(Clock::now() - since).count();
+  }
+
+  void createParticles();
+  void stepImpl(double maxDt);
+  void sortFluid();
+  void findActiveCells();
+  void buildNeighbourLists();
+  void packFluid(const std::vector<VecD>& x, const std::vector<VecF>& v,
+                 const std::vector<float>& rho);
+  void packBoundary(const std::vector<float>& rho);
+  Rates interactFluid();
+  void interactBoundary();
+  /// Sort, neighbour lists and rates (accelerations, density rates) at the current state; sets
+  /// the time step estimate.
+  Rates evaluateAtCurrentState();
+  double timeStepFrom(const Rates& r) const;
+  [[noreturn]] void fail(const Failure& f, bool boundary) const;
+
+  SimParams mParams;
+  Kernel mKernel;
+  TaitEos mEos;
+  double mDp = 0, mH = 0, mMass = 0;
+  float mEta2 = 0;
+  NeighborGrid mGrid;
+  tbb::task_arena mArena;
+
+  ParticleSet<Dim> mSet;
+  std::size_t mInitialFluid = 0;
+  std::vector<std::uint32_t> mBoundaryStart;           ///< per cell, global index; static
+  std::vector<std::uint32_t> mFluidStart;              ///< per cell, global index; per step
+  std::vector<std::uint32_t> mActiveCells;             ///< cells with fluid, or boundary near fluid
+  std::vector<std::uint8_t> mNearFluid;                ///< per cell: fluid in a neighbour cell
+  std::vector<std::vector<std::uint32_t>> mCellLists;  ///< per cell: neighbour lists, back to back
+  std::vector<std::uint32_t> mListBegin, mListEnd;     ///< per particle, into its cell's list
+
+  // Step scratch (recomputed every step after the reordering).
+  std::vector<std::uint32_t> mKeys, mOrder;
+  std::vector<PairData> mPair;
+  std::vector<VecF> mAcc;          ///< per fluid particle
+  std::vector<float> mDrho;        ///< per particle
+  std::vector<float> mRhoHalf;     ///< per particle
+  std::vector<VecD> mNewPosition;  ///< per fluid particle
+  std::vector<VecF> mNewVelocity;  ///< per fluid particle
+  std::vector<float> mNewDensity;  ///< per fluid particle
+
+  SimStats mStats;
+  double mDtEstimate = 0;
+  double mDeviationSum = 0;  ///< sum over steps of the mean deviation
+};
+
+// ------------------------------------------------------------------------------------------------
+
+template <int Dim, class Kernel>
+WcsphSolver<Dim, Kernel>::WcsphSolver(const SimParams& params)
+    : mParams(params),
+      mKernel(params.smoothingRatio * params.spacing),
+      mArena(params.threads > 0 ? params.threads : tbb::task_arena::automatic) {
+  mDp = params.spacing;
+  mH = params.smoothingRatio * params.spacing;
+  mMass = params.restDensity * std::pow(mDp, Dim);
+  mEta2 = static_cast<float>(0.01 * mH * mH);
+  double c0 = params.soundSpeed;
+  if (!(c0 > 0.0)) {
+    // c0 = factor * sqrt(2 g H): the largest speed of a free fall from the top of the fluid, so
+    // that the Mach number stays about 1/factor and density varies about 1/factor^2 (Monaghan
+    // 1994). H is measured from the container floor to the highest fluid block top.
+    double top = -std::numeric_limits<double>::infinity();
+    for (const auto& b : params.fluid)
+      top = std::max(top, b.box.max[1]);
+    const double height = top - params.container.min[1];
+    c0 = params.soundSpeedFactor * std::sqrt(2.0 * params.gravity.head(Dim).norm() * height);
+  }
+  mEos = TaitEos(params.restDensity, c0, params.taitGamma);
+
+  // Domain: the container expanded by the boundary layers and one support radius; upward it
+  // reaches two container heights above the top, since run-up jets and splashes rise well above
+  // the walls (a coarse 2D dam break throws a jet to 2.5 times the column height) and come back.
+  const double support = mKernel.supportRadius();
+  const double pad = params.boundaryLayers * mDp + support;
+  Eigen::Vector3d lower = params.container.min, upper = params.container.max;
+  for (int d = 0; d < Dim; ++d) {
+    lower[d] -= pad;
+    upper[d] += pad;
+  }
+  upper[1] =
+      params.container.max[1] + 2.0 * (params.container.max[1] - params.container.min[1]) + pad;
+  mGrid = NeighborGrid(Dim, lower, upper, support);
+
+  mArena.execute([&] {
+    createParticles();
+    evaluateAtCurrentState();
+  });
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::createParticles() {
+  const SimParams& p = mParams;
+  const Box& c = p.container;
+  const int layers = p.boundaryLayers;
+  const double gy = std::max(0.0, -p.gravity[1]);
+
+  // Hydrostatic initial density under the highest fluid top at this horizontal position, so that
+  // the column does not start with a pressure wave.
+  auto hydrostatic = [&](const VecD& x) {
+    double top = -std::numeric_limits<double>::infinity();
+    for (const auto& b : p.fluid) {
+      bool over = true;
+      for (int d = 0; d < Dim; ++d) {
+        if (d == 1) continue;
+        const double xd = std::clamp(x[d], c.min[d], c.max[d]);
+        over = over && xd >= b.box.min[d] && xd <= b.box.max[d];
+      }
+      if (over) top = std::max(top, b.box.max[1]);
+    }
+    const double depth = std::isfinite(top) ? std::max(0.0, top - x[1]) : 0.0;
+    return static_cast<float>(mEos.density(p.restDensity * gy * depth));
+  };
+
+  // Boundary: every lattice point of the container expanded by `layers` spacings (sides and
+  // floor, open top) that lies outside the interior. Along each axis the interior points sit at
+  // min + (i + 1/2) dp and the layers at min - (k + 1/2) dp and max + (k + 1/2) dp, so the wall
+  // particles are one spacing from the first fluid layer and the corners are filled.
+  std::array<std::vector<double>, Dim> axis;
+  for (int d = 0; d < Dim; ++d) {
+    const int inside = std::max(1, static_cast<int>(std::lround((c.max[d] - c.min[d]) / mDp)));
+    const double step = (c.max[d] - c.min[d]) / inside;  // = dp when the box is a multiple of it
+    for (int k = layers - 1; k >= 0; --k)
+      axis[d].push_back(c.min[d] - (k + 0.5) * mDp);
+    for (int i = 0; i < inside; ++i)
+      axis[d].push_back(c.min[d] + (i + 0.5) * step);
+    if (d != 1) {
+      for (int k = 0; k < layers; ++k)
+        axis[d].push_back(c.max[d] + (k + 0.5) * mDp);
+    }
+  }
+  std::vector<VecD> boundary;
+  auto outside = [&](const VecD& x) {
+    for (int d = 0; d < Dim; ++d) {
+      if (x[d] < c.min[d] || x[d] > c.max[d]) return true;
+    }
+    return false;
+  };
+  if constexpr (Dim == 2) {
+    for (double y : axis[1]) {
+      for (double x : axis[0]) {
+        const VecD q(x, y);
+        if (outside(q)) boundary.push_back(q);
+      }
+    }
+  } else {
+    for (double z : axis[2]) {
+      for (double y : axis[1]) {
+        for (double x : axis[0]) {
+          const VecD q(x, y, z);
+          if (outside(q)) boundary.push_back(q);
+        }
+      }
+    }
+  }
+  // Boundary particles never move: sort them by cell once.
+  {
+    std::vector<std::uint32_t> keys(boundary.size()), order;
+    for (std::size_t i = 0; i < boundary.size(); ++i)
+      keys[i] = mGrid.cellOf(boundary[i].data());
+    mGrid.countingSort(keys, order, mBoundaryStart);
+    for (std::uint32_t i : order) {
+      mSet.add(boundary[i], VecF::Zero(),
+               std::max(static_cast<float>(p.restDensity), hydrostatic(boundary[i])),
+               static_cast<float>(mMass), static_cast<std::uint32_t>(mSet.size()));
+    }
+    mSet.boundaryCount = mSet.size();
+  }
+
+  // Fluid: each block on a lattice at min + (i + 1/2) dp.
+  std::uint32_t fluidId = 0;
+  for (const auto& block : p.fluid) {
+    std::array<int, 3> n{1, 1, 1};
+    for (int d = 0; d < Dim; ++d) {
+      n[d] = static_cast<int>(std::floor((block.box.max[d] - block.box.min[d]) / mDp + 1e-6));
+    }
+    const VecF v = block.velocity.head<Dim>().template cast<float>();
+    for (int k = 0; k < n[2]; ++k) {
+      for (int j = 0; j < n[1]; ++j) {
+        for (int i = 0; i < n[0]; ++i) {
+          VecD x;
+          const int idx[3] = {i, j, k};
+          for (int d = 0; d < Dim; ++d)
+            x[d] = block.box.min[d] + (idx[d] + 0.5) * mDp;
+          mSet.add(x, v, hydrostatic(x), static_cast<float>(mMass), fluidId++);
+        }
+      }
+    }
+  }
+  mInitialFluid = fluidId;
+  mStats.fluidParticles = mInitialFluid;
+  mStats.boundaryParticles = mSet.boundaryCount;
+
+  // Boundary records of the pair loop: positions and zero velocity are fixed for good.
+  mPair.resize(mSet.size());
+  for (std::size_t i = 0; i < mSet.boundaryCount; ++i) {
+    PairData& d = mPair[i];
+    for (int k = 0; k < Dim; ++k) {
+      d.x[k] = static_cast<float>(mSet.position[i][k]);
+      d.v[k] = 0.0f;
+    }
+  }
+  mNearFluid.assign(mGrid.cellCount(), 0);
+  mCellLists.resize(mGrid.cellCount());
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::sortFluid() {
+  const std::size_t nb = mSet.boundaryCount;
+  const std::size_t nf = mSet.fluidCount();
+  mKeys.resize(nf);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nf, 1024), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      mKeys[i] = mGrid.cellOf(mSet.position[nb + i].data());
+    }
+  });
+  mGrid.countingSort(mKeys, mOrder, mFluidStart);
+  // Fluid outside the domain got no cell: the permutation drops it, and it is counted.
+  mStats.removedParticles += nf - mOrder.size();
+  mSet.permuteFluid(mOrder);
+  for (auto& s : mFluidStart)
+    s += static_cast<std::uint32_t>(nb);
+  mStats.fluidParticles = mSet.fluidCount();
+
+  const std::size_t n = mSet.size();
+  mPair.resize(n);
+  mAcc.resize(n - nb);
+  mDrho.resize(n);
+  mRhoHalf.resize(n);
+  mListBegin.resize(n);
+  mListEnd.resize(n);
+  mNewPosition.resize(n - nb);
+  mNewVelocity.resize(n - nb);
+  mNewDensity.resize(n - nb);
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::findActiveCells() {
+  const std::size_t cells = mGrid.cellCount();
+  std::fill(mNearFluid.begin(), mNearFluid.end(), 0);
+  for (std::size_t c = 0; c < cells; ++c) {
+    if (mFluidStart[c + 1] == mFluidStart[c]) continue;
+    mGrid.forEachNeighbourRow(static_cast<std::uint32_t>(c), [&](std::uint32_t a, std::uint32_t b) {
+      for (std::uint32_t k = a; k < b; ++k)
+        mNearFluid[k] = 1;
+    });
+  }
+  // Boundary cells with no fluid within one cell cost nothing: their density cannot change.
+  mActiveCells.clear();
+  for (std::size_t c = 0; c < cells; ++c) {
+    const bool fluid = mFluidStart[c + 1] > mFluidStart[c];
+    const bool boundary = mBoundaryStart[c + 1] > mBoundaryStart[c];
+    if (fluid || (boundary && mNearFluid[c])) mActiveCells.push_back(static_cast<std::uint32_t>(c));
+  }
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::buildNeighbourLists() {
+  const float support2 = static_cast<float>(mKernel.supportRadius() * mKernel.supportRadius());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mActiveCells.size(), 8), [&](const auto& r) {
+    // Candidates of one cell as SoA so that the distance loop vectorises.
+    std::vector<float> cx[Dim], r2;
+    std::vector<std::uint32_t> cidx, hits;
+    for (std::size_t k = r.begin(); k < r.end(); ++k) {
+      const std::uint32_t cell = mActiveCells[k];
+      // Candidates: the fluid rows first, then the boundary rows.
+      std::size_t total = 0;
+      auto tally = [&](const std::vector<std::uint32_t>& start) {
+        mGrid.forEachNeighbourRow(cell, [&](std::uint32_t first, std::uint32_t end) {
+          total += start[end] - start[first];
+        });
+      };
+      tally(mFluidStart);
+      tally(mBoundaryStart);
+      for (auto& v : cx)
+        v.resize(total + 16);
+      cidx.resize(total + 16);
+      r2.resize(total + 16);
+      hits.resize(total + 16);
+      std::size_t m = 0;
+      auto gather = [&](const std::vector<std::uint32_t>& start) {
+        mGrid.forEachNeighbourRow(cell, [&](std::uint32_t first, std::uint32_t end) {
+          for (std::uint32_t j = start[first]; j < start[end]; ++j, ++m) {
+            for (int d = 0; d < Dim; ++d)
+              cx[d][m] = mPair[j].x[d];
+            cidx[m] = j;
+          }
+        });
+      };
+      gather(mFluidStart);
+      const std::size_t fluidCandidates = m;
+      gather(mBoundaryStart);
+      const std::size_t allCandidates = m;
+
+      auto& list = mCellLists[cell];
+      list.clear();
+      auto collect = [&](std::uint32_t a, std::size_t count) {
+        const PairData& pa = mPair[a];
+        std::size_t found = 0;
+#if defined(__AVX512F__)
+        // Compress-store of the hits, 16 candidates at a time.
+        __m512 centre[Dim];
+        for (int d = 0; d < Dim; ++d)
+          centre[d] = _mm512_set1_ps(pa.x[d]);
+        const __m512 limit = _mm512_set1_ps(support2);
+        const __m512i self = _mm512_set1_epi32(static_cast<int>(a));
+        for (std::size_t j = 0; j < count; j += 16) {
+          const __mmask16 valid =
+              count - j >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << (count - j)) - 1u);
+          __m512 s = _mm512_setzero_ps();
+          for (int d = 0; d < Dim; ++d) {
+            const __m512 dx = _mm512_sub_ps(centre[d], _mm512_maskz_loadu_ps(valid, &cx[d][j]));
+            s = _mm512_fmadd_ps(dx, dx, s);
+          }
+          const __m512i idx = _mm512_maskz_loadu_epi32(valid, &cidx[j]);
+          const __mmask16 hit = _mm512_mask_cmp_ps_mask(valid, s, limit, _CMP_LT_OQ) &
+                                _mm512_cmpneq_epi32_mask(idx, self);
+          _mm512_mask_compressstoreu_epi32(&hits[found], hit, idx);
+          found += static_cast<std::size_t>(__builtin_popcount(hit));
+        }
+#else
+        for (std::size_t j = 0; j < count; ++j) {
+          float s = 0.0f;
+          for (int d = 0; d < Dim; ++d) {
+            const float dx = pa.x[d] - cx[d][j];
+            s += dx * dx;
+          }
+          r2[j] = s;
+        }
+        for (std::size_t j = 0; j < count; ++j) {
+          hits[found] = cidx[j];
+          found += (r2[j] < support2) & (cidx[j] != a);
+        }
+#endif
+        mListBegin[a] = static_cast<std::uint32_t>(list.size());
+        list.insert(list.end(), hits.begin(), hits.begin() + static_cast<std::ptrdiff_t>(found));
+        mListEnd[a] = static_cast<std::uint32_t>(list.size());
+      };
+      // Fluid particles see fluid and boundary; boundary particles need only fluid (the
+      // boundary-boundary terms of the continuity equation vanish: both velocities are zero).
+      for (std::uint32_t a = mFluidStart[cell]; a < mFluidStart[cell + 1]; ++a) {
+        collect(a, allCandidates);
+      }
+      for (std::uint32_t a = mBoundaryStart[cell]; a < mBoundaryStart[cell + 1]; ++a) {
+        collect(a, fluidCandidates);
+      }
+    }
+  });
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::packFluid(const std::vector<VecD>& x, const std::vector<VecF>& v,
+                                         const std::vector<float>& rho) {
+  const std::size_t nb = mSet.boundaryCount;
+  const TaitEos eos = mEos;
+  // x, v are per fluid particle when their size is the fluid count, else global.
+  const std::size_t offset = x.size() == mSet.size() ? nb : 0;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(nb, mSet.size(), 2048), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      PairData& d = mPair[i];
+      const std::size_t j = i - nb + offset;
+      for (int k = 0; k < Dim; ++k) {
+        d.x[k] = static_cast<float>(x[j][k]);
+        d.v[k] = v[j][k];
+      }
+      d.rho = rho[i];
+      d.pTerm = eos.pressure(d.rho) / (d.rho * d.rho);
+    }
+  });
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::packBoundary(const std::vector<float>& rho) {
+  const TaitEos eos = mEos;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mActiveCells.size(), 64),
+                    [&](const auto& r) {
+                      for (std::size_t k = r.begin(); k < r.end(); ++k) {
+                        const std::uint32_t c = mActiveCells[k];
+                        for (std::uint32_t i = mBoundaryStart[c]; i < mBoundaryStart[c + 1]; ++i) {
+                          PairData& d = mPair[i];
+                          d.rho = rho[i];
+                          d.pTerm = eos.pressure(d.rho) / (d.rho * d.rho);
+                        }
+                      }
+                    });
+}
+
+template <int Dim, class Kernel>
+typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid() {
+  const Kernel kernel = mKernel;
+  const float h = static_cast<float>(mH);
+  const float eta2 = mEta2;
+  const float alphaC0 = static_cast<float>(
+      mParams.viscosity == ViscosityType::Artificial ? mParams.alpha * mEos.c0 : 0.0);
+  const float beta =
+      static_cast<float>(mParams.viscosity == ViscosityType::Artificial ? mParams.beta : 0.0);
+  VecF g;
+  for (int d = 0; d < Dim; ++d)
+    g[d] = static_cast<float>(mParams.gravity[d]);
+  const std::size_t nb = mSet.boundaryCount;
+  const float* mass = mSet.mass.data();
+  const PairData* pd = mPair.data();
+
+  return tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, mActiveCells.size(), 8), Rates{},
+      [&](const auto& r, Rates rates) {
+        for (std::size_t k = r.begin(); k < r.end(); ++k) {
+          const std::uint32_t cell = mActiveCells[k];
+          const std::uint32_t* list = mCellLists[cell].data();
+          for (std::uint32_t a = mFluidStart[cell]; a < mFluidStart[cell + 1]; ++a) {
+            const PairData pa = pd[a];
+            const std::uint32_t* neighbours = list + mListBegin[a];
+            const int count = static_cast<int>(mListEnd[a] - mListBegin[a]);
+            float acc0 = 0.0f, acc1 = 0.0f, acc2 = 0.0f;
+            float drho = 0.0f, maxMu = 0.0f;
+        // Branch-free so that it vectorises (gathers); the reductions are reassociated by
+        // "omp simd" only, the rest of the file keeps strict IEEE semantics.
+#pragma omp simd reduction(+ : acc0, acc1, acc2, drho) reduction(max : maxMu)
+            for (int n = 0; n < count; ++n) {
+              const PairData& pb = pd[neighbours[n]];
+              float dx[3] = {0.0f, 0.0f, 0.0f};
+              float r2 = 0.0f, vdotr = 0.0f;
+              for (int d = 0; d < Dim; ++d) {
+                dx[d] = pa.x[d] - pb.x[d];
+                r2 += dx[d] * dx[d];
+                vdotr += (pa.v[d] - pb.v[d]) * dx[d];
+              }
+              const float f = kernel.gradientFactor(std::sqrt(r2));  // grad W = f r_ab
+              const float mb = mass[neighbours[n]];
+              drho += mb * vdotr * f;
+              const float mu = h * vdotr / (r2 + eta2);
+              maxMu = std::max(maxMu, std::abs(mu));
+              // Viscosity acts on approaching pairs only.
+              const float muNeg = std::min(mu, 0.0f);
+              const float pi = (-alphaC0 * muNeg + beta * muNeg * muNeg) * 2.0f / (pa.rho + pb.rho);
+              const float s = mb * (pa.pTerm + pb.pTerm + pi) * f;
+              acc0 -= s * dx[0];
+              acc1 -= s * dx[1];
+              acc2 -= s * dx[2];
+            }
+            const float acc[3] = {acc0, acc1, acc2};
+            VecF& out = mAcc[a - nb];
+            float a2 = 0.0f;
+            for (int d = 0; d < Dim; ++d) {
+              out[d] = acc[d] + g[d];
+              a2 += out[d] * out[d];
+            }
+            mDrho[a] = drho;
+            rates.maxMu = std::max(rates.maxMu, maxMu);
+            rates.maxAcc2 = std::max(rates.maxAcc2, a2);
+          }
+        }
+        return rates;
+      },
+      [](Rates x, const Rates& y) {
+        x.maxMu = std::max(x.maxMu, y.maxMu);
+        x.maxAcc2 = std::max(x.maxAcc2, y.maxAcc2);
+        return x;
+      });
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::interactBoundary() {
+  const Kernel kernel = mKernel;
+  const float* mass = mSet.mass.data();
+  const PairData* pd = mPair.data();
+  tbb::parallel_for(
+      tbb::blocked_range<std::size_t>(0, mActiveCells.size(), 16), [&](const auto& r) {
+        for (std::size_t k = r.begin(); k < r.end(); ++k) {
+          const std::uint32_t cell = mActiveCells[k];
+          const std::uint32_t* list = mCellLists[cell].data();
+          for (std::uint32_t a = mBoundaryStart[cell]; a < mBoundaryStart[cell + 1]; ++a) {
+            const PairData pa = pd[a];
+            float drho = 0.0f;
+            for (std::uint32_t n = mListBegin[a]; n < mListEnd[a]; ++n) {
+              const std::uint32_t b = list[n];
+              const PairData& pb = pd[b];
+              float r2 = 0.0f, vdotr = 0.0f;
+              for (int d = 0; d < Dim; ++d) {
+                const float dx = pa.x[d] - pb.x[d];
+                r2 += dx * dx;
+                vdotr -= pb.v[d] * dx;  // v_a = 0
+              }
+              drho += mass[b] * vdotr * kernel.gradientFactor(std::sqrt(r2));
+            }
+            mDrho[a] = drho;
+          }
+        }
+      });
+}
+
+template <int Dim, class Kernel>
+double WcsphSolver<Dim, Kernel>::timeStepFrom(const Rates& r) const {
+  const double acc = std::sqrt(static_cast<double>(r.maxAcc2));
+  const double dtForce = acc > 0.0 ? std::sqrt(mH / acc) : std::numeric_limits<double>::infinity();
+  const double dtCv = mH / (mEos.c0 + static_cast<double>(r.maxMu));
+  return mParams.cfl * std::min(dtForce, dtCv);
+}
+
+template <int Dim, class Kernel>
+typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::evaluateAtCurrentState() {
+  auto t0 = Clock::now();
+  sortFluid();
+  findActiveCells();
+  packFluid(mSet.position, mSet.velocity, mSet.density);
+  packBoundary(mSet.density);
+  buildNeighbourLists();
+  addStage("neighbours", t0);
+  t0 = Clock::now();
+  const Rates rates = interactFluid();
+  addStage("forces", t0);
+  t0 = Clock::now();
+  interactBoundary();
+  addStage("boundaries", t0);
+  mDtEstimate = timeStepFrom(rates);
+  return rates;
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::fail(const Failure& f, bool boundary) const {
+  std::ostringstream s;
+  s.precision(9);
+  s << "step " << (mStats.steps + 1) << ", t = " << mStats.time << " s: ";
+  if (f.index == std::numeric_limits<std::size_t>::max()) {
+    s << f.quantity << " " << f.reason << " (" << f.value[0] << ")";
+    throw NumericalError(s.str());
+  }
+  s << (boundary ? "boundary" : "fluid") << " particle " << mSet.id[f.index] << " (creation index) "
+    << f.quantity << " " << f.reason << ": ";
+  if (f.components > 1) s << "(";
+  for (int d = 0; d < f.components; ++d)
+    s << (d ? ", " : "") << f.value[d];
+  if (f.components > 1) s << ")";
+  throw NumericalError(s.str());
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
+  const std::size_t nb = mSet.boundaryCount;
+  const float rho0 = static_cast<float>(mParams.restDensity);
+
+  // Forces at t^n, and the time step from them.
+  const Rates rates = evaluateAtCurrentState();
+  auto t0 = Clock::now();
+
+  double dt = timeStepFrom(rates);
+  mDtEstimate = dt;
+  if (!(dt > 0.0) || !std::isfinite(dt)) {
+    Failure f;
+    f.quantity = "time step";
+    f.reason = "is not a positive finite number";
+    f.value[0] = dt;
+    fail(f, false);
+  }
+  mStats.minTimeStep = mStats.steps == 0 ? dt : std::min(mStats.minTimeStep, dt);
+  // Land exactly on the target; halve the last two steps instead of leaving a sliver.
+  if (dt >= maxDt) {
+    dt = maxDt;
+  } else if (2.0 * dt > maxDt) {
+    dt = 0.5 * maxDt;
+  }
+  const float halfDt = static_cast<float>(0.5 * dt);
+  const float dtF = static_cast<float>(dt);
+
+  // Predictor: half step of density and velocity from the rates at t^n, position from v^n.
+  t0 = Clock::now();
+  const TaitEos eos = mEos;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(nb, mSet.size(), 2048), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      PairData& d = mPair[i];
+      const VecD& x = mSet.position[i];
+      const VecF& v = mSet.velocity[i];
+      const VecF& a = mAcc[i - nb];
+      for (int k = 0; k < Dim; ++k) {
+        d.x[k] = static_cast<float>(x[k] + 0.5 * dt * v[k]);
+        d.v[k] = v[k] + halfDt * a[k];
+      }
+      d.rho = mSet.density[i] + halfDt * mDrho[i];
+      d.pTerm = eos.pressure(d.rho) / (d.rho * d.rho);
+      mRhoHalf[i] = d.rho;
+    }
+  });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mActiveCells.size(), 64),
+                    [&](const auto& r) {
+                      for (std::size_t k = r.begin(); k < r.end(); ++k) {
+                        const std::uint32_t c = mActiveCells[k];
+                        for (std::uint32_t i = mBoundaryStart[c]; i < mBoundaryStart[c + 1]; ++i) {
+                          PairData& d = mPair[i];
+                          d.rho = std::max(rho0, mSet.density[i] + halfDt * mDrho[i]);
+                          d.pTerm = eos.pressure(d.rho) / (d.rho * d.rho);
+                          mRhoHalf[i] = d.rho;
+                        }
+                      }
+                    });
+  addStage("integrate", t0);
+
+  // Forces at t^{n+1/2}, on the neighbour lists of t^n (particles move far less than the
+  // support radius in one step, as in DualSPHysics).
+  t0 = Clock::now();
+  interactFluid();
+  addStage("forces", t0);
+  t0 = Clock::now();
+  interactBoundary();
+  addStage("boundaries", t0);
+
+  // Corrector into scratch arrays; the state is committed only if every value passes.
+  t0 = Clock::now();
+  const double maxSpeed = 10.0 * mEos.c0;  // a WCSPH flow never reaches Mach 10: a blow-up
+  struct Check {
+    Failure failure;
+    double deviationSum = 0, deviationMax = 0;
+  };
+  auto join = [](Check x, const Check& y) {
+    if (y.failure.index < x.failure.index) x.failure = y.failure;
+    x.deviationSum += y.deviationSum;
+    x.deviationMax = std::max(x.deviationMax, y.deviationMax);
+    return x;
+  };
+  const Check fluidCheck = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(nb, mSet.size(), 2048), Check{},
+      [&](const auto& r, Check check) {
+        for (std::size_t i = r.begin(); i < r.end(); ++i) {
+          const std::size_t f = i - nb;
+          const VecF& v = mSet.velocity[i];
+          const VecF vNew = v + dtF * mAcc[f];
+          const VecD xNew = mSet.position[i] + (0.5 * dt) * (v + vNew).template cast<double>();
+          const float eps = -mDrho[i] / mRhoHalf[i] * dtF;
+          const float rhoNew = mSet.density[i] * (2.0f - eps) / (2.0f + eps);
+          mNewPosition[f] = xNew;
+          mNewVelocity[f] = vNew;
+          mNewDensity[f] = rhoNew;
+          const double deviation = std::abs(static_cast<double>(rhoNew) / rho0 - 1.0);
+          check.deviationSum += deviation;
+          check.deviationMax = std::max(check.deviationMax, deviation);
+          if (i >= check.failure.index) continue;
+          Failure bad;
+          bad.index = i;
+          if (!xNew.allFinite()) {
+            bad.quantity = "position";
+            bad.components = Dim;
+            for (int d = 0; d < Dim; ++d)
+              bad.value[d] = xNew[d];
+          } else if (!vNew.allFinite() || !(vNew.norm() <= maxSpeed)) {
+            bad.quantity = "velocity";
+            bad.components = Dim;
+            if (vNew.allFinite()) bad.reason = "exceeds 10 times the speed of sound (blow-up)";
+            for (int d = 0; d < Dim; ++d)
+              bad.value[d] = vNew[d];
+          } else if (!std::isfinite(rhoNew) || !(rhoNew > 0.1f * rho0 && rhoNew < 10.0f * rho0)) {
+            bad.quantity = "density";
+            if (std::isfinite(rhoNew)) bad.reason = "left [rho0/10, 10 rho0] (blow-up)";
+            bad.value[0] = rhoNew;
+          } else {
+            continue;
+          }
+          check.failure = bad;
+        }
+        return check;
+      },
+      join);
+  if (fluidCheck.failure.quantity[0] != '\0') fail(fluidCheck.failure, false);
+
+  // Boundary densities: computed in place of the half-step values, committed below.
+  const Failure boundaryFailure = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, mActiveCells.size(), 64), Failure{},
+      [&](const auto& r, Failure failure) {
+        for (std::size_t k = r.begin(); k < r.end(); ++k) {
+          const std::uint32_t c = mActiveCells[k];
+          for (std::uint32_t i = mBoundaryStart[c]; i < mBoundaryStart[c + 1]; ++i) {
+            const float eps = -mDrho[i] / mRhoHalf[i] * dtF;
+            const float rhoNew = std::max(rho0, mSet.density[i] * (2.0f - eps) / (2.0f + eps));
+            mRhoHalf[i] = rhoNew;
+            if (!std::isfinite(rhoNew) && i < failure.index) {
+              failure.index = i;
+              failure.quantity = "density";
+              failure.value[0] = rhoNew;
+            }
+          }
+        }
+        return failure;
+      },
+      [](Failure x, const Failure& y) { return y.index < x.index ? y : x; });
+  if (boundaryFailure.quantity[0] != '\0') fail(boundaryFailure, true);
+
+  // Commit.
+  std::copy(mNewPosition.begin(), mNewPosition.end(),
+            mSet.position.begin() + static_cast<std::ptrdiff_t>(nb));
+  std::copy(mNewVelocity.begin(), mNewVelocity.end(),
+            mSet.velocity.begin() + static_cast<std::ptrdiff_t>(nb));
+  std::copy(mNewDensity.begin(), mNewDensity.end(),
+            mSet.density.begin() + static_cast<std::ptrdiff_t>(nb));
+  for (std::uint32_t c : mActiveCells) {
+    for (std::uint32_t i = mBoundaryStart[c]; i < mBoundaryStart[c + 1]; ++i) {
+      mSet.density[i] = mRhoHalf[i];
+    }
+  }
+  addStage("integrate", t0);
+
+  const std::size_t nf = mSet.fluidCount();
+  mStats.steps += 1;
+  mStats.time += dt;
+  mStats.lastTimeStep = dt;
+  mStats.maxDensityDeviation = std::max(mStats.maxDensityDeviation, fluidCheck.deviationMax);
+  mDeviationSum += nf > 0 ? fluidCheck.deviationSum / static_cast<double>(nf) : 0.0;
+  mStats.meanDensityDeviation = mDeviationSum / static_cast<double>(mStats.steps);
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::advanceTo(double t) {
+  mArena.execute([&] {
+    const double start = mStats.time;
+    while (mStats.time < t) {
+      const double remaining = t - mStats.time;
+      // A remainder at round-off level is not worth a step.
+      if (remaining <= 1e-12 * std::max(1.0, std::abs(t))) break;
+      stepImpl(remaining);
+      if (mStats.lastTimeStep == remaining) break;
+    }
+    if (t > start) mStats.time = t;
+  });
+}
+
+template <int Dim, class Kernel>
+ParticleFrame WcsphSolver<Dim, Kernel>::frame() const {
+  ParticleFrame f;
+  f.dimension = Dim;
+  f.time = mStats.time;
+  f.spacing = mDp;
+  f.smoothingLength = mH;
+  f.restDensity = mParams.restDensity;
+  f.particleMass = mMass;
+  f.container = mParams.container;
+  const std::size_t nb = mSet.boundaryCount;
+  const std::size_t nf = mSet.fluidCount();
+  // Creation order, so that a frame does not depend on the cell sort.
+  std::vector<std::uint32_t> byId(mInitialFluid, std::numeric_limits<std::uint32_t>::max());
+  for (std::size_t i = nb; i < mSet.size(); ++i)
+    byId[mSet.id[i]] = static_cast<std::uint32_t>(i);
+  f.positions.reserve(nf);
+  f.velocities.reserve(nf);
+  f.densities.reserve(nf);
+  f.pressures.reserve(nf);
+  for (std::uint32_t i : byId) {
+    if (i == std::numeric_limits<std::uint32_t>::max()) continue;
+    Eigen::Vector3f x = Eigen::Vector3f::Zero(), v = Eigen::Vector3f::Zero();
+    x.head<Dim>() = mSet.position[i].template cast<float>();
+    v.head<Dim>() = mSet.velocity[i];
+    f.positions.push_back(x);
+    f.velocities.push_back(v);
+    f.densities.push_back(mSet.density[i]);
+    f.pressures.push_back(mEos.pressure(mSet.density[i]));
+  }
+  return f;
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::setFluidVelocity(std::size_t index, const Eigen::Vector3d& v) {
+  std::size_t seen = 0;
+  std::vector<std::uint32_t> byId(mInitialFluid, std::numeric_limits<std::uint32_t>::max());
+  for (std::size_t i = mSet.boundaryCount; i < mSet.size(); ++i) {
+    byId[mSet.id[i]] = static_cast<std::uint32_t>(i);
+  }
+  for (std::uint32_t i : byId) {
+    if (i == std::numeric_limits<std::uint32_t>::max()) continue;
+    if (seen++ == index) {
+      mSet.velocity[i] = v.head<Dim>().template cast<float>();
+      return;
+    }
+  }
+  throw InputError("setFluidVelocity: fluid particle index " + std::to_string(index) +
+                   " out of range (" + std::to_string(mSet.fluidCount()) + " fluid particles)");
+}
+
+template <int Dim, class Kernel>
+std::size_t WcsphSolver<Dim, Kernel>::memoryBytes() const {
+  std::size_t bytes = mSet.memoryBytes();
+  auto add = [&](const auto& v) { bytes += v.capacity() * sizeof(v[0]); };
+  add(mBoundaryStart);
+  add(mFluidStart);
+  add(mActiveCells);
+  add(mNearFluid);
+  add(mListBegin);
+  add(mListEnd);
+  add(mKeys);
+  add(mOrder);
+  add(mPair);
+  add(mAcc);
+  add(mDrho);
+  add(mRhoHalf);
+  add(mNewPosition);
+  add(mNewVelocity);
+  add(mNewDensity);
+  bytes += mCellLists.capacity() * sizeof(mCellLists[0]);
+  for (const auto& l : mCellLists)
+    bytes += l.capacity() * sizeof(std::uint32_t);
+  return bytes;
+}
+
+}  // namespace sluice::sim
