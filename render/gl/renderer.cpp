@@ -178,41 +178,41 @@ struct ReleaseContext {
 }  // namespace
 
 struct Renderer::Impl {
-  OSMesaContext context = nullptr;
+  OSMesaContext mContext = nullptr;
   /// OSMesa needs a client colour buffer to make the context current; every frame is drawn into
   /// the framebuffer objects below, so this stays tiny.
-  std::vector<GLubyte> osmesaBuffer = std::vector<GLubyte>(16 * 16 * 4, 0);
-  std::string rendererString;
-  int samples = 0;
-  int targetWidth = 0;
-  int targetHeight = 0;
+  std::vector<GLubyte> mOsmesaBuffer = std::vector<GLubyte>(16 * 16 * 4, 0);
+  std::string mRendererString;
+  int mSamples = 0;
+  int mTargetWidth = 0;
+  int mTargetHeight = 0;
 
-  GLuint drawFbo = 0;
-  GLuint drawColor = 0;
-  GLuint drawDepth = 0;
-  GLuint resolveFbo = 0;
-  GLuint resolveColor = 0;
+  GLuint mDrawFbo = 0;
+  GLuint mDrawColor = 0;
+  GLuint mDrawDepth = 0;
+  GLuint mResolveFbo = 0;
+  GLuint mResolveColor = 0;
 
-  GLuint skyProgram = 0;
-  GLuint litProgram = 0;
-  GLuint flatProgram = 0;
-  GLuint discProgram = 0;
+  GLuint mSkyProgram = 0;
+  GLuint mLitProgram = 0;
+  GLuint mFlatProgram = 0;
+  GLuint mDiscProgram = 0;
 
-  GLuint emptyVao = 0;
-  GLuint litVao = 0;
-  GLuint litVbo = 0;
-  GLuint litEbo = 0;
-  GLuint flatVao = 0;
-  GLuint flatVbo = 0;
-  GLuint discVao = 0;
-  GLuint discCornerVbo = 0;
-  GLuint discInstanceVbo = 0;
+  GLuint mEmptyVao = 0;
+  GLuint mLitVao = 0;
+  GLuint mLitVbo = 0;
+  GLuint mLitEbo = 0;
+  GLuint mFlatVao = 0;
+  GLuint mFlatVbo = 0;
+  GLuint mDiscVao = 0;
+  GLuint mDiscCornerVbo = 0;
+  GLuint mDiscInstanceVbo = 0;
 
-  std::vector<float> scratch;  ///< interleaved vertex upload, reused across frames
-  std::vector<std::uint8_t> readback;
+  std::vector<float> mScratch;  ///< interleaved vertex upload, reused across frames
+  std::vector<std::uint8_t> mReadback;
 
   void makeCurrent() {
-    if (!OSMesaMakeCurrent(context, osmesaBuffer.data(), GL_UNSIGNED_BYTE, 16, 16)) {
+    if (!OSMesaMakeCurrent(mContext, mOsmesaBuffer.data(), GL_UNSIGNED_BYTE, 16, 16)) {
       throw Error("renderer: OSMesaMakeCurrent failed");
     }
   }
@@ -229,8 +229,8 @@ struct Renderer::Impl {
                                OSMESA_CONTEXT_MINOR_VERSION,
                                3,
                                0};
-    context = OSMesaCreateContextAttribs(coreAttribs, nullptr);
-    if (context == nullptr) {
+    mContext = OSMesaCreateContextAttribs(coreAttribs, nullptr);
+    if (mContext == nullptr) {
       throw Error(
           "renderer: OSMesaCreateContextAttribs could not create an OpenGL 3.3 core context "
           "(is libosmesa6 the gallium/llvmpipe build?)");
@@ -238,90 +238,91 @@ struct Renderer::Impl {
     makeCurrent();
     const auto* renderer = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
     const auto* version = reinterpret_cast<const char*>(glGetString(GL_VERSION));
-    rendererString = std::string(renderer ? renderer : "unknown renderer") + "; OpenGL " +
-                     (version ? version : "unknown version");
+    mRendererString = std::string(renderer ? renderer : "unknown renderer") + "; OpenGL " +
+                      (version ? version : "unknown version");
     GLint maxSamples = 0;
     glGetIntegerv(GL_MAX_SAMPLES, &maxSamples);
-    samples = maxSamples >= kWantedSamples ? kWantedSamples : 0;
+    mSamples = maxSamples >= kWantedSamples ? kWantedSamples : 0;
     checkGl("context setup");
   }
 
   void createTargets(int width, int height) {
     destroyTargets();
-    glGenRenderbuffers(1, &drawColor);
-    glBindRenderbuffer(GL_RENDERBUFFER, drawColor);
-    glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_RGBA8, width, height);
-    glGenRenderbuffers(1, &drawDepth);
-    glBindRenderbuffer(GL_RENDERBUFFER, drawDepth);
-    glRenderbufferStorageMultisample(GL_RENDERBUFFER, samples, GL_DEPTH_COMPONENT24, width, height);
-    glGenFramebuffers(1, &drawFbo);
-    glBindFramebuffer(GL_FRAMEBUFFER, drawFbo);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, drawColor);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, drawDepth);
+    glGenRenderbuffers(1, &mDrawColor);
+    glBindRenderbuffer(GL_RENDERBUFFER, mDrawColor);
+    glRenderbufferStorageMultisample(GL_RENDERBUFFER, mSamples, GL_RGBA8, width, height);
+    glGenRenderbuffers(1, &mDrawDepth);
+    glBindRenderbuffer(GL_RENDERBUFFER, mDrawDepth);
+    glRenderbufferStorageMultisample(GL_RENDERBUFFER, mSamples, GL_DEPTH_COMPONENT24, width,
+                                     height);
+    glGenFramebuffers(1, &mDrawFbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, mDrawFbo);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, mDrawColor);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, mDrawDepth);
     if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
       throw Error("renderer: multisampled framebuffer incomplete");
     }
-    glGenRenderbuffers(1, &resolveColor);
-    glBindRenderbuffer(GL_RENDERBUFFER, resolveColor);
+    glGenRenderbuffers(1, &mResolveColor);
+    glBindRenderbuffer(GL_RENDERBUFFER, mResolveColor);
     glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, width, height);
-    glGenFramebuffers(1, &resolveFbo);
-    glBindFramebuffer(GL_FRAMEBUFFER, resolveFbo);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, resolveColor);
+    glGenFramebuffers(1, &mResolveFbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, mResolveFbo);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, mResolveColor);
     if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
       throw Error("renderer: resolve framebuffer incomplete");
     }
-    targetWidth = width;
-    targetHeight = height;
+    mTargetWidth = width;
+    mTargetHeight = height;
     checkGl("framebuffer setup");
   }
 
   void destroyTargets() {
-    if (drawFbo) glDeleteFramebuffers(1, &drawFbo);
-    if (resolveFbo) glDeleteFramebuffers(1, &resolveFbo);
-    const GLuint buffers[] = {drawColor, drawDepth, resolveColor};
+    if (mDrawFbo) glDeleteFramebuffers(1, &mDrawFbo);
+    if (mResolveFbo) glDeleteFramebuffers(1, &mResolveFbo);
+    const GLuint buffers[] = {mDrawColor, mDrawDepth, mResolveColor};
     for (GLuint b : buffers) {
       if (b) glDeleteRenderbuffers(1, &b);
     }
-    drawFbo = resolveFbo = drawColor = drawDepth = resolveColor = 0;
+    mDrawFbo = mResolveFbo = mDrawColor = mDrawDepth = mResolveColor = 0;
   }
 
   void createPrograms() {
-    skyProgram = linkProgram(shaders::kSkyVertex, shaders::kSkyFragment, "sky");
-    litProgram = linkProgram(shaders::kLitVertex, shaders::kLitFragment, "lit");
-    flatProgram = linkProgram(shaders::kFlatVertex, shaders::kFlatFragment, "flat");
-    discProgram = linkProgram(shaders::kDiscVertex, shaders::kDiscFragment, "disc");
+    mSkyProgram = linkProgram(shaders::kSkyVertex, shaders::kSkyFragment, "sky");
+    mLitProgram = linkProgram(shaders::kLitVertex, shaders::kLitFragment, "lit");
+    mFlatProgram = linkProgram(shaders::kFlatVertex, shaders::kFlatFragment, "flat");
+    mDiscProgram = linkProgram(shaders::kDiscVertex, shaders::kDiscFragment, "disc");
 
-    glGenVertexArrays(1, &emptyVao);
+    glGenVertexArrays(1, &mEmptyVao);
 
-    glGenVertexArrays(1, &litVao);
-    glBindVertexArray(litVao);
-    glGenBuffers(1, &litVbo);
-    glGenBuffers(1, &litEbo);
-    glBindBuffer(GL_ARRAY_BUFFER, litVbo);
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, litEbo);
+    glGenVertexArrays(1, &mLitVao);
+    glBindVertexArray(mLitVao);
+    glGenBuffers(1, &mLitVbo);
+    glGenBuffers(1, &mLitEbo);
+    glBindBuffer(GL_ARRAY_BUFFER, mLitVbo);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, mLitEbo);
     glEnableVertexAttribArray(0);
     glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
     glEnableVertexAttribArray(1);
     glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float),
                           reinterpret_cast<void*>(3 * sizeof(float)));
 
-    glGenVertexArrays(1, &flatVao);
-    glBindVertexArray(flatVao);
-    glGenBuffers(1, &flatVbo);
-    glBindBuffer(GL_ARRAY_BUFFER, flatVbo);
+    glGenVertexArrays(1, &mFlatVao);
+    glBindVertexArray(mFlatVao);
+    glGenBuffers(1, &mFlatVbo);
+    glBindBuffer(GL_ARRAY_BUFFER, mFlatVbo);
     glEnableVertexAttribArray(0);
     glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 3 * sizeof(float), nullptr);
 
-    glGenVertexArrays(1, &discVao);
-    glBindVertexArray(discVao);
-    glGenBuffers(1, &discCornerVbo);
-    glBindBuffer(GL_ARRAY_BUFFER, discCornerVbo);
+    glGenVertexArrays(1, &mDiscVao);
+    glBindVertexArray(mDiscVao);
+    glGenBuffers(1, &mDiscCornerVbo);
+    glBindBuffer(GL_ARRAY_BUFFER, mDiscCornerVbo);
     const float corners[] = {-1.0f, -1.0f, 1.0f, -1.0f, -1.0f, 1.0f, 1.0f, 1.0f};
     glBufferData(GL_ARRAY_BUFFER, sizeof(corners), corners, GL_STATIC_DRAW);
     glEnableVertexAttribArray(0);
     glVertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, 2 * sizeof(float), nullptr);
-    glGenBuffers(1, &discInstanceVbo);
-    glBindBuffer(GL_ARRAY_BUFFER, discInstanceVbo);
+    glGenBuffers(1, &mDiscInstanceVbo);
+    glBindBuffer(GL_ARRAY_BUFFER, mDiscInstanceVbo);
     glEnableVertexAttribArray(1);
     glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 3 * sizeof(float), nullptr);
     glVertexAttribDivisor(1, 1);
@@ -338,10 +339,10 @@ struct Renderer::Impl {
                        "x" + std::to_string(view.height));
     }
     makeCurrent();
-    if (view.width != targetWidth || view.height != targetHeight) {
+    if (view.width != mTargetWidth || view.height != mTargetHeight) {
       createTargets(view.width, view.height);
     }
-    glBindFramebuffer(GL_FRAMEBUFFER, drawFbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, mDrawFbo);
     glViewport(0, 0, view.width, view.height);
     glDisable(GL_BLEND);
     glDisable(GL_CULL_FACE);
@@ -350,17 +351,17 @@ struct Renderer::Impl {
     glClearColor(0.0f, 0.0f, 0.0f, 1.0f);
     glClearDepth(1.0);
     glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-    if (samples > 0) glEnable(GL_MULTISAMPLE);
+    if (mSamples > 0) glEnable(GL_MULTISAMPLE);
   }
 
   void drawSky(const View& view) {
     glDisable(GL_DEPTH_TEST);
     glDepthMask(GL_FALSE);
-    glUseProgram(skyProgram);
-    glUniform3fv(glGetUniformLocation(skyProgram, "uHorizon"), 1, view.skyHorizonColor.data());
-    glUniform3fv(glGetUniformLocation(skyProgram, "uZenith"), 1, view.skyZenithColor.data());
-    glUniform1f(glGetUniformLocation(skyProgram, "uHeight"), static_cast<float>(view.height));
-    glBindVertexArray(emptyVao);
+    glUseProgram(mSkyProgram);
+    glUniform3fv(glGetUniformLocation(mSkyProgram, "uHorizon"), 1, view.skyHorizonColor.data());
+    glUniform3fv(glGetUniformLocation(mSkyProgram, "uZenith"), 1, view.skyZenithColor.data());
+    glUniform1f(glGetUniformLocation(mSkyProgram, "uHeight"), static_cast<float>(view.height));
+    glBindVertexArray(mEmptyVao);
     glDrawArrays(GL_TRIANGLES, 0, 3);
     glDepthMask(GL_TRUE);
   }
@@ -368,20 +369,20 @@ struct Renderer::Impl {
   void drawFlat(const std::vector<float>& xyz, GLenum mode, const Eigen::Matrix4f& viewProj,
                 const Eigen::Vector4f& color) {
     if (xyz.empty()) return;
-    glUseProgram(flatProgram);
-    glUniformMatrix4fv(glGetUniformLocation(flatProgram, "uViewProj"), 1, GL_FALSE,
+    glUseProgram(mFlatProgram);
+    glUniformMatrix4fv(glGetUniformLocation(mFlatProgram, "uViewProj"), 1, GL_FALSE,
                        viewProj.data());
-    glUniform4fv(glGetUniformLocation(flatProgram, "uColor"), 1, color.data());
-    glBindVertexArray(flatVao);
-    glBindBuffer(GL_ARRAY_BUFFER, flatVbo);
+    glUniform4fv(glGetUniformLocation(mFlatProgram, "uColor"), 1, color.data());
+    glBindVertexArray(mFlatVao);
+    glBindBuffer(GL_ARRAY_BUFFER, mFlatVbo);
     glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(xyz.size() * sizeof(float)), xyz.data(),
                  GL_STREAM_DRAW);
     glDrawArrays(mode, 0, static_cast<GLsizei>(xyz.size() / 3));
   }
 
   void setLitUniforms(const View& view, const Eigen::Matrix4f& viewProj) {
-    glUseProgram(litProgram);
-    const auto loc = [this](const char* name) { return glGetUniformLocation(litProgram, name); };
+    glUseProgram(mLitProgram);
+    const auto loc = [this](const char* name) { return glGetUniformLocation(mLitProgram, name); };
     glUniformMatrix4fv(loc("uViewProj"), 1, GL_FALSE, viewProj.data());
     glUniform3fv(loc("uEye"), 1, view.camera.position.data());
     Eigen::Vector3f toLight = -view.light.direction;
@@ -404,13 +405,13 @@ struct Renderer::Impl {
 
   void drawLit(const std::vector<float>& interleaved, const std::uint32_t* indices,
                std::size_t indexCount, int mode) {
-    glUseProgram(litProgram);
-    glUniform1i(glGetUniformLocation(litProgram, "uMode"), mode);
-    glBindVertexArray(litVao);
-    glBindBuffer(GL_ARRAY_BUFFER, litVbo);
+    glUseProgram(mLitProgram);
+    glUniform1i(glGetUniformLocation(mLitProgram, "uMode"), mode);
+    glBindVertexArray(mLitVao);
+    glBindBuffer(GL_ARRAY_BUFFER, mLitVbo);
     glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(interleaved.size() * sizeof(float)),
                  interleaved.data(), GL_STREAM_DRAW);
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, litEbo);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, mLitEbo);
     glBufferData(GL_ELEMENT_ARRAY_BUFFER,
                  static_cast<GLsizeiptr>(indexCount * sizeof(std::uint32_t)), indices,
                  GL_STREAM_DRAW);
@@ -419,20 +420,20 @@ struct Renderer::Impl {
 
   /// Resolves the samples, reads the pixels back and flips them to top row first.
   Image endFrame(const View& view) {
-    glBindFramebuffer(GL_READ_FRAMEBUFFER, drawFbo);
-    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, resolveFbo);
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, mDrawFbo);
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, mResolveFbo);
     glBlitFramebuffer(0, 0, view.width, view.height, 0, 0, view.width, view.height,
                       GL_COLOR_BUFFER_BIT, GL_NEAREST);
-    glBindFramebuffer(GL_READ_FRAMEBUFFER, resolveFbo);
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, mResolveFbo);
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
     const std::size_t w = static_cast<std::size_t>(view.width);
     const std::size_t h = static_cast<std::size_t>(view.height);
-    readback.resize(w * h * 4);
-    glReadPixels(0, 0, view.width, view.height, GL_RGBA, GL_UNSIGNED_BYTE, readback.data());
+    mReadback.resize(w * h * 4);
+    glReadPixels(0, 0, view.width, view.height, GL_RGBA, GL_UNSIGNED_BYTE, mReadback.data());
     checkGl("frame");
     Image image(view.width, view.height);
     for (std::size_t y = 0; y < h; ++y) {
-      const std::uint8_t* src = &readback[(h - 1 - y) * w * 4];
+      const std::uint8_t* src = &mReadback[(h - 1 - y) * w * 4];
       std::uint8_t* dst = &image.rgb[y * w * 3];
       for (std::size_t x = 0; x < w; ++x) {
         dst[3 * x + 0] = src[4 * x + 0];
@@ -445,7 +446,7 @@ struct Renderer::Impl {
 
   ~Impl() {
     // Destroying the context frees every object it owns.
-    if (context != nullptr) OSMesaDestroyContext(context);
+    if (mContext != nullptr) OSMesaDestroyContext(mContext);
   }
 };
 
@@ -507,7 +508,7 @@ Renderer::Renderer(int width, int height) : mImpl(std::make_unique<Impl>()) {
 Renderer::~Renderer() = default;
 
 std::string Renderer::rendererString() const {
-  return mImpl->rendererString;
+  return mImpl->mRendererString;
 }
 
 Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
@@ -549,21 +550,21 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
     glEnable(GL_POLYGON_OFFSET_FILL);
     glPolygonOffset(1.0f, 1.0f);
     const float y = lo.y();
-    r.scratch = {lo.x(), y, lo.z(), 0, 1, 0, hi.x(), y, lo.z(), 0, 1, 0,
-                 hi.x(), y, hi.z(), 0, 1, 0, lo.x(), y, hi.z(), 0, 1, 0};
+    r.mScratch = {lo.x(), y, lo.z(), 0, 1, 0, hi.x(), y, lo.z(), 0, 1, 0,
+                  hi.x(), y, hi.z(), 0, 1, 0, lo.x(), y, hi.z(), 0, 1, 0};
     const std::uint32_t floorIndices[] = {0, 1, 2, 0, 2, 3};
-    r.drawLit(r.scratch, floorIndices, 6, 1);
+    r.drawLit(r.mScratch, floorIndices, 6, 1);
     glDisable(GL_POLYGON_OFFSET_FILL);
   }
 
   if (!mesh.empty()) {
-    r.scratch.resize(vertexCount * 6);
+    r.mScratch.resize(vertexCount * 6);
     for (std::size_t i = 0; i < vertexCount; ++i) {
-      float* dst = &r.scratch[6 * i];
+      float* dst = &r.mScratch[6 * i];
       std::memcpy(dst, mesh.vertices[i].data(), 3 * sizeof(float));
       std::memcpy(dst + 3, normals[i].data(), 3 * sizeof(float));
     }
-    r.drawLit(r.scratch, mesh.triangles.front().data(), mesh.triangles.size() * 3, 0);
+    r.drawLit(r.mScratch, mesh.triangles.front().data(), mesh.triangles.size() * 3, 0);
   }
 
   if (view.drawContainer) {
@@ -620,15 +621,15 @@ Image Renderer::renderDiscs(const std::vector<Eigen::Vector3f>& centres, float r
   if (!centres.empty()) {
     glEnable(GL_BLEND);
     glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
-    glUseProgram(r.discProgram);
-    const auto loc = [&r](const char* name) { return glGetUniformLocation(r.discProgram, name); };
+    glUseProgram(r.mDiscProgram);
+    const auto loc = [&r](const char* name) { return glGetUniformLocation(r.mDiscProgram, name); };
     glUniformMatrix4fv(loc("uViewProj"), 1, GL_FALSE, viewProj.data());
     glUniform1f(loc("uRadius"), radius);
     glUniform3fv(loc("uWater"), 1, view.waterColor.data());
     glUniform1f(loc("uFloorY"), lo.y());
     glUniform1f(loc("uTopY"), hi.y());
-    glBindVertexArray(r.discVao);
-    glBindBuffer(GL_ARRAY_BUFFER, r.discInstanceVbo);
+    glBindVertexArray(r.mDiscVao);
+    glBindBuffer(GL_ARRAY_BUFFER, r.mDiscInstanceVbo);
     glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(centres.size() * 3 * sizeof(float)),
                  centres.front().data(), GL_STREAM_DRAW);
     glDrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, static_cast<GLsizei>(centres.size()));
