@@ -6,12 +6,14 @@
 /// length h. It offers W(r) and the gradient factor F(r) = (1/r) dW/dr, so that
 /// grad_a W_ab = F(|r_ab|) r_ab with r_ab = x_a - x_b. F stays finite at r = 0 for both kernels,
 /// which keeps the pair loop free of a division by r. Every method is templated on the scalar so
-/// that the solver evaluates pairs in float and the tests in double.
+/// that the solver evaluates pairs in float (or eight at a time, simd.h) and the tests in double.
 ///
 /// Adding a kernel (Gaussian, quadratic, ...): a new struct with the same members, a new
 /// KernelType in params.h and one more case in Simulation::create().
 
 #include <numbers>
+
+#include "sim/simd.h"
 
 namespace sluice::sim {
 
@@ -41,7 +43,7 @@ struct CubicSplineKernel {
     const T a = T(2) - q;
     const T inner = T(1) - T(1.5) * q * q + T(0.75) * q * q * q;
     const T outer = T(0.25) * a * a * a;
-    return T(sigma) * (q < T(1) ? inner : (q < T(2) ? outer : T(0)));
+    return T(sigma) * select(q < T(1), inner, select(q < T(2), outer, T(0)));
   }
 
   /// (1/r) dW/dr, in 1/m^(Dim+2); finite at r = 0.
@@ -52,7 +54,7 @@ struct CubicSplineKernel {
     // dW/dr = sigma/h (-3 q + 2.25 q^2) inside, -0.75 sigma/h (2-q)^2 outside; divided by r = q h.
     const T inner = T(-3) + T(2.25) * q;
     const T outer = T(-0.75) * a * a / q;
-    return T(gradScale) * (q < T(1) ? inner : (q < T(2) ? outer : T(0)));
+    return T(gradScale) * select(q < T(1), inner, select(q < T(2), outer, T(0)));
   }
 
   double h, invH, sigma, gradScale;
@@ -81,7 +83,7 @@ struct WendlandC2Kernel {
     const T q = r * T(invH);
     const T a = T(1) - T(0.5) * q;
     const T a2 = a * a;
-    return q < T(2) ? T(alpha) * a2 * a2 * (T(2) * q + T(1)) : T(0);
+    return select(q < T(2), T(alpha) * a2 * a2 * (T(2) * q + T(1)), T(0));
   }
 
   /// (1/r) dW/dr: dW/dr = alpha/h (-5 q)(1 - q/2)^3, divided by r = q h.
@@ -89,7 +91,7 @@ struct WendlandC2Kernel {
   T gradientFactor(T r) const {
     const T q = r * T(invH);
     const T a = T(1) - T(0.5) * q;
-    return q < T(2) ? T(-5) * T(gradScale) * a * a * a : T(0);
+    return select(q < T(2), T(-5) * T(gradScale) * a * a * a, T(0));
   }
 
   double h, invH, alpha, gradScale;

@@ -20,9 +20,6 @@
 /// evaluation; the domain is metres, so float keeps ~1e-7 m); time and positions integrate in
 /// double.
 
-#if defined(__AVX512F__)
-#include <immintrin.h>
-#endif
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
@@ -38,6 +35,10 @@
 #include "sim/eos.h"
 #include "sim/neighbor_grid.h"
 #include "sim/particles.h"
+#include "sim/simd.h"
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 #include "sim/simulation.h"
 
 namespace sluice::sim {
@@ -407,7 +408,9 @@ void WcsphSolver<Dim, Kernel>::buildNeighbourLists() {
           const __m512i idx = _mm512_maskz_loadu_epi32(valid, &cidx[j]);
           const __mmask16 hit = _mm512_mask_cmp_ps_mask(valid, s, limit, _CMP_LT_OQ) &
                                 _mm512_cmpneq_epi32_mask(idx, self);
-          _mm512_mask_compressstoreu_epi32(&hits[found], hit, idx);
+          // Compress in a register and store all 16 lanes (hits has 16 spare entries): a
+          // compress straight to memory is microcoded and slow on Intel cores.
+          _mm512_storeu_si512(&hits[found], _mm512_maskz_compress_epi32(hit, idx));
           found += static_cast<std::size_t>(__builtin_popcount(hit));
         }
 #else
@@ -505,10 +508,53 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
             const int count = static_cast<int>(mListEnd[a] - mListBegin[a]);
             float acc0 = 0.0f, acc1 = 0.0f, acc2 = 0.0f;
             float drho = 0.0f, maxMu = 0.0f;
+            int first = 0;
+#if defined(SLUICE_SIM_HAVE_AVX2)
+            if constexpr (Dim == 3 && sizeof(PairData) == 32) {
+              // Eight neighbours at a time: their 32-byte records are loaded whole and
+              // transposed, which is much cheaper than eight gathers.
+              const Float8 xa(pa.x[0]), ya(pa.x[1]), za(pa.x[2]);
+              const Float8 ua(pa.v[0]), va(pa.v[1]), wa(pa.v[2]);
+              const Float8 rhoA(pa.rho), pTermA(pa.pTerm);
+              const Float8 hv(h), eta2v(eta2), alphaC0v(alphaC0), betav(beta), zero(0.0f),
+                  two(2.0f);
+              Float8 sx(0.0f), sy(0.0f), sz(0.0f), sd(0.0f), smu(0.0f);
+              for (; first + 8 <= count; first += 8) {
+                __m256 rec[8];
+                for (int lane = 0; lane < 8; ++lane) {
+                  rec[lane] =
+                      _mm256_load_ps(reinterpret_cast<const float*>(pd + neighbours[first + lane]));
+                }
+                transpose8(rec);
+                const Float8 mb = _mm256_i32gather_ps(
+                    mass, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(neighbours + first)),
+                    4);
+                const Float8 dx = xa - rec[0], dy = ya - rec[1], dz = za - rec[2];
+                const Float8 r2 = dx * dx + dy * dy + dz * dz;
+                const Float8 vdotr = (ua - rec[3]) * dx + (va - rec[4]) * dy + (wa - rec[5]) * dz;
+                const Float8 f = kernel.gradientFactor(sqrt(r2));
+                sd = sd + mb * vdotr * f;
+                const Float8 mu = hv * vdotr / (r2 + eta2v);
+                smu = max(smu, abs(mu));
+                const Float8 muNeg = min(mu, zero);
+                const Float8 pi =
+                    (-alphaC0v * muNeg + betav * muNeg * muNeg) * two / (rhoA + rec[6]);
+                const Float8 sc = mb * (pTermA + Float8(rec[7]) + pi) * f;
+                sx = sx - sc * dx;
+                sy = sy - sc * dy;
+                sz = sz - sc * dz;
+              }
+              acc0 = sx.sum();
+              acc1 = sy.sum();
+              acc2 = sz.sum();
+              drho = sd.sum();
+              maxMu = smu.max();
+            }
+#endif
         // Branch-free so that it vectorises (gathers); the reductions are reassociated by
         // "omp simd" only, the rest of the file keeps strict IEEE semantics.
 #pragma omp simd reduction(+ : acc0, acc1, acc2, drho) reduction(max : maxMu)
-            for (int n = 0; n < count; ++n) {
+            for (int n = first; n < count; ++n) {
               const PairData& pb = pd[neighbours[n]];
               float dx[3] = {0.0f, 0.0f, 0.0f};
               float r2 = 0.0f, vdotr = 0.0f;

@@ -1,0 +1,122 @@
+// Solver throughput: the dam-break scenes at a few resolutions, N steps on 1 and 2 threads.
+// Prints particle-steps per second (fluid particles x steps / wall second, and per CPU second of
+// the process, which stays meaningful on a shared machine), time per step, memory per particle
+// (all particles, boundary included) and the per-stage split. Median of --repeats runs per row.
+//
+//   bench_sim [--steps N] [--repeats R] [--quick]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <map>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "sim/simulation.h"
+
+namespace {
+
+using sluice::sim::Box;
+using sluice::sim::SimParams;
+using sluice::sim::Simulation;
+
+// Geometry of scenes/dam_break_2d.json and scenes/dam_break_3d.json at a chosen spacing.
+SimParams damBreak(int dim, double spacing, int threads) {
+  SimParams p;
+  p.dimension = dim;
+  p.spacing = spacing;
+  p.threads = threads;
+  if (dim == 2) {
+    p.container = Box{{0, 0, 0}, {1.0, 0.6, 0}};
+    p.fluid.push_back({Box{{0, 0, 0}, {0.25, 0.5, 0}}, Eigen::Vector3d::Zero()});
+  } else {
+    p.container = Box{{0, 0, 0}, {0.8, 0.5, 0.3}};
+    p.fluid.push_back({Box{{0, 0, 0}, {0.2, 0.4, 0.3}}, Eigen::Vector3d::Zero()});
+  }
+  return p;
+}
+
+struct Row {
+  double seconds = 0;
+  double cpuSeconds = 0;  // process CPU time: tells a loaded machine from a slow solver
+  std::map<std::string, double> stages;
+  std::size_t fluid = 0, boundary = 0, bytes = 0;
+};
+
+Row runOnce(const SimParams& p, int steps, int warmup) {
+  const auto sim = Simulation::create(p);
+  // Warm-up lets the column start moving, so that the neighbour counts are those of a flow.
+  for (int i = 0; i < warmup; ++i)
+    sim->step();
+  const auto before = sim->stats().stageSeconds;
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t c0 = std::clock();
+  for (int i = 0; i < steps; ++i)
+    sim->step();
+  Row r;
+  r.cpuSeconds = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  for (const auto& [name, s] : sim->stats().stageSeconds) {
+    const auto it = before.find(name);
+    r.stages[name] = s - (it == before.end() ? 0.0 : it->second);
+  }
+  r.fluid = sim->stats().fluidParticles;
+  r.boundary = sim->stats().boundaryParticles;
+  r.bytes = sim->memoryBytes();
+  return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int steps = 100, repeats = 3;
+  bool quick = false;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--steps") && i + 1 < argc) {
+      steps = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--repeats") && i + 1 < argc) {
+      repeats = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--quick")) {
+      quick = true;
+    } else {
+      std::fprintf(stderr, "usage: bench_sim [--steps N] [--repeats R] [--quick]\n");
+      return 1;
+    }
+  }
+  struct Case {
+    int dim;
+    double spacing;
+  };
+  std::vector<Case> cases = {{2, 0.005}, {2, 0.0025}, {3, 0.01}, {3, 0.006}};
+  if (quick) cases = {{2, 0.005}, {3, 0.01}};
+
+  std::printf("hardware threads: %u; %d steps after 20 warm-up steps, median of %d runs\n",
+              std::thread::hardware_concurrency(), steps, repeats);
+  std::printf("%-3s %-8s %-8s %-9s %-7s %-10s %-10s %-9s %-7s %s\n", "dim", "spacing", "fluid",
+              "boundary", "threads", "Mpart-st/s", "per-cpu-s", "ms/step", "B/part",
+              "stages (s): ...");
+  for (const Case& c : cases) {
+    for (int threads : {1, 2}) {
+      std::vector<Row> rows;
+      for (int r = 0; r < repeats; ++r) {
+        rows.push_back(runOnce(damBreak(c.dim, c.spacing, threads), steps, 20));
+      }
+      std::sort(rows.begin(), rows.end(),
+                [](const Row& a, const Row& b) { return a.seconds < b.seconds; });
+      const Row& m = rows[rows.size() / 2];
+      const double rate = static_cast<double>(m.fluid) * steps / m.seconds / 1e6;
+      const double cpuRate = static_cast<double>(m.fluid) * steps / m.cpuSeconds / 1e6;
+      std::printf("%-3d %-8.4g %-8zu %-9zu %-7d %-10.3f %-10.3f %-9.3f %-7zu", c.dim, c.spacing,
+                  m.fluid, m.boundary, threads, rate, cpuRate, 1e3 * m.seconds / steps,
+                  m.bytes / (m.fluid + m.boundary));
+      for (const auto& [name, s] : m.stages)
+        std::printf(" %s %.3f", name.c_str(), s);
+      std::printf("\n");
+      std::fflush(stdout);
+    }
+  }
+  return 0;
+}
