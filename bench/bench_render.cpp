@@ -147,7 +147,10 @@ int main(int argc, char** argv) {
   const Mesh slab = waterSlab(316);
   const View view3d = mesh3dView();
   Image image;
-  renderer.renderMesh(slab, view3d);  // warm-up: first use of each program JIT-compiles it
+  // llvmpipe JIT-compiles each shader variant at its first draw: the first frame pays for it.
+  start = Clock::now();
+  renderer.renderMesh(slab, view3d);
+  std::printf("first mesh frame (JIT)       %8.1f ms\n", 1e3 * seconds(start, Clock::now()));
   Timing t = timeRuns(frames, [&] { image = renderer.renderMesh(slab, view3d); });
   std::printf("mesh %zu tris 960x540       %8.1f ms (%.1f)\n", slab.triangles.size(),
               1e3 * t.median, 1e3 * t.min);
