@@ -43,6 +43,28 @@
 
 namespace sluice::sim {
 
+/// What the pair loop reads of a neighbour: one 32-byte record per particle, so that eight
+/// records load and transpose as one 8x8 block. In 2D the spare floats carry the mass; in 3D the
+/// record is full and the mass comes from the mass array.
+template <int Dim>
+struct PairRecord;
+template <>
+struct alignas(32) PairRecord<3> {
+  float x[3];
+  float v[3];
+  float rho;
+  float pTerm;  ///< p / rho^2
+};
+template <>
+struct alignas(32) PairRecord<2> {
+  float x[2];
+  float v[2];
+  float rho;
+  float pTerm;  ///< p / rho^2
+  float mass;
+  float unused;
+};
+
 template <int Dim, class Kernel>
 class WcsphSolver final : public Simulation {
  public:
@@ -65,13 +87,9 @@ class WcsphSolver final : public Simulation {
   void setFluidVelocity(std::size_t index, const Eigen::Vector3d& velocity) override;
 
  private:
-  /// What the pair loop reads of a neighbour: one 24 or 32-byte record per particle.
-  struct alignas(Dim == 3 ? 32 : 8) PairData {
-    float x[Dim];
-    float v[Dim];
-    float rho;
-    float pTerm;  ///< p / rho^2
-  };
+  /// One 32-byte record per particle (see PairRecord).
+  using PairData = PairRecord<Dim>;
+  static_assert(sizeof(PairData) == 32);
   struct Rates {
     float maxMu = 0.0f;    ///< max |h v_ab.r_ab/(r^2+eta^2)|, m/s
     float maxAcc2 = 0.0f;  ///< max |dv/dt|^2, m^2/s^4
@@ -292,6 +310,7 @@ void WcsphSolver<Dim, Kernel>::createParticles() {
       d.x[k] = static_cast<float>(mSet.position[i][k]);
       d.v[k] = 0.0f;
     }
+    if constexpr (Dim == 2) d.mass = mSet.mass[i];
   }
   mNearFluid.assign(mGrid.cellCount(), 0);
   mCellLists.resize(mGrid.cellCount());
@@ -460,6 +479,7 @@ void WcsphSolver<Dim, Kernel>::packFluid(const std::vector<VecD>& x, const std::
       }
       d.rho = rho[i];
       d.pTerm = eos.pressure(d.rho) / (d.rho * d.rho);
+      if constexpr (Dim == 2) d.mass = mSet.mass[i];
     }
   });
 }
@@ -510,11 +530,11 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
             float drho = 0.0f, maxMu = 0.0f;
             int first = 0;
 #if defined(SLUICE_SIM_HAVE_AVX2)
-            if constexpr (Dim == 3 && sizeof(PairData) == 32) {
+            {
               // Eight neighbours at a time: their 32-byte records are loaded whole and
               // transposed, which is much cheaper than eight gathers.
-              const Float8 xa(pa.x[0]), ya(pa.x[1]), za(pa.x[2]);
-              const Float8 ua(pa.v[0]), va(pa.v[1]), wa(pa.v[2]);
+              const Float8 xa(pa.x[0]), ya(pa.x[1]), za(Dim == 3 ? pa.x[Dim - 1] : 0.0f);
+              const Float8 ua(pa.v[0]), va(pa.v[1]), wa(Dim == 3 ? pa.v[Dim - 1] : 0.0f);
               const Float8 rhoA(pa.rho), pTermA(pa.pTerm);
               const Float8 hv(h), eta2v(eta2), alphaC0v(alphaC0), betav(beta), zero(0.0f),
                   two(2.0f);
@@ -526,20 +546,29 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
                       _mm256_load_ps(reinterpret_cast<const float*>(pd + neighbours[first + lane]));
                 }
                 transpose8(rec);
-                const Float8 mb = _mm256_i32gather_ps(
-                    mass, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(neighbours + first)),
-                    4);
-                const Float8 dx = xa - rec[0], dy = ya - rec[1], dz = za - rec[2];
+                Float8 dx, dy, dz, vdotr, mb;
+                const Float8 rhoB = rec[2 * Dim], pTermB = rec[2 * Dim + 1];
+                dx = xa - rec[0];
+                dy = ya - rec[1];
+                if constexpr (Dim == 3) {
+                  dz = za - rec[2];
+                  vdotr = (ua - rec[3]) * dx + (va - rec[4]) * dy + (wa - rec[5]) * dz;
+                  mb = _mm256_i32gather_ps(
+                      mass,
+                      _mm256_loadu_si256(reinterpret_cast<const __m256i*>(neighbours + first)), 4);
+                } else {
+                  dz = zero;
+                  vdotr = (ua - rec[2]) * dx + (va - rec[3]) * dy;
+                  mb = rec[6];
+                }
                 const Float8 r2 = dx * dx + dy * dy + dz * dz;
-                const Float8 vdotr = (ua - rec[3]) * dx + (va - rec[4]) * dy + (wa - rec[5]) * dz;
                 const Float8 f = kernel.gradientFactor(sqrt(r2));
                 sd = sd + mb * vdotr * f;
                 const Float8 mu = hv * vdotr / (r2 + eta2v);
                 smu = max(smu, abs(mu));
                 const Float8 muNeg = min(mu, zero);
-                const Float8 pi =
-                    (-alphaC0v * muNeg + betav * muNeg * muNeg) * two / (rhoA + rec[6]);
-                const Float8 sc = mb * (pTermA + Float8(rec[7]) + pi) * f;
+                const Float8 pi = (-alphaC0v * muNeg + betav * muNeg * muNeg) * two / (rhoA + rhoB);
+                const Float8 sc = mb * (pTermA + pTermB + pi) * f;
                 sx = sx - sc * dx;
                 sy = sy - sc * dy;
                 sz = sz - sc * dz;
@@ -715,6 +744,7 @@ void WcsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
       }
       d.rho = mSet.density[i] + halfDt * mDrho[i];
       d.pTerm = eos.pressure(d.rho) / (d.rho * d.rho);
+      if constexpr (Dim == 2) d.mass = mSet.mass[i];
       mRhoHalf[i] = d.rho;
     }
   });
