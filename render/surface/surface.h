@@ -28,6 +28,9 @@ struct SurfaceStats {
   std::size_t particlesDropped = 0;  ///< particles OpenVDB ignored (too small for the voxel)
   std::size_t activeVoxels = 0;
   std::size_t triangles = 0;
+  double rasterSeconds = 0.0;  ///< s, wall time: particles to level set (and interior trim)
+  double smoothSeconds = 0.0;  ///< s, wall time: normalisation, smoothing chain, volume erosion
+  double meshSeconds = 0.0;    ///< s, wall time: volumeToMesh, triangles, normals
 };
 
 /// Reconstructs the free surface of a 3D frame as a closed triangle mesh (CCW from outside).

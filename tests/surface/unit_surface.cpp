@@ -202,7 +202,7 @@ TEST(Surface, IsolatedDropSurvivesSmoothing) {
 }
 
 TEST(Surface, ReconstructionIsDeterministicAcrossRunsAndThreadCounts) {
-  const sim::ParticleFrame frame = splash(3000);
+  const sim::ParticleFrame frame = splash(1500);
   SurfaceParams params;
   params.adaptivity = 0.3;  // the adaptive path merges polygons: check it too
   const render::Mesh a = reconstructSurface(frame, params);

@@ -1,0 +1,125 @@
+// Surface reconstruction benchmark: time per frame (median of N runs, with the raster / smooth /
+// mesh split) for a settled block and a splash-like random cloud of 25k, 100k and 1M particles,
+// default SurfaceParams unless overridden. Usage: bench_surface [--runs N] [--max-particles N]
+// [--threads N] [--smooth N] [--voxel-ratio R] [--adaptivity A].
+// Results and the machine they were measured on: docs/surface.md.
+
+#include <tbb/global_control.h>
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "render/surface/surface.h"
+
+namespace {
+
+using sluice::sim::ParticleFrame;
+using sluice::surface::SurfaceStats;
+
+/// A settled block: nx x ny x nz particles on the cubic lattice of spacing dp (a tank at rest,
+/// or the dam-break column of the default scene).
+ParticleFrame block(int nx, int ny, int nz, double dp) {
+  ParticleFrame f;
+  f.spacing = dp;
+  f.positions.reserve(static_cast<std::size_t>(nx) * ny * nz);
+  for (int i = 0; i < nx; ++i) {
+    for (int j = 0; j < ny; ++j) {
+      for (int k = 0; k < nz; ++k) {
+        f.positions.emplace_back((i + 0.5) * dp, (j + 0.5) * dp, (k + 0.5) * dp);
+      }
+    }
+  }
+  return f;
+}
+
+/// Splash: half the particles settled in a layer, half thrown uniformly at random into the
+/// space above it at a mean spacing of 1.5 dp: sheets, clumps and isolated drops.
+ParticleFrame splash(std::size_t n, double dp) {
+  const std::size_t settled = n / 2;
+  const int side = static_cast<int>(std::cbrt(settled / 0.25));  // layer side x 0.25 side x side
+  ParticleFrame f = block(side, static_cast<int>(settled / (double(side) * side)), side, dp);
+  const std::size_t thrown = n - f.size();
+  const double volume = thrown * std::pow(1.5 * dp, 3);
+  const double height = volume / (side * dp * side * dp);
+  const double base = (settled / (double(side) * side)) * dp;
+  std::mt19937 rng(2026);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (std::size_t i = 0; i < thrown; ++i) {
+    f.positions.emplace_back(u(rng) * side * dp, base + u(rng) * height, u(rng) * side * dp);
+  }
+  return f;
+}
+
+struct Result {
+  double median = 0.0;
+  SurfaceStats stats;  // of the median run
+};
+
+sluice::surface::SurfaceParams gParams;  // set once in main from the command line
+
+Result timeRuns(const ParticleFrame& frame, int runs) {
+  std::vector<std::pair<double, SurfaceStats>> all;
+  for (int i = 0; i < runs; ++i) {
+    SurfaceStats stats;
+    const auto start = std::chrono::steady_clock::now();
+    const auto mesh = sluice::surface::reconstructSurface(frame, gParams, &stats);
+    const double t =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    all.emplace_back(t, stats);
+  }
+  std::sort(all.begin(), all.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  return {all[all.size() / 2].first, all[all.size() / 2].second};
+}
+
+void report(const char* name, const ParticleFrame& frame, int runs) {
+  const Result r = timeRuns(frame, runs);
+  std::printf("%-8s %9zu %5d %9.3f %8.3f %8.3f %8.3f %10zu %11zu %7zu\n", name, frame.size(), runs,
+              r.median, r.stats.rasterSeconds, r.stats.smoothSeconds, r.stats.meshSeconds,
+              r.stats.triangles, r.stats.activeVoxels, r.stats.particlesDropped);
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int runs = 5;
+  std::size_t maxParticles = 1000000;
+  int threads = 0;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (!std::strcmp(argv[i], "--runs")) runs = std::max(1, std::atoi(argv[i + 1]));
+    if (!std::strcmp(argv[i], "--max-particles")) maxParticles = std::strtoull(argv[i + 1], 0, 10);
+    if (!std::strcmp(argv[i], "--threads")) threads = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--smooth")) gParams.smoothIterations = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--voxel-ratio")) gParams.voxelRatio = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--adaptivity")) gParams.adaptivity = std::atof(argv[i + 1]);
+  }
+  std::unique_ptr<tbb::global_control> limit;
+  if (threads > 0) {
+    limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                  threads);
+  }
+  const double dp = 0.01;
+  std::printf("%-8s %9s %5s %9s %8s %8s %8s %10s %11s %7s\n", "scene", "particles", "runs",
+              "median_s", "raster", "smooth", "mesh", "triangles", "voxels", "dropped");
+  // 25k: the default scene's column (20 x 40 x 30 at dp = 0.01 m); 100k: a settled layer in its
+  // 0.8 x 0.3 m tank; 1M: a layer of 200 x 50 x 100.
+  const struct { int nx, ny, nz; } blocks[] = {{20, 40, 30}, {80, 42, 30}, {200, 50, 100}};
+  const std::size_t clouds[] = {25000, 100000, 1000000};
+  for (int i = 0; i < 3; ++i) {
+    const auto& b = blocks[i];
+    if (std::size_t(b.nx) * b.ny * b.nz > maxParticles) break;
+    const int n = clouds[i] >= 1000000 ? std::max(1, runs / 3) : runs;
+    report("block", block(b.nx, b.ny, b.nz, dp), n);
+    report("splash", splash(clouds[i], dp), n);
+  }
+  return 0;
+}
