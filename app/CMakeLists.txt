@@ -10,3 +10,9 @@ target_link_libraries(sluice_app PUBLIC sluice::common sluice::sim sluice::surfa
 add_executable(sluice main.cpp)
 target_link_libraries(sluice PRIVATE sluice::app sluice::warnings)
 set_target_properties(sluice PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+# GCC 12 reports false -Wrestrict overlaps inside std::string concatenation at -O3 (GCC bug
+# 105329); silence only that one, only here.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  target_compile_options(sluice_app PRIVATE -Wno-restrict)
+endif()

@@ -144,11 +144,11 @@ json minimalScene() {
   })");
 }
 
-std::string replaceStars(std::string ptr) {
-  std::string::size_type at;
-  while ((at = ptr.find('*')) != std::string::npos)
-    ptr.replace(at, 1, "0");
-  return ptr;
+std::string replaceStars(const std::string& ptr) {
+  std::string out;
+  for (char c : ptr)
+    out.push_back(c == '*' ? '0' : c);
+  return out;
 }
 
 }  // namespace
