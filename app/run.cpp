@@ -90,6 +90,9 @@ struct Report {
   std::size_t trianglesMax = 0;
   std::size_t trianglesLast = 0;
   std::size_t activeVoxelsLast = 0;
+  double rasterSeconds = 0.0;
+  double smoothSeconds = 0.0;
+  double meshSeconds = 0.0;
   std::optional<double> lastGoodTime;
   std::string lastGoodFile;
 };
@@ -146,7 +149,11 @@ json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan&
                     {"triangles_min", report.trianglesMin},
                     {"triangles_max", report.trianglesMax},
                     {"triangles_last_frame", report.trianglesLast},
-                    {"active_voxels_last_frame", report.activeVoxelsLast}};
+                    {"active_voxels_last_frame", report.activeVoxelsLast},
+                    {"stage_seconds",
+                     {{"raster", report.rasterSeconds},
+                      {"smooth", report.smoothSeconds},
+                      {"mesh", report.meshSeconds}}}};
   } else {
     j["surface"] = nullptr;
   }
@@ -303,6 +310,9 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
           report.trianglesMax = std::max(report.trianglesMax, stats.triangles);
           report.trianglesLast = stats.triangles;
           report.activeVoxelsLast = stats.activeVoxels;
+          report.rasterSeconds += stats.rasterSeconds;
+          report.smoothSeconds += stats.smoothSeconds;
+          report.meshSeconds += stats.meshSeconds;
           ++report.surfaceFrames;
           t0 = Clock::now();
           image = renderer->renderMesh(mesh, scene.view);

@@ -494,7 +494,7 @@ Scene parseScene(std::string_view text, const std::string& displayName,
       if (spacingOk) sp.spacing = *s;
     });
     with(v, p, "smoothing_ratio", [&](const json& x, const std::string& q) {
-      if (auto s = r.number(x, q); s && r.within(q, *s, 0.5, 4.0)) sp.smoothingRatio = *s;
+      if (auto s = r.number(x, q); s && r.within(q, *s, 1.0, 3.0)) sp.smoothingRatio = *s;
     });
     with(v, p, "kernel", [&](const json& x, const std::string& q) {
       if (auto s = r.choice(x, q, {"cubic_spline", "wendland"}))
@@ -504,7 +504,7 @@ Scene parseScene(std::string_view text, const std::string& displayName,
       if (auto s = r.number(x, q); s && r.openClosed(q, *s, 0.0, 1.0)) sp.cfl = *s;
     });
     with(v, p, "boundary_layers", [&](const json& x, const std::string& q) {
-      if (auto s = r.integer(x, q); s && r.within(q, static_cast<double>(*s), 1, 10))
+      if (auto s = r.integer(x, q); s && r.within(q, static_cast<double>(*s), 1, 16))
         sp.boundaryLayers = static_cast<int>(*s);
     });
     with(v, p, "viscosity", [&](const json& x, const std::string& q) {
