@@ -46,7 +46,8 @@ constexpr double kDilationRatio = 0.5;
 
 /// Reinitialisation iterations run once after rasterising (see reconstructSurface), and after
 /// every later move of the surface. OpenVDB's default is 3 per move; 2 keeps the box and sphere
-/// volumes within 1% and a lone drop's radius within 0.02 spacings of it for 25% less time.
+/// volumes within 1% and a lone drop's radius within 0.02 spacings of it for 25% less time; 1 is
+/// faster again but leaves splashes rough (nearly twice the triangles).
 constexpr int kInitialNormalizations = 2;
 constexpr int kTrackNormalizations = 2;
 
