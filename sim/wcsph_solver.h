@@ -143,6 +143,7 @@ class WcsphSolver final : public Simulation {
   // Step scratch (recomputed every step after the reordering).
   std::vector<std::uint32_t> mKeys, mOrder;
   std::vector<PairData> mPair;
+  std::vector<float> mSoA[Dim];    ///< positions at t^n per axis, for the neighbour search
   std::vector<VecF> mAcc;          ///< per fluid particle
   std::vector<float> mDrho;        ///< per particle
   std::vector<float> mRhoHalf;     ///< per particle
@@ -312,6 +313,12 @@ void WcsphSolver<Dim, Kernel>::createParticles() {
     }
     if constexpr (Dim == 2) d.mass = mSet.mass[i];
   }
+  for (auto& coords : mSoA)
+    coords.resize(mSet.size() + 16);
+  for (std::size_t i = 0; i < mSet.boundaryCount; ++i) {
+    for (int k = 0; k < Dim; ++k)
+      mSoA[k][i] = mPair[i].x[k];
+  }
   mNearFluid.assign(mGrid.cellCount(), 0);
   mCellLists.resize(mGrid.cellCount());
 }
@@ -336,6 +343,8 @@ void WcsphSolver<Dim, Kernel>::sortFluid() {
 
   const std::size_t n = mSet.size();
   mPair.resize(n);
+  for (auto& axis : mSoA)
+    axis.resize(n + 16);  // + 16: room for masked SIMD tails
   mAcc.resize(n - nb);
   mDrho.resize(n);
   mRhoHalf.resize(n);
@@ -370,80 +379,87 @@ template <int Dim, class Kernel>
 void WcsphSolver<Dim, Kernel>::buildNeighbourLists() {
   const float support2 = static_cast<float>(mKernel.supportRadius() * mKernel.supportRadius());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mActiveCells.size(), 8), [&](const auto& r) {
-    // Candidates of one cell as SoA so that the distance loop vectorises.
-    std::vector<float> cx[Dim], r2;
-    std::vector<std::uint32_t> cidx, hits;
+    struct Range {
+      std::uint32_t begin, end;
+    };
+    std::vector<std::uint32_t> hits;
+    std::vector<std::uint32_t> blockMask, blockStart;
     for (std::size_t k = r.begin(); k < r.end(); ++k) {
       const std::uint32_t cell = mActiveCells[k];
-      // Candidates: the fluid rows first, then the boundary rows.
+      // Candidate runs: the fluid rows first, then the boundary rows, straight from the sorted
+      // SoA positions (no copy).
+      Range ranges[18];
+      int fluidRanges = 0, allRanges = 0;
       std::size_t total = 0;
-      auto tally = [&](const std::vector<std::uint32_t>& start) {
+      auto collectRanges = [&](const std::vector<std::uint32_t>& start) {
         mGrid.forEachNeighbourRow(cell, [&](std::uint32_t first, std::uint32_t end) {
-          total += start[end] - start[first];
-        });
-      };
-      tally(mFluidStart);
-      tally(mBoundaryStart);
-      for (auto& v : cx)
-        v.resize(total + 16);
-      cidx.resize(total + 16);
-      r2.resize(total + 16);
-      hits.resize(total + 16);
-      std::size_t m = 0;
-      auto gather = [&](const std::vector<std::uint32_t>& start) {
-        mGrid.forEachNeighbourRow(cell, [&](std::uint32_t first, std::uint32_t end) {
-          for (std::uint32_t j = start[first]; j < start[end]; ++j, ++m) {
-            for (int d = 0; d < Dim; ++d)
-              cx[d][m] = mPair[j].x[d];
-            cidx[m] = j;
+          if (start[end] > start[first]) {
+            ranges[allRanges++] = {start[first], start[end]};
+            total += start[end] - start[first];
           }
         });
       };
-      gather(mFluidStart);
-      const std::size_t fluidCandidates = m;
-      gather(mBoundaryStart);
-      const std::size_t allCandidates = m;
+      collectRanges(mFluidStart);
+      fluidRanges = allRanges;
+      collectRanges(mBoundaryStart);
+      hits.resize(total + 16);
+      blockMask.resize(total / 16 + 20);
+      blockStart.resize(total / 16 + 20);
 
       auto& list = mCellLists[cell];
       list.clear();
-      auto collect = [&](std::uint32_t a, std::size_t count) {
+      auto collect = [&](std::uint32_t a, int rangeCount) {
         const PairData& pa = mPair[a];
         std::size_t found = 0;
 #if defined(__AVX512F__)
-        // Compress-store of the hits, 16 candidates at a time.
+        // Two passes: the distance masks of all 16-candidate blocks (independent, so they
+        // pipeline), then the compress of the hits. A single pass serialises on the running
+        // count of hits.
         __m512 centre[Dim];
         for (int d = 0; d < Dim; ++d)
           centre[d] = _mm512_set1_ps(pa.x[d]);
         const __m512 limit = _mm512_set1_ps(support2);
         const __m512i self = _mm512_set1_epi32(static_cast<int>(a));
-        for (std::size_t j = 0; j < count; j += 16) {
-          const __mmask16 valid =
-              count - j >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << (count - j)) - 1u);
-          __m512 s = _mm512_setzero_ps();
-          for (int d = 0; d < Dim; ++d) {
-            const __m512 dx = _mm512_sub_ps(centre[d], _mm512_maskz_loadu_ps(valid, &cx[d][j]));
-            s = _mm512_fmadd_ps(dx, dx, s);
-          }
-          const __m512i idx = _mm512_maskz_loadu_epi32(valid, &cidx[j]);
-          const __mmask16 hit = _mm512_mask_cmp_ps_mask(valid, s, limit, _CMP_LT_OQ) &
+        const __m512i lanes =
+            _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        std::size_t blocks = 0;
+        for (int q = 0; q < rangeCount; ++q) {
+          const Range range = ranges[q];
+          for (std::uint32_t j = range.begin; j < range.end; j += 16) {
+            const std::uint32_t left = range.end - j;
+            const __mmask16 valid = left >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << left) - 1u);
+            __m512 s = _mm512_setzero_ps();
+            for (int d = 0; d < Dim; ++d) {
+              const __m512 dx =
+                  _mm512_sub_ps(centre[d], _mm512_maskz_loadu_ps(valid, mSoA[d].data() + j));
+              s = _mm512_fmadd_ps(dx, dx, s);
+            }
+            const __m512i idx = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(j)), lanes);
+            blockMask[blocks] = _mm512_mask_cmp_ps_mask(valid, s, limit, _CMP_LT_OQ) &
                                 _mm512_cmpneq_epi32_mask(idx, self);
+            blockStart[blocks++] = j;
+          }
+        }
+        for (std::size_t b = 0; b < blocks; ++b) {
+          const __mmask16 hit = static_cast<__mmask16>(blockMask[b]);
+          const __m512i idx =
+              _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(blockStart[b])), lanes);
           // Compress in a register and store all 16 lanes (hits has 16 spare entries): a
           // compress straight to memory is microcoded and slow on Intel cores.
           _mm512_storeu_si512(&hits[found], _mm512_maskz_compress_epi32(hit, idx));
           found += static_cast<std::size_t>(__builtin_popcount(hit));
         }
 #else
-        for (std::size_t j = 0; j < count; ++j) {
-          float s = 0.0f;
-          for (int d = 0; d < Dim; ++d) {
-            const float dx = pa.x[d] - cx[d][j];
-            s += dx * dx;
+        for (int q = 0; q < rangeCount; ++q) {
+          for (std::uint32_t j = ranges[q].begin; j < ranges[q].end; ++j) {
+            float s = 0.0f;
+            for (int d = 0; d < Dim; ++d) {
+              const float dx = pa.x[d] - mSoA[d][j];
+              s += dx * dx;
+            }
+            hits[found] = j;
+            found += (s < support2) & (j != a);
           }
-          r2[j] = s;
-        }
-        for (std::size_t j = 0; j < count; ++j) {
-          hits[found] = cidx[j];
-          found += (r2[j] < support2) & (cidx[j] != a);
         }
 #endif
         mListBegin[a] = static_cast<std::uint32_t>(list.size());
@@ -453,10 +469,10 @@ void WcsphSolver<Dim, Kernel>::buildNeighbourLists() {
       // Fluid particles see fluid and boundary; boundary particles need only fluid (the
       // boundary-boundary terms of the continuity equation vanish: both velocities are zero).
       for (std::uint32_t a = mFluidStart[cell]; a < mFluidStart[cell + 1]; ++a) {
-        collect(a, allCandidates);
+        collect(a, allRanges);
       }
       for (std::uint32_t a = mBoundaryStart[cell]; a < mBoundaryStart[cell + 1]; ++a) {
-        collect(a, fluidCandidates);
+        collect(a, fluidRanges);
       }
     }
   });
@@ -476,6 +492,7 @@ void WcsphSolver<Dim, Kernel>::packFluid(const std::vector<VecD>& x, const std::
       for (int k = 0; k < Dim; ++k) {
         d.x[k] = static_cast<float>(x[j][k]);
         d.v[k] = v[j][k];
+        mSoA[k][i] = d.x[k];
       }
       d.rho = rho[i];
       d.pTerm = eos.pressure(d.rho) / (d.rho * d.rho);
@@ -539,11 +556,20 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
               const Float8 hv(h), eta2v(eta2), alphaC0v(alphaC0), betav(beta), zero(0.0f),
                   two(2.0f);
               Float8 sx(0.0f), sy(0.0f), sz(0.0f), sd(0.0f), smu(0.0f);
-              for (; first + 8 <= count; first += 8) {
+              // The last block is padded with the particle itself: a self pair has r_ab = 0 and
+              // v_ab = 0, so every term it adds is exactly zero.
+              std::uint32_t padded[8];
+              for (; first < count; first += 8) {
+                const std::uint32_t* idx = neighbours + first;
+                if (first + 8 > count) {
+                  for (int lane = 0; lane < 8; ++lane) {
+                    padded[lane] = first + lane < count ? idx[lane] : a;
+                  }
+                  idx = padded;
+                }
                 __m256 rec[8];
                 for (int lane = 0; lane < 8; ++lane) {
-                  rec[lane] =
-                      _mm256_load_ps(reinterpret_cast<const float*>(pd + neighbours[first + lane]));
+                  rec[lane] = _mm256_load_ps(reinterpret_cast<const float*>(pd + idx[lane]));
                 }
                 transpose8(rec);
                 Float8 dx, dy, dz, vdotr, mb;
@@ -554,8 +580,7 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
                   dz = za - rec[2];
                   vdotr = (ua - rec[3]) * dx + (va - rec[4]) * dy + (wa - rec[5]) * dz;
                   mb = _mm256_i32gather_ps(
-                      mass,
-                      _mm256_loadu_si256(reinterpret_cast<const __m256i*>(neighbours + first)), 4);
+                      mass, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(idx)), 4);
                 } else {
                   dz = zero;
                   vdotr = (ua - rec[2]) * dx + (va - rec[3]) * dy;
@@ -952,6 +977,8 @@ std::size_t WcsphSolver<Dim, Kernel>::memoryBytes() const {
   add(mKeys);
   add(mOrder);
   add(mPair);
+  for (const auto& axis : mSoA)
+    add(axis);
   add(mAcc);
   add(mDrho);
   add(mRhoHalf);
