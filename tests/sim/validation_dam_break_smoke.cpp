@@ -44,6 +44,9 @@ TEST(DamBreakSmoke, ConservesMassStaysInsideAndTheFrontAdvances) {
   const auto sim = Simulation::create(damBreak());
   const ParticleFrame start = sim->frame();
   ASSERT_EQ(start.size(), 800u);
+  // Three layers under the floor and behind both walls, corners included: the 86 x 51 lattice
+  // (80 + 2 x 3 columns, 48 + 3 rows) minus the 80 x 48 interior.
+  EXPECT_EQ(sim->stats().boundaryParticles, 86u * 51u - 80u * 48u);
   const double mass0 = start.particleMass * static_cast<double>(start.size());
   const Box& c = start.container;
   // Fluid particles start half a spacing from the walls and the first boundary layer sits half a
