@@ -15,6 +15,8 @@
 #include <vector>
 
 #include "common/errors.h"
+#include "render/common/colormap.h"
+#include "render/common/legend.h"
 #include "render/common/mesh_normals.h"
 #include "render/gl/gl_program.h"
 #include "render/gl/shaders.h"
@@ -119,6 +121,43 @@ Eigen::Matrix4f viewProjection(const View& view, const Bounds& bounds) {
   return perspective(view.camera.fovYDegrees, aspect, zNear, zFar) * lookAt(view.camera);
 }
 
+/// Near and far planes of viewProjection (kept for linearising depth in the water shader).
+struct DepthRange {
+  float zNear = 0.01f;
+  float zFar = 100.0f;
+};
+
+DepthRange depthRange(const View& view, const Bounds& bounds) {
+  DepthRange r;
+  if (bounds.valid()) {
+    const Eigen::Vector3f centre = 0.5f * (bounds.lo + bounds.hi);
+    const float radius = 0.5f * (bounds.hi - bounds.lo).norm() * 1.02f + 1e-4f;
+    const float distance = (view.camera.position - centre).norm();
+    r.zFar = distance + radius;
+    r.zNear = std::max(distance - radius, r.zFar * 1e-4f);
+  }
+  return r;
+}
+
+/// Orthographic view-projection of the directional light that encloses the bounds' sphere.
+Eigen::Matrix4f lightViewProjection(const Light& light, const Bounds& bounds) {
+  const Eigen::Vector3f centre = 0.5f * (bounds.lo + bounds.hi);
+  const float radius = 0.5f * (bounds.hi - bounds.lo).norm() * 1.02f + 1e-4f;
+  Eigen::Vector3f d = light.direction;
+  d = d.norm() > 0.0f ? Eigen::Vector3f(d.normalized()) : Eigen::Vector3f(0.0f, -1.0f, 0.0f);
+  Camera c;
+  c.position = centre - 2.0f * radius * d;
+  c.target = centre;
+  c.up = std::abs(d.y()) > 0.99f ? Eigen::Vector3f(0.0f, 0.0f, 1.0f) : Eigen::Vector3f::UnitY();
+  Eigen::Matrix4f ortho = Eigen::Matrix4f::Identity();
+  const float zNear = radius, zFar = 3.0f * radius;
+  ortho(0, 0) = 1.0f / radius;
+  ortho(1, 1) = 1.0f / radius;
+  ortho(2, 2) = -2.0f / (zFar - zNear);
+  ortho(2, 3) = -(zFar + zNear) / (zFar - zNear);
+  return ortho * lookAt(c);
+}
+
 /// Unbinds the context when a call returns or throws, so the next call may come from another
 /// thread (a context must not be current in two threads) and two Renderers never see each
 /// other's state.
@@ -137,30 +176,47 @@ struct Renderer::Impl {
   /// the framebuffer objects below, so this stays tiny.
   std::vector<GLubyte> mOsmesaBuffer = std::vector<GLubyte>(16 * 16 * 4, 0);
   std::string mRendererString;
-  int mSamples = 0;
+  int mMaxSamples = 0;
+  int mSamples = -1;  ///< of the current targets
   int mTargetWidth = 0;
   int mTargetHeight = 0;
+  int mShadowSize = 0;
 
   GLuint mDrawFbo = 0;
   GLuint mDrawColor = 0;
   GLuint mDrawDepth = 0;
   GLuint mResolveFbo = 0;
   GLuint mResolveColor = 0;
+  // Single-sample background (sky, floor, walls, obstacles) for refraction, and the water's
+  // farthest-surface depth for the absorption thickness.
+  GLuint mBackgroundFbo = 0;
+  GLuint mBackgroundColor = 0;
+  GLuint mBackgroundDepth = 0;
+  GLuint mBackDepthFbo = 0;
+  GLuint mBackDepthTexture = 0;
+  GLuint mShadowFbo = 0;
+  GLuint mShadowTexture = 0;
 
   GLuint mSkyProgram = 0;
   GLuint mLitProgram = 0;
   GLuint mFlatProgram = 0;
   GLuint mDiscProgram = 0;
+  GLuint mDepthProgram = 0;
+  GLuint mParticleProgram = 0;
 
   GLuint mEmptyVao = 0;
   GLuint mLitVao = 0;
   GLuint mLitVbo = 0;
   GLuint mLitEbo = 0;
+  GLuint mSolidVao = 0;
+  GLuint mSolidVbo = 0;
   GLuint mFlatVao = 0;
   GLuint mFlatVbo = 0;
   GLuint mDiscVao = 0;
   GLuint mDiscCornerVbo = 0;
   GLuint mDiscInstanceVbo = 0;
+  GLuint mParticleVao = 0;
+  GLuint mParticleVbo = 0;
 
   std::vector<float> mScratch;  ///< interleaved vertex upload, reused across frames
   std::vector<std::uint8_t> mReadback;
@@ -194,50 +250,137 @@ struct Renderer::Impl {
     const auto* version = reinterpret_cast<const char*>(glGetString(GL_VERSION));
     mRendererString = std::string(renderer ? renderer : "unknown renderer") + "; OpenGL " +
                       (version ? version : "unknown version");
-    GLint maxSamples = 0;
-    glGetIntegerv(GL_MAX_SAMPLES, &maxSamples);
-    mSamples = maxSamples >= kWantedSamples ? kWantedSamples : 0;
+    glGetIntegerv(GL_MAX_SAMPLES, &mMaxSamples);
     checkGl("context setup");
   }
 
-  void createTargets(int width, int height) {
+  /// Samples actually used for a requested count: 1 (no MSAA) or the largest supported power of
+  /// two not above the request.
+  int samplesFor(int requested) const {
+    int s = 1;
+    while (s * 2 <= std::min(requested, std::max(mMaxSamples, 1)))
+      s *= 2;
+    return s;
+  }
+
+  static GLuint depthTexture(int width, int height, bool compare) {
+    GLuint t = 0;
+    glGenTextures(1, &t);
+    glBindTexture(GL_TEXTURE_2D, t);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT24, width, height, 0, GL_DEPTH_COMPONENT,
+                 GL_UNSIGNED_INT, nullptr);
+    const GLint filter = compare ? GL_LINEAR : GL_NEAREST;
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, filter);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, filter);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    if (compare) {
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_COMPARE_MODE, GL_COMPARE_REF_TO_TEXTURE);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_COMPARE_FUNC, GL_LEQUAL);
+    }
+    return t;
+  }
+
+  static void requireComplete(const char* what) {
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+      throw Error(std::string("renderer: ") + what + " framebuffer incomplete");
+    }
+  }
+
+  void createTargets(int width, int height, int samples) {
     destroyTargets();
+    mSamples = samples;
+    const int msaa = samples > 1 ? samples : 0;
     glGenRenderbuffers(1, &mDrawColor);
     glBindRenderbuffer(GL_RENDERBUFFER, mDrawColor);
-    glRenderbufferStorageMultisample(GL_RENDERBUFFER, mSamples, GL_RGBA8, width, height);
+    glRenderbufferStorageMultisample(GL_RENDERBUFFER, msaa, GL_RGBA8, width, height);
     glGenRenderbuffers(1, &mDrawDepth);
     glBindRenderbuffer(GL_RENDERBUFFER, mDrawDepth);
-    glRenderbufferStorageMultisample(GL_RENDERBUFFER, mSamples, GL_DEPTH_COMPONENT24, width,
-                                     height);
+    glRenderbufferStorageMultisample(GL_RENDERBUFFER, msaa, GL_DEPTH_COMPONENT24, width, height);
     glGenFramebuffers(1, &mDrawFbo);
     glBindFramebuffer(GL_FRAMEBUFFER, mDrawFbo);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, mDrawColor);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, mDrawDepth);
-    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-      throw Error("renderer: multisampled framebuffer incomplete");
-    }
+    requireComplete("multisampled");
     glGenRenderbuffers(1, &mResolveColor);
     glBindRenderbuffer(GL_RENDERBUFFER, mResolveColor);
     glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, width, height);
     glGenFramebuffers(1, &mResolveFbo);
     glBindFramebuffer(GL_FRAMEBUFFER, mResolveFbo);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, mResolveColor);
-    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-      throw Error("renderer: resolve framebuffer incomplete");
-    }
+    requireComplete("resolve");
+
+    glGenTextures(1, &mBackgroundColor);
+    glBindTexture(GL_TEXTURE_2D, mBackgroundColor);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, width, height, 0, GL_RGBA, GL_UNSIGNED_BYTE, nullptr);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    glGenRenderbuffers(1, &mBackgroundDepth);
+    glBindRenderbuffer(GL_RENDERBUFFER, mBackgroundDepth);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, width, height);
+    glGenFramebuffers(1, &mBackgroundFbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, mBackgroundFbo);
+    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, mBackgroundColor,
+                           0);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER,
+                              mBackgroundDepth);
+    requireComplete("background");
+
+    mBackDepthTexture = depthTexture(width, height, false);
+    glGenFramebuffers(1, &mBackDepthFbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, mBackDepthFbo);
+    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, mBackDepthTexture,
+                           0);
+    glDrawBuffer(GL_NONE);
+    glReadBuffer(GL_NONE);
+    requireComplete("water depth");
+
     mTargetWidth = width;
     mTargetHeight = height;
     checkGl("framebuffer setup");
   }
 
+  void ensureShadowMap(int size) {
+    if (size == mShadowSize) return;
+    if (mShadowFbo) glDeleteFramebuffers(1, &mShadowFbo);
+    if (mShadowTexture) glDeleteTextures(1, &mShadowTexture);
+    mShadowTexture = depthTexture(size, size, true);
+    glGenFramebuffers(1, &mShadowFbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, mShadowFbo);
+    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, mShadowTexture, 0);
+    glDrawBuffer(GL_NONE);
+    glReadBuffer(GL_NONE);
+    requireComplete("shadow map");
+    mShadowSize = size;
+    checkGl("shadow map setup");
+  }
+
   void destroyTargets() {
-    if (mDrawFbo) glDeleteFramebuffers(1, &mDrawFbo);
-    if (mResolveFbo) glDeleteFramebuffers(1, &mResolveFbo);
-    const GLuint buffers[] = {mDrawColor, mDrawDepth, mResolveColor};
+    const GLuint fbos[] = {mDrawFbo, mResolveFbo, mBackgroundFbo, mBackDepthFbo};
+    for (GLuint f : fbos) {
+      if (f) glDeleteFramebuffers(1, &f);
+    }
+    const GLuint buffers[] = {mDrawColor, mDrawDepth, mResolveColor, mBackgroundDepth};
     for (GLuint b : buffers) {
       if (b) glDeleteRenderbuffers(1, &b);
     }
-    mDrawFbo = mResolveFbo = mDrawColor = mDrawDepth = mResolveColor = 0;
+    const GLuint textures[] = {mBackgroundColor, mBackDepthTexture};
+    for (GLuint t : textures) {
+      if (t) glDeleteTextures(1, &t);
+    }
+    mDrawFbo = mResolveFbo = mBackgroundFbo = mBackDepthFbo = 0;
+    mDrawColor = mDrawDepth = mResolveColor = mBackgroundDepth = 0;
+    mBackgroundColor = mBackDepthTexture = 0;
+  }
+
+  static void litLayout() {
+    glEnableVertexAttribArray(0);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
+    glEnableVertexAttribArray(1);
+    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float),
+                          reinterpret_cast<void*>(3 * sizeof(float)));
   }
 
   void createPrograms() {
@@ -245,6 +388,9 @@ struct Renderer::Impl {
     mLitProgram = linkProgram(shaders::kLitVertex, shaders::kLitFragment, "lit");
     mFlatProgram = linkProgram(shaders::kFlatVertex, shaders::kFlatFragment, "flat");
     mDiscProgram = linkProgram(shaders::kDiscVertex, shaders::kDiscFragment, "disc");
+    mDepthProgram = linkProgram(shaders::kDepthVertex, shaders::kDepthFragment, "depth");
+    mParticleProgram =
+        linkProgram(shaders::kParticleVertex, shaders::kParticleFragment, "particle");
 
     glGenVertexArrays(1, &mEmptyVao);
 
@@ -254,11 +400,13 @@ struct Renderer::Impl {
     glGenBuffers(1, &mLitEbo);
     glBindBuffer(GL_ARRAY_BUFFER, mLitVbo);
     glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, mLitEbo);
-    glEnableVertexAttribArray(0);
-    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
-    glEnableVertexAttribArray(1);
-    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float),
-                          reinterpret_cast<void*>(3 * sizeof(float)));
+    litLayout();
+
+    glGenVertexArrays(1, &mSolidVao);
+    glBindVertexArray(mSolidVao);
+    glGenBuffers(1, &mSolidVbo);
+    glBindBuffer(GL_ARRAY_BUFFER, mSolidVbo);
+    litLayout();
 
     glGenVertexArrays(1, &mFlatVao);
     glBindVertexArray(mFlatVao);
@@ -281,31 +429,57 @@ struct Renderer::Impl {
     glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 3 * sizeof(float), nullptr);
     glVertexAttribDivisor(1, 1);
 
+    glGenVertexArrays(1, &mParticleVao);
+    glBindVertexArray(mParticleVao);
+    glGenBuffers(1, &mParticleVbo);
+    glBindBuffer(GL_ARRAY_BUFFER, mParticleVbo);
+    litLayout();  // centre + linear colour, 6 floats
+
     glBindVertexArray(0);
+    // Texture units are fixed per sampler; set once.
+    glUseProgram(mLitProgram);
+    glUniform1i(glGetUniformLocation(mLitProgram, "uShadowMap"), 0);
+    glUniform1i(glGetUniformLocation(mLitProgram, "uBackground"), 1);
+    glUniform1i(glGetUniformLocation(mLitProgram, "uBackDepth"), 2);
     checkGl("program setup");
   }
 
-  /// Binds the multisampled target at the view's size and clears it. A view of another size
-  /// than the last one reallocates the targets (the programs are kept).
-  void beginFrame(const View& view) {
+  /// Makes the context current and the targets match the view (size and samples; the programs
+  /// are kept).
+  void prepare(const View& view) {
     if (view.width <= 0 || view.height <= 0) {
       throw InputError("renderer: image size must be positive, got " + std::to_string(view.width) +
                        "x" + std::to_string(view.height));
     }
     makeCurrent();
-    if (view.width != mTargetWidth || view.height != mTargetHeight) {
-      createTargets(view.width, view.height);
+    const int samples = samplesFor(view.samples);
+    if (view.width != mTargetWidth || view.height != mTargetHeight || samples != mSamples) {
+      createTargets(view.width, view.height, samples);
     }
-    glBindFramebuffer(GL_FRAMEBUFFER, mDrawFbo);
+  }
+
+  /// Binds `fbo` at the view's size and clears it.
+  void beginPass(GLuint fbo, const View& view) {
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
     glViewport(0, 0, view.width, view.height);
     glDisable(GL_BLEND);
     glDisable(GL_CULL_FACE);
     glDisable(GL_POLYGON_OFFSET_FILL);
+    glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
     glDepthMask(GL_TRUE);
+    glDepthFunc(GL_LESS);
     glClearColor(0.0f, 0.0f, 0.0f, 1.0f);
     glClearDepth(1.0);
     glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-    if (mSamples > 0) glEnable(GL_MULTISAMPLE);
+    if (mSamples > 1 && fbo == mDrawFbo)
+      glEnable(GL_MULTISAMPLE);
+    else
+      glDisable(GL_MULTISAMPLE);
+  }
+
+  void beginFrame(const View& view) {
+    prepare(view);
+    beginPass(mDrawFbo, view);
   }
 
   void drawSky(const View& view) {
@@ -334,33 +508,40 @@ struct Renderer::Impl {
     glDrawArrays(mode, 0, static_cast<GLsizei>(xyz.size() / 3));
   }
 
+  GLint litLoc(const char* name) const { return glGetUniformLocation(mLitProgram, name); }
+
   void setLitUniforms(const View& view, const Eigen::Matrix4f& viewProj) {
     glUseProgram(mLitProgram);
-    const auto loc = [this](const char* name) { return glGetUniformLocation(mLitProgram, name); };
-    glUniformMatrix4fv(loc("uViewProj"), 1, GL_FALSE, viewProj.data());
-    glUniform3fv(loc("uEye"), 1, view.camera.position.data());
+    glUniformMatrix4fv(litLoc("uViewProj"), 1, GL_FALSE, viewProj.data());
+    glUniform3fv(litLoc("uEye"), 1, view.camera.position.data());
     Eigen::Vector3f toLight = -view.light.direction;
     toLight =
         toLight.norm() > 0.0f ? Eigen::Vector3f(toLight.normalized()) : Eigen::Vector3f::UnitY();
-    glUniform3fv(loc("uToLight"), 1, toLight.data());
+    glUniform3fv(litLoc("uToLight"), 1, toLight.data());
     const Eigen::Vector3f lightColor = view.light.color * view.light.intensity;
-    glUniform3fv(loc("uLightColor"), 1, lightColor.data());
-    glUniform3fv(loc("uWater"), 1, view.waterColor.data());
-    glUniform3fv(loc("uHorizon"), 1, view.skyHorizonColor.data());
-    glUniform3fv(loc("uZenith"), 1, view.skyZenithColor.data());
+    glUniform3fv(litLoc("uLightColor"), 1, lightColor.data());
+    glUniform3fv(litLoc("uWater"), 1, view.waterColor.data());
+    glUniform3fv(litLoc("uHorizon"), 1, view.skyHorizonColor.data());
+    glUniform3fv(litLoc("uZenith"), 1, view.skyZenithColor.data());
     const Eigen::Vector3f extent = view.containerMax - view.containerMin;
     // Ten squares across the larger horizontal side: enough to read motion, few enough not to
     // alias at 640 px.
     const float cell = std::max(std::max(extent.x(), extent.z()) / 10.0f, 1e-6f);
     const Eigen::Vector2f origin(view.containerMin.x(), view.containerMin.z());
-    glUniform2fv(loc("uCheckerOrigin"), 1, origin.data());
-    glUniform1f(loc("uCheckerSize"), cell);
+    glUniform2fv(litLoc("uCheckerOrigin"), 1, origin.data());
+    glUniform1f(litLoc("uCheckerSize"), cell);
+    const float n = view.look.ior;
+    const float f0 = ((n - 1.0f) / (n + 1.0f)) * ((n - 1.0f) / (n + 1.0f));
+    glUniform1f(litLoc("uF0"), f0);
+    glUniform1f(litLoc("uSpecular"), view.look.specular);
+    glUniform1f(litLoc("uShininess"), view.look.shininess);
+    glUniform1i(litLoc("uShadows"), 0);
+    glUniform1i(litLoc("uAbsorb"), 0);
   }
 
-  void drawLit(const std::vector<float>& interleaved, const std::uint32_t* indices,
-               std::size_t indexCount, int mode) {
-    glUseProgram(mLitProgram);
-    glUniform1i(glGetUniformLocation(mLitProgram, "uMode"), mode);
+  /// Uploads the interleaved water mesh once per frame; every pass draws it from the buffer.
+  void uploadMesh(const std::vector<float>& interleaved, const std::uint32_t* indices,
+                  std::size_t indexCount) {
     glBindVertexArray(mLitVao);
     glBindBuffer(GL_ARRAY_BUFFER, mLitVbo);
     glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(interleaved.size() * sizeof(float)),
@@ -369,6 +550,10 @@ struct Renderer::Impl {
     glBufferData(GL_ELEMENT_ARRAY_BUFFER,
                  static_cast<GLsizeiptr>(indexCount * sizeof(std::uint32_t)), indices,
                  GL_STREAM_DRAW);
+  }
+
+  void drawMesh(std::size_t indexCount) {
+    glBindVertexArray(mLitVao);
     glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(indexCount), GL_UNSIGNED_INT, nullptr);
   }
 
@@ -446,6 +631,124 @@ void appendRect(std::vector<float>& out, float x0, float y0, float x1, float y1,
   out.insert(out.end(), {x0, y0, z, x1, y0, z, x1, y1, z, x0, y0, z, x1, y1, z, x0, y1, z});
 }
 
+/// Lit (position + normal) triangles of everything solid besides the water: the floor, the
+/// cut-away walls and the obstacles, with one draw per material.
+struct SolidGeometry {
+  struct Draw {
+    GLint first = 0;
+    GLsizei count = 0;
+    int mode = 2;  ///< 1 floor (checker), 2 solid of albedo
+    Eigen::Vector3f albedo = Eigen::Vector3f::Zero();
+    bool castsShadow = false;
+  };
+  std::vector<float> vertices;
+  std::vector<Draw> draws;
+
+  void addQuad(const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::Vector3f& c,
+               const Eigen::Vector3f& d) {
+    Eigen::Vector3f n = (b - a).cross(c - a);
+    n = n.norm() > 0.0f ? Eigen::Vector3f(n.normalized()) : Eigen::Vector3f::UnitY();
+    for (const Eigen::Vector3f* p : {&a, &b, &c, &a, &c, &d}) {
+      vertices.insert(vertices.end(), {p->x(), p->y(), p->z(), n.x(), n.y(), n.z()});
+    }
+  }
+  void begin(int mode, const Eigen::Vector3f& albedo, bool casts) {
+    Draw d;
+    d.first = static_cast<GLint>(vertices.size() / 6);
+    d.mode = mode;
+    d.albedo = albedo;
+    d.castsShadow = casts;
+    draws.push_back(d);
+  }
+  void end() {
+    draws.back().count = static_cast<GLsizei>(vertices.size() / 6) - draws.back().first;
+  }
+};
+
+/// The far walls of the container seen from `eye` (each wall whose inner face the camera sees).
+void addCutAwayWalls(SolidGeometry& g, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi,
+                     const Eigen::Vector3f& eye) {
+  const Eigen::Vector3f albedo(0.62f, 0.64f, 0.66f);
+  g.begin(2, albedo, false);
+  const float y0 = lo.y(), y1 = hi.y();
+  if (eye.z() > lo.z())
+    g.addQuad({lo.x(), y0, lo.z()}, {hi.x(), y0, lo.z()}, {hi.x(), y1, lo.z()},
+              {lo.x(), y1, lo.z()});
+  if (eye.z() < hi.z())
+    g.addQuad({lo.x(), y0, hi.z()}, {lo.x(), y1, hi.z()}, {hi.x(), y1, hi.z()},
+              {hi.x(), y0, hi.z()});
+  if (eye.x() > lo.x())
+    g.addQuad({lo.x(), y0, lo.z()}, {lo.x(), y1, lo.z()}, {lo.x(), y1, hi.z()},
+              {lo.x(), y0, hi.z()});
+  if (eye.x() < hi.x())
+    g.addQuad({hi.x(), y0, lo.z()}, {hi.x(), y0, hi.z()}, {hi.x(), y1, hi.z()},
+              {hi.x(), y1, lo.z()});
+  g.end();
+}
+
+void addBox(SolidGeometry& g, const SolidBox& b) {
+  const Eigen::Vector3f& l = b.min;
+  const Eigen::Vector3f& h = b.max;
+  g.begin(2, b.color, true);
+  g.addQuad({l.x(), l.y(), h.z()}, {h.x(), l.y(), h.z()}, {h.x(), h.y(), h.z()},
+            {l.x(), h.y(), h.z()});  // +z
+  g.addQuad({h.x(), l.y(), l.z()}, {l.x(), l.y(), l.z()}, {l.x(), h.y(), l.z()},
+            {h.x(), h.y(), l.z()});  // -z
+  g.addQuad({h.x(), l.y(), h.z()}, {h.x(), l.y(), l.z()}, {h.x(), h.y(), l.z()},
+            {h.x(), h.y(), h.z()});  // +x
+  g.addQuad({l.x(), l.y(), l.z()}, {l.x(), l.y(), h.z()}, {l.x(), h.y(), h.z()},
+            {l.x(), h.y(), l.z()});  // -x
+  g.addQuad({l.x(), h.y(), h.z()}, {h.x(), h.y(), h.z()}, {h.x(), h.y(), l.z()},
+            {l.x(), h.y(), l.z()});  // +y
+  g.addQuad({l.x(), l.y(), l.z()}, {h.x(), l.y(), l.z()}, {h.x(), l.y(), h.z()},
+            {l.x(), l.y(), h.z()});  // -y
+  g.end();
+}
+
+SolidGeometry solidsOf(const View& view) {
+  SolidGeometry g;
+  const Eigen::Vector3f& lo = view.containerMin;
+  const Eigen::Vector3f& hi = view.containerMax;
+  if (view.drawContainer) {
+    g.begin(1, Eigen::Vector3f::Zero(), false);
+    const float y = lo.y();
+    g.addQuad({lo.x(), y, lo.z()}, {lo.x(), y, hi.z()}, {hi.x(), y, hi.z()}, {hi.x(), y, lo.z()});
+    g.end();
+    if (view.walls == WallStyle::CutAway) addCutAwayWalls(g, lo, hi, view.camera.position);
+  }
+  for (const SolidBox& b : view.obstacles) {
+    if ((b.min.array() < b.max.array()).all() && b.min.allFinite() && b.max.allFinite())
+      addBox(g, b);
+  }
+  return g;
+}
+
+/// The outline of the floor as GL_LINES.
+std::vector<float> floorEdges(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi) {
+  const float y = lo.y();
+  return {lo.x(), y, lo.z(), hi.x(), y, lo.z(), hi.x(), y, lo.z(), hi.x(), y, hi.z(),
+          hi.x(), y, hi.z(), lo.x(), y, hi.z(), lo.x(), y, hi.z(), lo.x(), y, lo.z()};
+}
+
+void validateLook(const View& view) {
+  const WaterLook& l = view.look;
+  if (!(l.absorptionDistance > 0.0f) || !std::isfinite(l.absorptionDistance) ||
+      !(l.absorptionColor.minCoeff() > 0.0f) || !(l.absorptionColor.maxCoeff() <= 1.0f)) {
+    throw InputError(
+        "renderer: absorption colour components must be in (0, 1] and the distance positive");
+  }
+  if (!(l.ior >= 1.0f) || !std::isfinite(l.ior) || !(l.shininess >= 1.0f) ||
+      !(l.specular >= 0.0f) || !std::isfinite(l.refraction)) {
+    throw InputError("renderer: water look out of range (ior >= 1, shininess >= 1, specular >= 0)");
+  }
+  if (l.shadowMapSize < 64 || l.shadowMapSize > 8192 || l.pcfRadius < 0 || l.pcfRadius > 4) {
+    throw InputError("renderer: shadow map size must be in [64, 8192] and PCF radius in [0, 4]");
+  }
+  if (view.samples < 1 || view.samples > 16) {
+    throw InputError("renderer: samples must be in [1, 16], got " + std::to_string(view.samples));
+  }
+}
+
 }  // namespace
 
 Renderer::Renderer(int width, int height) : mImpl(std::make_unique<Impl>()) {
@@ -456,7 +759,8 @@ Renderer::Renderer(int width, int height) : mImpl(std::make_unique<Impl>()) {
   const ReleaseContext release;
   mImpl->createContext();
   mImpl->createPrograms();
-  mImpl->createTargets(width, height);
+  mImpl->createTargets(width, height, mImpl->samplesFor(View{}.samples));
+  mImpl->ensureShadowMap(View{}.look.shadowMapSize);
 }
 
 Renderer::~Renderer() = default;
@@ -467,6 +771,7 @@ std::string Renderer::rendererString() const {
 
 Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
   Impl& r = *mImpl;
+  validateLook(view);
   const std::size_t vertexCount = mesh.vertices.size();
   for (const auto& t : mesh.triangles) {
     if (t[0] >= vertexCount || t[1] >= vertexCount || t[2] >= vertexCount) {
@@ -488,28 +793,20 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
     bounds.add(view.containerMin);
     bounds.add(view.containerMax);
   }
-  const Eigen::Matrix4f viewProj = viewProjection(view, bounds);
-
-  const ReleaseContext release;
-  r.beginFrame(view);
-  r.drawSky(view);
-  glEnable(GL_DEPTH_TEST);
-  glDepthFunc(GL_LESS);
-  r.setLitUniforms(view, viewProj);
-
-  const Eigen::Vector3f& lo = view.containerMin;
-  const Eigen::Vector3f& hi = view.containerMax;
-  if (view.drawContainer) {
-    // Pushed back so the water's contact line and the floor edges win the depth test.
-    glEnable(GL_POLYGON_OFFSET_FILL);
-    glPolygonOffset(1.0f, 1.0f);
-    const float y = lo.y();
-    r.mScratch = {lo.x(), y, lo.z(), 0, 1, 0, hi.x(), y, lo.z(), 0, 1, 0,
-                  hi.x(), y, hi.z(), 0, 1, 0, lo.x(), y, hi.z(), 0, 1, 0};
-    const std::uint32_t floorIndices[] = {0, 1, 2, 0, 2, 3};
-    r.drawLit(r.mScratch, floorIndices, 6, 1);
-    glDisable(GL_POLYGON_OFFSET_FILL);
+  for (const SolidBox& b : view.obstacles) {
+    bounds.add(b.min);
+    bounds.add(b.max);
   }
+  const Eigen::Matrix4f viewProj = viewProjection(view, bounds);
+  const DepthRange range = depthRange(view, bounds);
+  const Eigen::Matrix4f viewMatrix = lookAt(view.camera);
+  const SolidGeometry solids = solidsOf(view);
+  const bool anyCaster =
+      !mesh.empty() || std::any_of(solids.draws.begin(), solids.draws.end(),
+                                   [](const SolidGeometry::Draw& d) { return d.castsShadow; });
+  const bool shadows = view.look.shadows && anyCaster && bounds.valid();
+  const bool absorb = view.look.absorption && !mesh.empty();
+  const std::size_t indexCount = mesh.triangles.size() * 3;
 
   if (!mesh.empty()) {
     r.mScratch.resize(vertexCount * 6);
@@ -518,25 +815,141 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
       std::memcpy(dst, mesh.vertices[i].data(), 3 * sizeof(float));
       std::memcpy(dst + 3, normals[i].data(), 3 * sizeof(float));
     }
-    r.drawLit(r.mScratch, mesh.triangles.front().data(), mesh.triangles.size() * 3, 0);
   }
 
-  if (view.drawContainer) {
-    r.drawFlat(boxEdges(lo, hi), GL_LINES, viewProj, Eigen::Vector4f(0.05f, 0.06f, 0.08f, 1.0f));
-    // Faint glass: every wall has the same colour and alpha, so the blend result does not
-    // depend on the order the walls overlap in.
-    glEnable(GL_BLEND);
-    glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
-    glDepthMask(GL_FALSE);
-    // Water lying against a wall shares its plane: pushed back, the wall loses that depth test
-    // everywhere instead of z-fighting into stripes.
-    glEnable(GL_POLYGON_OFFSET_FILL);
-    glPolygonOffset(1.0f, 1.0f);
-    r.drawFlat(boxSideWalls(lo, hi), GL_TRIANGLES, viewProj,
-               Eigen::Vector4f(0.85f, 0.92f, 1.0f, 0.06f));
-    glDisable(GL_POLYGON_OFFSET_FILL);
-    glDepthMask(GL_TRUE);
+  const ReleaseContext release;
+  r.prepare(view);
+  if (!mesh.empty()) r.uploadMesh(r.mScratch, mesh.triangles.front().data(), indexCount);
+  glBindVertexArray(r.mSolidVao);
+  glBindBuffer(GL_ARRAY_BUFFER, r.mSolidVbo);
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(solids.vertices.size() * sizeof(float)),
+               solids.vertices.data(), GL_STREAM_DRAW);
+
+  Eigen::Matrix4f lightViewProj = Eigen::Matrix4f::Identity();
+  if (shadows) {
+    r.ensureShadowMap(view.look.shadowMapSize);
+    lightViewProj = lightViewProjection(view.light, bounds);
+    glBindFramebuffer(GL_FRAMEBUFFER, r.mShadowFbo);
+    glViewport(0, 0, r.mShadowSize, r.mShadowSize);
+    glDisable(GL_MULTISAMPLE);
     glDisable(GL_BLEND);
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glDepthMask(GL_TRUE);
+    glClearDepth(1.0);
+    glClear(GL_DEPTH_BUFFER_BIT);
+    // Slope-scaled offset against shadow acne (the receivers add a normal offset too).
+    glEnable(GL_POLYGON_OFFSET_FILL);
+    glPolygonOffset(2.0f, 4.0f);
+    glUseProgram(r.mDepthProgram);
+    glUniformMatrix4fv(glGetUniformLocation(r.mDepthProgram, "uViewProj"), 1, GL_FALSE,
+                       lightViewProj.data());
+    if (!mesh.empty()) r.drawMesh(indexCount);
+    glBindVertexArray(r.mSolidVao);
+    for (const auto& d : solids.draws)
+      if (d.castsShadow) glDrawArrays(GL_TRIANGLES, d.first, d.count);
+    glDisable(GL_POLYGON_OFFSET_FILL);
+  }
+
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_2D, r.mShadowTexture);
+  glActiveTexture(GL_TEXTURE1);
+  glBindTexture(GL_TEXTURE_2D, r.mBackgroundColor);
+  glActiveTexture(GL_TEXTURE2);
+  glBindTexture(GL_TEXTURE_2D, r.mBackDepthTexture);
+  glActiveTexture(GL_TEXTURE0);
+
+  r.setLitUniforms(view, viewProj);
+  glUniform1i(r.litLoc("uShadows"), shadows ? 1 : 0);
+  glUniform1i(r.litLoc("uPcf"), view.look.pcfRadius);
+  glUniform1f(r.litLoc("uShadowTexel"), 1.0f / static_cast<float>(std::max(r.mShadowSize, 1)));
+  const float boundsRadius = bounds.valid() ? 0.5f * (bounds.hi - bounds.lo).norm() : 1.0f;
+  glUniform1f(r.litLoc("uNormalBias"),
+              1.5f * 2.0f * boundsRadius / static_cast<float>(std::max(r.mShadowSize, 1)));
+  glUniformMatrix4fv(r.litLoc("uLightViewProj"), 1, GL_FALSE, lightViewProj.data());
+  glUniformMatrix4fv(r.litLoc("uView"), 1, GL_FALSE, viewMatrix.data());
+  const Eigen::Vector2f viewport(static_cast<float>(view.width), static_cast<float>(view.height));
+  glUniform2fv(r.litLoc("uViewport"), 1, viewport.data());
+  glUniform1f(r.litLoc("uNear"), range.zNear);
+  glUniform1f(r.litLoc("uFar"), range.zFar);
+  Eigen::Vector3f sigma;
+  for (int c = 0; c < 3; ++c)
+    sigma[c] = -std::log(view.look.absorptionColor[c]) / view.look.absorptionDistance;
+  glUniform3fv(r.litLoc("uSigma"), 1, sigma.data());
+  glUniform1f(r.litLoc("uRefraction"), view.look.refraction);
+
+  const auto drawSolids = [&] {
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glUseProgram(r.mLitProgram);
+    glUniform1i(r.litLoc("uAbsorb"), 0);
+    glBindVertexArray(r.mSolidVao);
+    for (const auto& d : solids.draws) {
+      glUniform1i(r.litLoc("uMode"), d.mode);
+      glUniform3fv(r.litLoc("uAlbedo"), 1, d.albedo.data());
+      // Pushed back so the water's contact line with the floor and walls wins the depth test.
+      if (d.mode == 1 || !d.castsShadow) {
+        glEnable(GL_POLYGON_OFFSET_FILL);
+        glPolygonOffset(1.0f, 1.0f);
+      }
+      glDrawArrays(GL_TRIANGLES, d.first, d.count);
+      glDisable(GL_POLYGON_OFFSET_FILL);
+    }
+  };
+
+  if (absorb) {
+    // What the water lets through: everything but the water, single-sampled.
+    r.beginPass(r.mBackgroundFbo, view);
+    r.drawSky(view);
+    drawSolids();
+    // The farthest water surface per pixel (winding-independent, unlike a back-face pass).
+    r.beginPass(r.mBackDepthFbo, view);
+    glEnable(GL_DEPTH_TEST);
+    glClearDepth(0.0);
+    glClear(GL_DEPTH_BUFFER_BIT);
+    glClearDepth(1.0);
+    glDepthFunc(GL_GREATER);
+    glUseProgram(r.mDepthProgram);
+    glUniformMatrix4fv(glGetUniformLocation(r.mDepthProgram, "uViewProj"), 1, GL_FALSE,
+                       viewProj.data());
+    r.drawMesh(indexCount);
+    glDepthFunc(GL_LESS);
+  }
+
+  r.beginPass(r.mDrawFbo, view);
+  r.drawSky(view);
+  drawSolids();
+  if (!mesh.empty()) {
+    glUseProgram(r.mLitProgram);
+    glUniform1i(r.litLoc("uMode"), 0);
+    glUniform1i(r.litLoc("uAbsorb"), absorb ? 1 : 0);
+    r.drawMesh(indexCount);
+    glUniform1i(r.litLoc("uAbsorb"), 0);
+  }
+
+  const Eigen::Vector3f& lo = view.containerMin;
+  const Eigen::Vector3f& hi = view.containerMax;
+  if (view.drawContainer) {
+    const Eigen::Vector4f edgeColor(0.05f, 0.06f, 0.08f, 1.0f);
+    if (view.walls == WallStyle::Glass) {
+      r.drawFlat(boxEdges(lo, hi), GL_LINES, viewProj, edgeColor);
+      // Faint glass: every wall has the same colour and alpha, so the blend result does not
+      // depend on the order the walls overlap in.
+      glEnable(GL_BLEND);
+      glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+      glDepthMask(GL_FALSE);
+      // Water lying against a wall shares its plane: pushed back, the wall loses that depth
+      // test everywhere instead of z-fighting into stripes.
+      glEnable(GL_POLYGON_OFFSET_FILL);
+      glPolygonOffset(1.0f, 1.0f);
+      r.drawFlat(boxSideWalls(lo, hi), GL_TRIANGLES, viewProj,
+                 Eigen::Vector4f(0.85f, 0.92f, 1.0f, 0.06f));
+      glDisable(GL_POLYGON_OFFSET_FILL);
+      glDepthMask(GL_TRUE);
+      glDisable(GL_BLEND);
+    } else if (view.walls == WallStyle::CutAway) {
+      r.drawFlat(floorEdges(lo, hi), GL_LINES, viewProj, edgeColor);
+    }
   }
   return r.endFrame(view);
 }
@@ -600,6 +1013,154 @@ Image Renderer::renderDiscs(const std::vector<Eigen::Vector3f>& centres, float r
     r.drawFlat(walls, GL_TRIANGLES, viewProj, Eigen::Vector4f(0.18f, 0.19f, 0.21f, 1.0f));
   }
   return r.endFrame(view);
+}
+
+Image Renderer::renderParticles(const std::vector<Eigen::Vector3f>& centres,
+                                const std::vector<float>& values, const ParticleStyle& style,
+                                const View& view) {
+  if (!(style.radius > 0.0f) || !std::isfinite(style.radius)) {
+    throw InputError("renderer: particle radius must be positive, got " +
+                     std::to_string(style.radius));
+  }
+  if (values.size() != centres.size()) {
+    throw InputError("renderer: " + std::to_string(values.size()) + " values for " +
+                     std::to_string(centres.size()) + " particles");
+  }
+  if (!(style.rangeMax > style.rangeMin) || !std::isfinite(style.rangeMin) ||
+      !std::isfinite(style.rangeMax)) {
+    throw InputError("renderer: colour range must be finite with max > min");
+  }
+  if (style.colorMap < 0 || style.colorMap >= static_cast<int>(colorMapNames().size())) {
+    throw InputError("renderer: unknown colour map " + std::to_string(style.colorMap));
+  }
+  if (view.samples < 1 || view.samples > 16) {
+    throw InputError("renderer: samples must be in [1, 16], got " + std::to_string(view.samples));
+  }
+  Impl& r = *mImpl;
+  const auto map = static_cast<ColorMap>(style.colorMap);
+  Bounds bounds;
+  for (const auto& c : centres)
+    bounds.add(c);
+  if (view.drawContainer) {
+    bounds.add(view.containerMin);
+    bounds.add(view.containerMax);
+  }
+  const Eigen::Matrix4f viewMatrix = lookAt(view.camera);
+  const DepthRange range = depthRange(view, bounds);
+  const float aspect = static_cast<float>(view.width) / static_cast<float>(view.height);
+  const Eigen::Matrix4f proj =
+      perspective(view.camera.fovYDegrees, aspect, range.zNear, range.zFar);
+  const Eigen::Matrix4f viewProj = proj * viewMatrix;
+
+  // Colour-map lookups through a table: 1M particles would otherwise pay 3M pow() calls.
+  constexpr int kTable = 1024;
+  std::vector<Eigen::Vector3f> table(kTable);
+  for (int i = 0; i < kTable; ++i) {
+    const Eigen::Vector3f c = colorMapSrgb(map, static_cast<float>(i) / (kTable - 1));
+    table[i] = {srgbToLinear(c.x()), srgbToLinear(c.y()), srgbToLinear(c.z())};
+  }
+  const float scale = (kTable - 1) / (style.rangeMax - style.rangeMin);
+  r.mScratch.resize(centres.size() * 6);
+  for (std::size_t i = 0; i < centres.size(); ++i) {
+    float t = (values[i] - style.rangeMin) * scale;
+    if (!(t >= 0.0f)) t = 0.0f;
+    const int k = std::min(static_cast<int>(t + 0.5f), kTable - 1);
+    float* dst = &r.mScratch[6 * i];
+    std::memcpy(dst, centres[i].data(), 3 * sizeof(float));
+    std::memcpy(dst + 3, table[k].data(), 3 * sizeof(float));
+  }
+
+  const ReleaseContext release;
+  r.beginFrame(view);
+  r.drawSky(view);
+  const Eigen::Vector3f& lo = view.containerMin;
+  const Eigen::Vector3f& hi = view.containerMax;
+  const SolidGeometry solids = style.spheres ? solidsOf(view) : SolidGeometry{};
+  if (style.spheres) {
+    glEnable(GL_DEPTH_TEST);
+    r.setLitUniforms(view, viewProj);
+    glActiveTexture(GL_TEXTURE0);
+    glBindTexture(GL_TEXTURE_2D, r.mShadowTexture);
+    glBindVertexArray(r.mSolidVao);
+    glBindBuffer(GL_ARRAY_BUFFER, r.mSolidVbo);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(solids.vertices.size() * sizeof(float)),
+                 solids.vertices.data(), GL_STREAM_DRAW);
+    for (const auto& d : solids.draws) {
+      glUniform1i(r.litLoc("uMode"), d.mode);
+      glUniform3fv(r.litLoc("uAlbedo"), 1, d.albedo.data());
+      glEnable(GL_POLYGON_OFFSET_FILL);
+      glPolygonOffset(1.0f, 1.0f);
+      glDrawArrays(GL_TRIANGLES, d.first, d.count);
+      glDisable(GL_POLYGON_OFFSET_FILL);
+    }
+  } else {
+    glDisable(GL_DEPTH_TEST);
+    if (view.drawContainer) {
+      std::vector<float> panel;
+      appendRect(panel, lo.x(), lo.y(), hi.x(), hi.y(), 0.5f * (lo.z() + hi.z()));
+      r.drawFlat(panel, GL_TRIANGLES, viewProj, Eigen::Vector4f(0.90f, 0.92f, 0.94f, 1.0f));
+    }
+  }
+
+  if (!centres.empty()) {
+    glEnable(GL_PROGRAM_POINT_SIZE);
+    glUseProgram(r.mParticleProgram);
+    const auto loc = [&r](const char* name) {
+      return glGetUniformLocation(r.mParticleProgram, name);
+    };
+    glUniformMatrix4fv(loc("uView"), 1, GL_FALSE, viewMatrix.data());
+    glUniformMatrix4fv(loc("uProj"), 1, GL_FALSE, proj.data());
+    glUniform1f(loc("uRadius"), style.radius);
+    glUniform1f(loc("uViewportHeight"), static_cast<float>(view.height));
+    glUniform1i(loc("uSpheres"), style.spheres ? 1 : 0);
+    Eigen::Vector3f toLight = -view.light.direction;
+    toLight =
+        toLight.norm() > 0.0f ? Eigen::Vector3f(toLight.normalized()) : Eigen::Vector3f::UnitY();
+    const Eigen::Vector3f toLightView = viewMatrix.block<3, 3>(0, 0) * toLight;
+    glUniform3fv(loc("uToLightView"), 1, toLightView.data());
+    const Eigen::Vector3f lightColor = view.light.color * view.light.intensity;
+    glUniform3fv(loc("uLightColor"), 1, lightColor.data());
+    const Eigen::Vector3f ambient = 0.3f * 0.5f * (view.skyHorizonColor + view.skyZenithColor);
+    glUniform3fv(loc("uAmbient"), 1, ambient.data());
+    if (style.spheres) {
+      glEnable(GL_DEPTH_TEST);
+      glDepthFunc(GL_LESS);
+    } else {
+      glEnable(GL_BLEND);
+      glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+    }
+    glBindVertexArray(r.mParticleVao);
+    glBindBuffer(GL_ARRAY_BUFFER, r.mParticleVbo);
+    glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(r.mScratch.size() * sizeof(float)),
+                 r.mScratch.data(), GL_STREAM_DRAW);
+    glDrawArrays(GL_POINTS, 0, static_cast<GLsizei>(centres.size()));
+    glDisable(GL_BLEND);
+    glDisable(GL_PROGRAM_POINT_SIZE);
+  }
+
+  if (view.drawContainer) {
+    if (style.spheres) {
+      if (view.walls == WallStyle::Glass) {
+        r.drawFlat(boxEdges(lo, hi), GL_LINES, viewProj,
+                   Eigen::Vector4f(0.05f, 0.06f, 0.08f, 1.0f));
+      } else if (view.walls == WallStyle::CutAway) {
+        r.drawFlat(floorEdges(lo, hi), GL_LINES, viewProj,
+                   Eigen::Vector4f(0.05f, 0.06f, 0.08f, 1.0f));
+      }
+    } else {
+      const float z = 0.5f * (lo.z() + hi.z());
+      const float wall =
+          std::max(0.015f * std::max(hi.x() - lo.x(), hi.y() - lo.y()), style.radius);
+      std::vector<float> walls;
+      appendRect(walls, lo.x() - wall, lo.y() - wall, hi.x() + wall, lo.y(), z);
+      appendRect(walls, lo.x() - wall, lo.y(), lo.x(), hi.y(), z);
+      appendRect(walls, hi.x(), lo.y(), hi.x() + wall, hi.y(), z);
+      r.drawFlat(walls, GL_TRIANGLES, viewProj, Eigen::Vector4f(0.18f, 0.19f, 0.21f, 1.0f));
+    }
+  }
+  Image image = r.endFrame(view);
+  if (style.legend) drawLegend(image, map, style.rangeMin, style.rangeMax, style.label);
+  return image;
 }
 
 }  // namespace sluice::render

@@ -26,6 +26,38 @@ struct Light {
   float intensity = 1.0f;
 };
 
+/// How the container's side walls are drawn in 3D frames.
+enum class WallStyle {
+  Glass,    ///< all four walls as faint glass, with their edges
+  CutAway,  ///< the walls facing the camera are removed; the far walls are opaque and lit
+  Hidden,   ///< floor only
+};
+
+/// A solid box (an obstacle) drawn with its own colour; it casts and receives shadows.
+struct SolidBox {
+  Eigen::Vector3f min{0.0f, 0.0f, 0.0f};     ///< m
+  Eigen::Vector3f max{0.0f, 0.0f, 0.0f};     ///< m
+  Eigen::Vector3f color{0.6f, 0.35f, 0.2f};  ///< linear RGB albedo
+};
+
+/// Optical model of the water and the effects a 3D mesh frame uses (docs/rendering.md).
+struct WaterLook {
+  /// Beer-Lambert absorption: the fraction of each channel that survives absorptionDistance of
+  /// water (linear RGB, each in (0, 1]); sigma_c = -ln(absorptionColor_c) / absorptionDistance.
+  Eigen::Vector3f absorptionColor{0.35f, 0.70f, 0.85f};
+  float absorptionDistance = 0.25f;  ///< m, > 0
+  /// Screen-space refraction: the background is looked up displaced by refraction x the
+  /// view-space normal's xy, in units of the image height (0 disables the displacement).
+  float refraction = 0.03f;
+  float ior = 1.33f;         ///< index of refraction; Fresnel F0 = ((n - 1) / (n + 1))^2
+  float specular = 0.6f;     ///< weight of the Blinn-Phong highlight
+  float shininess = 96.0f;   ///< Blinn-Phong exponent
+  bool absorption = true;    ///< false: opaque water of waterColor (no refraction either)
+  bool shadows = true;       ///< one shadow map from the light, sampled with PCF
+  int shadowMapSize = 1024;  ///< texels per side, [64, 8192]
+  int pcfRadius = 1;         ///< PCF kernel (2r + 1)^2 bilinear taps, [0, 4]
+};
+
 /// What the renderer needs to know of a scene, besides the geometry.
 struct View {
   int width = 640;   ///< pixels
@@ -41,6 +73,24 @@ struct View {
   bool drawContainer = true;  ///< draw the tank floor, wall edges and faint walls
   Eigen::Vector3f containerMin{0.0f, 0.0f, 0.0f};  ///< m
   Eigen::Vector3f containerMax{1.0f, 1.0f, 1.0f};  ///< m
+  WallStyle walls = WallStyle::Glass;              ///< 3D frames
+  std::vector<SolidBox> obstacles;                 ///< 3D frames
+  WaterLook look;                                  ///< 3D mesh frames
+  /// Multisample anti-aliasing samples per pixel: 1 (off), 2, 4 or 8 (clamped to what the GL
+  /// offers). Every frame's edges are resolved in sRGB-encoded space.
+  int samples = 4;
+};
+
+/// Particle view: every particle a shaded sphere (3D) or a flat disc (2D) coloured by a scalar
+/// through a colour map (render/common/colormap.h), with a legend drawn into the frame.
+struct ParticleStyle {
+  float radius = 0.01f;   ///< m, > 0
+  bool spheres = true;    ///< true: lit sphere impostors with depth; false: flat discs
+  int colorMap = 0;       ///< a render::ColorMap value (int so this header needs no colormap.h)
+  float rangeMin = 0.0f;  ///< value mapped to the low end of the colour map
+  float rangeMax = 1.0f;  ///< value mapped to the high end (> rangeMin)
+  bool legend = true;     ///< draw the colour bar with its range and label
+  std::string label;      ///< legend title, e.g. "speed m/s"
 };
 
 /// Owns one OSMesa context (OpenGL 3.3+ core profile on llvmpipe), its compiled shaders and its
@@ -74,6 +124,15 @@ class Renderer {
   /// side walls are drawn around them when view.drawContainer. A radius of about 0.75 x the
   /// particle spacing reads as continuous water.
   Image renderDiscs(const std::vector<Eigen::Vector3f>& centres, float radius, const View& view);
+
+  /// Particle view: `values[i]` (same length as `centres`, else InputError) mapped through
+  /// style.colorMap over [rangeMin, rangeMax] (clamped). Spheres are drawn as point-sprite
+  /// impostors with exact per-pixel depth and Lambert shading under view.light over the sky and
+  /// floor; discs as flat circles in painter's order. The legend is drawn last, in the top-left
+  /// corner. Throws InputError for a bad radius, range or colour map.
+  Image renderParticles(const std::vector<Eigen::Vector3f>& centres,
+                        const std::vector<float>& values, const ParticleStyle& style,
+                        const View& view);
 
   /// "GL_RENDERER; OpenGL GL_VERSION", e.g. "llvmpipe (LLVM 15.0.6, 256 bits); OpenGL 4.5
   /// (Core Profile) Mesa 22.3.6", for run.json.

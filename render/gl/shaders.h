@@ -14,6 +14,11 @@ vec3 encodeSrgb(vec3 c) {
   vec3 hi = 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055;
   return mix(hi, lo, vec3(lessThanEqual(c, vec3(0.0031308))));
 }
+vec3 decodeSrgb(vec3 c) {
+  vec3 lo = c / 12.92;
+  vec3 hi = pow((c + 0.055) / 1.055, vec3(2.4));
+  return mix(hi, lo, vec3(lessThanEqual(c, vec3(0.04045))));
+}
 )";
 
 /// Full-screen triangle from gl_VertexID; no attributes.
@@ -51,12 +56,19 @@ void main() {
 }
 )";
 
-/// Water (uMode 0): Lambert diffuse + Blinn-Phong specular (Blinn 1977) + Schlick's (1994)
-/// approximation of the Fresnel reflectance with F0 = 0.02 (water, n = 1.33) reflecting the sky.
-/// Floor (uMode 1): a box-filtered checker (analytic filtering, so the pattern does not shimmer
-/// from frame to frame; MSAA does not anti-alias procedural textures) under the same light.
-/// The shading normal is turned towards the eye: the mesh is drawn two-sided, so a surface whose
-/// winding or normals are flipped still shades as seen from outside.
+/// Water (uMode 0), floor (uMode 1: a box-filtered checker, analytic filtering so the pattern
+/// does not shimmer; MSAA does not anti-alias procedural textures) and solids (uMode 2: walls,
+/// obstacles, of uAlbedo), all lit by one directional light whose shadow map is sampled with
+/// percentage-closer filtering (Reeves et al. 1987): (2 uPcf + 1)^2 taps of the hardware's
+/// bilinear depth comparison.
+/// Water: Schlick's (1994) Fresnel reflectance, F0 from the index of refraction, reflecting the
+/// sky environment; the transmitted part is the background (sky, floor, walls; rendered before
+/// the water into uBackground) looked up displaced by the view-space normal (screen-space
+/// refraction) and attenuated by Beer-Lambert absorption exp(-sigma d) over the water thickness d
+/// between this (nearest) surface and the farthest water surface behind the pixel (uBackDepth),
+/// the rest filled by the lit water colour (in-scattering); plus a Blinn-Phong (1977)
+/// highlight. The shading normal is turned towards the eye: the mesh is drawn two-sided, so a
+/// surface whose winding or normals are flipped still shades as seen from outside.
 inline constexpr const char* kLitFragment = R"(
 in vec3 vWorld;
 in vec3 vNormal;
@@ -65,10 +77,29 @@ uniform vec3 uEye;
 uniform vec3 uToLight;
 uniform vec3 uLightColor;
 uniform vec3 uWater;
+uniform vec3 uAlbedo;
 uniform vec3 uHorizon;
 uniform vec3 uZenith;
 uniform vec2 uCheckerOrigin;
 uniform float uCheckerSize;
+uniform int uShadows;
+uniform int uPcf;
+uniform float uShadowTexel;
+uniform float uNormalBias;
+uniform mat4 uLightViewProj;
+uniform sampler2DShadow uShadowMap;
+uniform int uAbsorb;
+uniform vec3 uSigma;
+uniform float uRefraction;
+uniform vec2 uViewport;
+uniform float uNear;
+uniform float uFar;
+uniform mat4 uView;
+uniform float uF0;
+uniform float uSpecular;
+uniform float uShininess;
+uniform sampler2D uBackground;
+uniform sampler2D uBackDepth;
 out vec4 fragColor;
 
 vec3 sky(vec3 d) { return mix(uHorizon, uZenith, clamp(d.y, 0.0, 1.0)); }
@@ -79,25 +110,133 @@ float checker(vec2 p) {
   return 0.5 - 0.5 * i.x * i.y;
 }
 
+float lightVisibility(vec3 world, vec3 n) {
+  if (uShadows == 0) return 1.0;
+  // Offset along the normal facing the light: removes acne on surfaces lit at grazing angles.
+  vec3 nl = dot(n, uToLight) < 0.0 ? -n : n;
+  vec4 lc = uLightViewProj * vec4(world + nl * uNormalBias, 1.0);
+  vec3 p = lc.xyz / lc.w * 0.5 + 0.5;
+  if (p.x < 0.0 || p.y < 0.0 || p.x > 1.0 || p.y > 1.0 || p.z > 1.0) return 1.0;
+  float sum = 0.0;
+  float taps = 0.0;
+  for (int dy = -uPcf; dy <= uPcf; ++dy) {
+    for (int dx = -uPcf; dx <= uPcf; ++dx) {
+      sum += texture(uShadowMap, vec3(p.xy + vec2(dx, dy) * uShadowTexel, p.z));
+      taps += 1.0;
+    }
+  }
+  return sum / taps;
+}
+
+float linearDepth(float d) {
+  float z = 2.0 * d - 1.0;
+  return 2.0 * uNear * uFar / (uFar + uNear - z * (uFar - uNear));
+}
+
 void main() {
   vec3 V = normalize(uEye - vWorld);
   vec3 N = normalize(vNormal);
   if (dot(N, V) < 0.0) N = -N;
   float nDotL = max(dot(N, uToLight), 0.0);
   vec3 ambient = 0.25 * mix(uHorizon, uZenith, 0.5);
+  float visible = nDotL > 0.0 ? lightVisibility(vWorld, N) : 0.0;
   vec3 color;
   if (uMode == 0) {
     vec3 H = normalize(uToLight + V);
-    float specular = nDotL > 0.0 ? pow(max(dot(N, H), 0.0), 96.0) : 0.0;
+    float specular = nDotL > 0.0 ? pow(max(dot(N, H), 0.0), uShininess) : 0.0;
     float cosV = clamp(dot(N, V), 0.0, 1.0);
-    float fresnel = 0.02 + 0.98 * pow(1.0 - cosV, 5.0);
-    vec3 body = uWater * (ambient + 0.8 * uLightColor * nDotL);
-    color = mix(body, sky(reflect(-V, N)), fresnel) + 0.6 * specular * uLightColor;
+    float fresnel = uF0 + (1.0 - uF0) * pow(1.0 - cosV, 5.0);
+    vec3 body = uWater * (ambient + 0.8 * uLightColor * nDotL * visible);
+    vec3 transmitted = body;
+    if (uAbsorb == 1) {
+      float front = linearDepth(gl_FragCoord.z);
+      float back = linearDepth(texelFetch(uBackDepth, ivec2(gl_FragCoord.xy), 0).r);
+      float thickness = max(back - front, 0.0);
+      vec3 nView = mat3(uView) * N;
+      vec2 uv = gl_FragCoord.xy / uViewport -
+                uRefraction * nView.xy * vec2(uViewport.y / uViewport.x, 1.0);
+      vec3 background = decodeSrgb(texture(uBackground, clamp(uv, vec2(0.0), vec2(1.0))).rgb);
+      vec3 T = exp(-uSigma * thickness);
+      transmitted = background * T + body * (vec3(1.0) - T);
+    }
+    color = mix(transmitted, sky(reflect(-V, N)), fresnel) +
+            uSpecular * specular * visible * uLightColor;
   } else {
-    float k = checker((vWorld.xz - uCheckerOrigin) / uCheckerSize);
-    vec3 albedo = mix(vec3(0.44, 0.43, 0.41), vec3(0.34, 0.34, 0.33), k);
-    color = albedo * (ambient + uLightColor * nDotL);
+    vec3 albedo = uAlbedo;
+    if (uMode == 1) {
+      float k = checker((vWorld.xz - uCheckerOrigin) / uCheckerSize);
+      albedo = mix(vec3(0.44, 0.43, 0.41), vec3(0.34, 0.34, 0.33), k);
+    }
+    color = albedo * (ambient + uLightColor * nDotL * visible);
   }
+  fragColor = vec4(encodeSrgb(color), 1.0);
+}
+)";
+
+/// Depth only (the shadow map and the water's far-surface depth).
+inline constexpr const char* kDepthVertex = R"(#version 330 core
+layout(location = 0) in vec3 aPosition;
+uniform mat4 uViewProj;
+void main() { gl_Position = uViewProj * vec4(aPosition, 1.0); }
+)";
+
+inline constexpr const char* kDepthFragment = R"(
+void main() {}
+)";
+
+/// Particle view: one point sprite per particle, sized to the projected sphere diameter.
+inline constexpr const char* kParticleVertex = R"(#version 330 core
+layout(location = 0) in vec3 aCentre;
+layout(location = 1) in vec3 aColor;
+uniform mat4 uView;
+uniform mat4 uProj;
+uniform float uRadius;
+uniform float uViewportHeight;
+out vec3 vColor;
+out vec3 vCentreView;
+void main() {
+  vec4 c = uView * vec4(aCentre, 1.0);
+  vCentreView = c.xyz;
+  vColor = aColor;
+  gl_Position = uProj * c;
+  gl_PointSize = max(uProj[1][1] * uRadius / gl_Position.w * uViewportHeight, 1.0);
+}
+)";
+
+/// Spheres (uSpheres 1): a ray-cast impostor: the sprite's point coordinate gives the view-space
+/// normal of the sphere, the exact depth of that point is written, and the colour-map colour
+/// (linear, aColor) is lit by the light (Lambert + a small Blinn-Phong highlight). Discs
+/// (uSpheres 0): flat colour with a one-pixel coverage ramp at the rim, alpha blended.
+inline constexpr const char* kParticleFragment = R"(
+in vec3 vColor;
+in vec3 vCentreView;
+uniform int uSpheres;
+uniform float uRadius;
+uniform mat4 uProj;
+uniform vec3 uToLightView;
+uniform vec3 uLightColor;
+uniform vec3 uAmbient;
+out vec4 fragColor;
+void main() {
+  vec2 c = gl_PointCoord * 2.0 - 1.0;
+  c.y = -c.y;
+  float d2 = dot(c, c);
+  if (uSpheres == 0) {
+    float d = sqrt(d2);
+    float coverage = clamp((1.0 - d) / max(fwidth(d), 1e-6) + 0.5, 0.0, 1.0);
+    if (coverage <= 0.0) discard;
+    fragColor = vec4(encodeSrgb(vColor), coverage);
+    gl_FragDepth = gl_FragCoord.z;
+    return;
+  }
+  if (d2 > 1.0) discard;
+  vec3 n = vec3(c, sqrt(1.0 - d2));
+  vec4 clip = uProj * vec4(vCentreView + uRadius * n, 1.0);
+  gl_FragDepth = clip.z / clip.w * 0.5 + 0.5;
+  float nDotL = max(dot(n, uToLightView), 0.0);
+  vec3 h = normalize(uToLightView + vec3(0.0, 0.0, 1.0));
+  float specular = nDotL > 0.0 ? pow(max(dot(n, h), 0.0), 48.0) : 0.0;
+  vec3 color = vColor * (uAmbient + 0.85 * uLightColor * nDotL) + 0.25 * specular * uLightColor;
   fragColor = vec4(encodeSrgb(color), 1.0);
 }
 )";

@@ -48,7 +48,10 @@ TEST(RenderMesh, SphereMeshIsWoundCounterClockwiseOutward) {
 }
 
 TEST(RenderMesh, SphereCentreIsWaterAndCornersAreSky) {
-  const View view = sphereView();
+  // Opaque water (absorption off): the body colour is waterColor lit; the transmitted light of
+  // the default look is tested in render_effects.
+  View view = sphereView();
+  view.look.absorption = false;
   Renderer renderer(view.width, view.height);
   const Image image = renderer.renderMesh(sphere(), view);
   ASSERT_EQ(image.width, view.width);
@@ -77,6 +80,7 @@ TEST(RenderMesh, SideFacingTheLightIsBrighter) {
   // sphere up and right of the centre is lit more than the mirrored point down and left.
   View view = sphereView();
   view.drawContainer = false;
+  view.look.absorption = false;  // diffuse lighting alone, no sky seen through the water
   Renderer renderer(view.width, view.height);
   const Image image = renderer.renderMesh(sphere(), view);
   const Eigen::Vector2f lit = test::project(view, {0.3f, 0.3f, 0.42f});
@@ -219,6 +223,8 @@ TEST(RenderMesh, WaterAgainstAWallDoesNotZFight) {
   view.camera.fovYDegrees = 40.0f;
   view.containerMin = {0.0f, 0.0f, 0.0f};
   view.containerMax = {0.8f, 0.5f, 0.3f};
+  // Opaque water: through transparent water the refracted checker floor would show real edges.
+  view.look.absorption = false;
   Renderer renderer(view.width, view.height);
   const Image image = renderer.renderMesh(box({0.0f, 0.0f, 0.0f}, {0.2f, 0.4f, 0.3f}), view);
   int worst = 0;
