@@ -149,14 +149,43 @@ std::vector<std::string> SurfaceParams::validate() const {
   return errors;
 }
 
-render::Mesh reconstructSurface(const sim::ParticleFrame& frame, const SurfaceParams& params,
-                                SurfaceStats* stats) {
+namespace {
+
+/// An empty narrow-band level set with cubic voxels of side `voxel` (m).
+GridT::Ptr makeGrid(double voxel) {
+  auto grid = GridT::create(static_cast<float>(kHalfWidth * voxel));
+  grid->setTransform(openvdb::math::Transform::createLinearTransform(voxel));
+  grid->setGridClass(openvdb::GRID_LEVEL_SET);
+  return grid;
+}
+
+void writeVdb(const std::filesystem::path& path, GridT::Ptr grid) {
+  grid->setName("surface");
+  writeFileAtomically(path, [&](const std::filesystem::path& tmp) {
+    try {
+      openvdb::io::File file(tmp.string());
+      file.write({grid});
+      file.close();
+    } catch (const openvdb::Exception& e) {
+      throw InputError(path.string() + ": cannot write: " + e.what());
+    }
+  });
+}
+
+render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& params,
+                         SurfaceStats* stats, const std::filesystem::path* vdbPath) {
   if (auto errors = params.validate(); !errors.empty()) throw InputError(std::move(errors));
   SurfaceStats local;
   SurfaceStats& st = stats ? *stats : local;
   st = SurfaceStats{};
   render::Mesh mesh;
-  if (frame.positions.empty()) return mesh;
+  if (frame.positions.empty()) {
+    if (vdbPath) {
+      initializeOpenVdb();
+      writeVdb(*vdbPath, makeGrid(params.voxelRatio * (frame.spacing > 0.0 ? frame.spacing : 1.0)));
+    }
+    return mesh;
+  }
   if (frame.dimension != 3) {
     throw Error("surface reconstruction needs a 3D frame, got dimension " +
                 std::to_string(frame.dimension));
@@ -182,9 +211,7 @@ render::Mesh reconstructSurface(const sim::ParticleFrame& frame, const SurfacePa
     return std::chrono::duration<double>(Clock::now() - t).count();
   };
   auto t0 = Clock::now();
-  auto grid = GridT::create(static_cast<float>(kHalfWidth * voxel));
-  grid->setTransform(openvdb::math::Transform::createLinearTransform(voxel));
-  grid->setGridClass(openvdb::GRID_LEVEL_SET);
+  auto grid = makeGrid(voxel);
 
   {
     openvdb::tools::ParticlesToLevelSet<GridT> raster(*grid);
@@ -193,7 +220,10 @@ render::Mesh reconstructSurface(const sim::ParticleFrame& frame, const SurfacePa
     st.particlesDropped = raster.getMinCount() + raster.getMaxCount();
     st.particlesRasterized = frame.positions.size() - st.particlesDropped;
   }
-  if (st.particlesRasterized == 0) return mesh;
+  if (st.particlesRasterized == 0) {
+    if (vdbPath) writeVdb(*vdbPath, grid);
+    return mesh;
+  }
   trimInterior(*grid);
   st.rasterSeconds = since(t0);
   t0 = Clock::now();
@@ -237,6 +267,7 @@ render::Mesh reconstructSurface(const sim::ParticleFrame& frame, const SurfacePa
   }
   st.activeVoxels = grid->activeVoxelCount();
   st.smoothSeconds = since(t0);
+  if (vdbPath) writeVdb(*vdbPath, grid);  // counted in neither stage: it is I/O
   t0 = Clock::now();
 
   std::vector<openvdb::Vec3s> points;
@@ -309,6 +340,18 @@ render::Mesh reconstructSurface(const sim::ParticleFrame& frame, const SurfacePa
   st.triangles = mesh.triangles.size();
   st.meshSeconds = since(t0);
   return mesh;
+}
+
+}  // namespace
+
+render::Mesh reconstructSurface(const sim::ParticleFrame& frame, const SurfaceParams& params,
+                                SurfaceStats* stats) {
+  return reconstruct(frame, params, stats, nullptr);
+}
+
+render::Mesh reconstructSurface(const sim::ParticleFrame& frame, const SurfaceParams& params,
+                                SurfaceStats* stats, const std::filesystem::path& vdbPath) {
+  return reconstruct(frame, params, stats, &vdbPath);
 }
 
 }  // namespace sluice::surface

@@ -4,6 +4,8 @@
 /// files: this header is light on purpose.
 
 #include <cstddef>
+#include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -34,7 +36,26 @@ struct SurfaceStats {
 };
 
 /// Reconstructs the free surface of a 3D frame as a closed triangle mesh (CCW from outside).
+/// Throws InputError (every problem of `params`, or a frame without a spacing), NumericalError (a
+/// non-finite position) or Error (a 2D frame). An empty frame gives an empty mesh.
 render::Mesh reconstructSurface(const sim::ParticleFrame& frame, const SurfaceParams& params,
                                 SurfaceStats* stats = nullptr);
+
+/// Same, and also writes the smoothed level set (one FloatGrid named "surface", world units,
+/// negative inside) to `vdbPath` as an OpenVDB file, atomically. An empty frame writes an empty
+/// grid. Throws InputError when the file cannot be written.
+render::Mesh reconstructSurface(const sim::ParticleFrame& frame, const SurfaceParams& params,
+                                SurfaceStats* stats, const std::filesystem::path& vdbPath);
+
+/// Writes `mesh` as binary little-endian PLY (float x y z, float nx ny nz when there is one
+/// normal per vertex, uchar-count uint triangle lists), atomically. Throws InputError when the
+/// file cannot be written.
+void writePly(const std::filesystem::path& path, const render::Mesh& mesh);
+
+/// Calls `write` on `path` + ".tmp", then renames it over `path`, so a reader never sees a
+/// partial file; the temporary is removed if `write` throws. Throws InputError when the rename
+/// fails.
+void writeFileAtomically(const std::filesystem::path& path,
+                         const std::function<void(const std::filesystem::path&)>& write);
 
 }  // namespace sluice::surface

@@ -7,6 +7,9 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <numbers>
 #include <random>
@@ -283,6 +286,72 @@ TEST(Surface, BadFramesThrowTypedErrors) {
   sim::ParticleFrame noSpacing = latticeBlock(3);
   noSpacing.spacing = 0.0;
   EXPECT_THROW(reconstructSurface(noSpacing, {}), InputError);
+}
+
+std::filesystem::path scratchDir(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / ("sluice_unit_surface_" + name);
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+std::string readAll(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+TEST(Surface, PlyIsBinaryWithExactLayoutAndNoTemporaryLeft) {
+  const render::Mesh mesh = reconstructSurface(latticeBlock(4), {});
+  ASSERT_FALSE(mesh.empty());
+  const auto dir = scratchDir("ply");
+  const auto path = dir / "mesh.ply";
+  writePly(path, mesh);
+  const std::string bytes = readAll(path);
+  const std::string endHeader = "end_header\n";
+  const auto headerEnd = bytes.find(endHeader);
+  ASSERT_NE(headerEnd, std::string::npos);
+  const std::string header = bytes.substr(0, headerEnd + endHeader.size());
+  EXPECT_EQ(header.rfind("ply\nformat binary_little_endian 1.0\n", 0), 0u);
+  EXPECT_NE(header.find("element vertex " + std::to_string(mesh.vertices.size()) + "\n"),
+            std::string::npos);
+  EXPECT_NE(header.find("element face " + std::to_string(mesh.triangles.size()) + "\n"),
+            std::string::npos);
+  // 6 floats per vertex, 1 count byte + 3 uint32 per triangle.
+  EXPECT_EQ(bytes.size(), header.size() + mesh.vertices.size() * 24 + mesh.triangles.size() * 13);
+  // The first vertex and the last triangle round-trip.
+  float first[3];
+  std::memcpy(first, bytes.data() + header.size(), sizeof first);
+  EXPECT_EQ(first[0], mesh.vertices[0].x());
+  EXPECT_EQ(first[2], mesh.vertices[0].z());
+  std::uint32_t last[3];
+  std::memcpy(last, bytes.data() + bytes.size() - 12, sizeof last);
+  EXPECT_EQ(last[0], mesh.triangles.back()[0]);
+  EXPECT_EQ(last[2], mesh.triangles.back()[2]);
+  EXPECT_EQ(bytes[bytes.size() - 13], 3);
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(dir), {}), 1) << "temporary left";
+  EXPECT_THROW(writePly(dir / "missing" / "mesh.ply", mesh), InputError);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Surface, VdbExportWritesTheLevelSetAndLeavesTheMeshUnchanged) {
+  const sim::ParticleFrame frame = latticeBlock(6);
+  const auto dir = scratchDir("vdb");
+  const render::Mesh plain = reconstructSurface(frame, {});
+  const render::Mesh exported = reconstructSurface(frame, {}, nullptr, dir / "frame.vdb");
+  EXPECT_TRUE(identical(plain, exported));
+  const std::string bytes = readAll(dir / "frame.vdb");
+  ASSERT_GT(bytes.size(), 8u);
+  std::int64_t magic = 0;
+  std::memcpy(&magic, bytes.data(), sizeof magic);
+  EXPECT_EQ(magic, 0x56444220) << "not an OpenVDB file";  // OPENVDB_MAGIC, "VDB " read LE
+  EXPECT_NE(bytes.find("surface"), std::string::npos) << "grid name missing";
+
+  sim::ParticleFrame empty;
+  empty.spacing = kSpacing;
+  EXPECT_TRUE(reconstructSurface(empty, {}, nullptr, dir / "empty.vdb").empty());
+  EXPECT_TRUE(std::filesystem::exists(dir / "empty.vdb"));
+  EXPECT_THROW(reconstructSurface(frame, {}, nullptr, dir / "missing" / "f.vdb"), InputError);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
