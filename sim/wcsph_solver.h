@@ -181,8 +181,9 @@ WcsphSolver<Dim, Kernel>::WcsphSolver(const SimParams& params)
   mEos = TaitEos(params.restDensity, c0, params.taitGamma);
 
   // Domain: the container expanded by the boundary layers and one support radius; upward it
-  // reaches two container heights above the top, since run-up jets and splashes rise well above
-  // the walls (a coarse 2D dam break throws a jet to 2.5 times the column height) and come back.
+  // reaches four container heights above the top, since run-up jets rise far above the walls
+  // and come back (the 2D dam break at 5 mm throws a thin jet to 3.6 times the column height).
+  // Empty cells up there cost a few bytes each.
   const double support = mKernel.supportRadius();
   const double pad = params.boundaryLayers * mDp + support;
   Eigen::Vector3d lower = params.container.min, upper = params.container.max;
@@ -191,7 +192,7 @@ WcsphSolver<Dim, Kernel>::WcsphSolver(const SimParams& params)
     upper[d] += pad;
   }
   upper[1] =
-      params.container.max[1] + 2.0 * (params.container.max[1] - params.container.min[1]) + pad;
+      params.container.max[1] + 4.0 * (params.container.max[1] - params.container.min[1]) + pad;
   mGrid = NeighborGrid(Dim, lower, upper, support);
 
   mArena.execute([&] {
