@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 #include <tbb/task_arena.h>
+#include <unistd.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
@@ -289,7 +290,9 @@ TEST(Surface, BadFramesThrowTypedErrors) {
 }
 
 std::filesystem::path scratchDir(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() / ("sluice_unit_surface_" + name);
+  // The process id keeps concurrent runs of the suite (several build folders) apart.
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("sluice_unit_surface_" + name + "_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;
