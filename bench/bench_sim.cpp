@@ -4,6 +4,7 @@
 // (all particles, boundary included) and the per-stage split. Median of --repeats runs per row.
 //
 //   bench_sim [--steps N] [--repeats R] [--quick]
+//   bench_sim --scenes [--threads T]   (the default scenes end to end, simulation only)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -69,11 +70,42 @@ Row runOnce(const SimParams& p, int steps, int warmup) {
   return r;
 }
 
+// The solver part of the default scenes, from t = 0 to their end time.
+int runScenes(int threads) {
+  struct Scene {
+    const char* name;
+    int dim;
+    double spacing, end;
+  };
+  for (const Scene& s :
+       {Scene{"dam_break_2d", 2, 0.005, 1.0}, Scene{"dam_break_3d", 3, 0.01, 1.5}}) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::clock_t c0 = std::clock();
+    const auto sim = Simulation::create(damBreak(s.dim, s.spacing, threads));
+    sim->advanceTo(s.end);
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double cpu = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+    const auto& st = sim->stats();
+    std::printf(
+        "%s: fluid %zu boundary %zu steps %llu min dt %.3g s, density deviation max %.4f mean "
+        "%.4f, removed %zu, wall %.1f s, cpu %.1f s\n",
+        s.name, st.fluidParticles, st.boundaryParticles, static_cast<unsigned long long>(st.steps),
+        st.minTimeStep, st.maxDensityDeviation, st.meanDensityDeviation, st.removedParticles, wall,
+        cpu);
+    for (const auto& [name, sec] : st.stageSeconds)
+      std::printf("  %s %.2f s\n", name.c_str(), sec);
+    std::fflush(stdout);
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int steps = 100, repeats = 3;
-  bool quick = false;
+  bool quick = false, scenes = false;
+  int threads = 0;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--steps") && i + 1 < argc) {
       steps = std::atoi(argv[++i]);
@@ -81,11 +113,18 @@ int main(int argc, char** argv) {
       repeats = std::atoi(argv[++i]);
     } else if (!std::strcmp(argv[i], "--quick")) {
       quick = true;
+    } else if (!std::strcmp(argv[i], "--scenes")) {
+      scenes = true;
+    } else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) {
+      threads = std::atoi(argv[++i]);
     } else {
-      std::fprintf(stderr, "usage: bench_sim [--steps N] [--repeats R] [--quick]\n");
+      std::fprintf(
+          stderr,
+          "usage: bench_sim [--steps N] [--repeats R] [--quick] | --scenes [--threads T]\n");
       return 1;
     }
   }
+  if (scenes) return runScenes(threads);
   struct Case {
     int dim;
     double spacing;
@@ -99,10 +138,10 @@ int main(int argc, char** argv) {
               "boundary", "threads", "Mpart-st/s", "per-cpu-s", "ms/step", "B/part",
               "stages (s): ...");
   for (const Case& c : cases) {
-    for (int threads : {1, 2}) {
+    for (int t : {1, 2}) {
       std::vector<Row> rows;
       for (int r = 0; r < repeats; ++r) {
-        rows.push_back(runOnce(damBreak(c.dim, c.spacing, threads), steps, 20));
+        rows.push_back(runOnce(damBreak(c.dim, c.spacing, t), steps, 20));
       }
       std::sort(rows.begin(), rows.end(),
                 [](const Row& a, const Row& b) { return a.seconds < b.seconds; });
@@ -110,7 +149,7 @@ int main(int argc, char** argv) {
       const double rate = static_cast<double>(m.fluid) * steps / m.seconds / 1e6;
       const double cpuRate = static_cast<double>(m.fluid) * steps / m.cpuSeconds / 1e6;
       std::printf("%-3d %-8.4g %-8zu %-9zu %-7d %-10.3f %-10.3f %-9.3f %-7zu", c.dim, c.spacing,
-                  m.fluid, m.boundary, threads, rate, cpuRate, 1e3 * m.seconds / steps,
+                  m.fluid, m.boundary, t, rate, cpuRate, 1e3 * m.seconds / steps,
                   m.bytes / (m.fluid + m.boundary));
       for (const auto& [name, s] : m.stages)
         std::printf(" %s %.3f", name.c_str(), s);
