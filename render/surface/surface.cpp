@@ -29,8 +29,9 @@ namespace {
 
 using GridT = openvdb::FloatGrid;
 
-/// Narrow-band half width in voxels: OpenVDB's default, wide enough for the second-order
-/// stencils of LevelSetFilter and the half-voxel steps of its offset.
+/// Narrow-band half width in voxels: OpenVDB's default, wide enough for the WENO5
+/// reinitialisation stencils and for one-voxel moves of the surface between re-trackings (2 was
+/// measured: 10% faster, sphere volume error 3% -> 4.5%).
 constexpr double kHalfWidth = 3.0;
 
 /// OpenVDB's ParticlesToLevelSet ignores spheres under this radius in voxels (its mRmin,
