@@ -6,7 +6,9 @@
 #include <sstream>
 #include <string>
 
+#include "app/diff.h"
 #include "app/run.h"
+#include "app/views.h"
 #include "app/scene.h"
 #include "common/errors.h"
 #include "common/version.h"
@@ -54,12 +56,46 @@ int runCli(int argc, const char* const* argv, std::ostream& out, std::ostream& e
   run->add_flag("--overwrite", overwrite,
                 "Replace an earlier run in the output folder (its frames are removed first)");
   run->add_flag("-q,--quiet", quiet, "Print only errors");
-  run->footer("Writes DIR/frames/frame_00000.png ... and DIR/run.json.");
+  std::string frameRange;
+  run->add_option("--frames", frameRange,
+                  "Render only frames A to B (inclusive; A:, :B and N work too). Frames keep "
+                  "their global numbers; the simulation still starts at t = 0");
+  bool video = false;
+  run->add_flag("--video", video,
+                "Also encode the frames to DIR/video.mp4 (and DIR/video_particles.mp4) with "
+                "ffmpeg, which must be installed");
+  run->footer(
+      "Writes DIR/frames/frame_00000.png ... (DIR/frames_particles/ for the particle view) and "
+      "DIR/run.json.");
 
   std::string checkPath;
   CLI::App* check = app.add_subcommand(
       "check", "Validate the scene and print what a run would do (runs no step).");
   check->add_option("SCENE", checkPath, "Scene file (JSON with comments)")->required();
+
+  DiffOptions diff;
+  std::string diffOut;
+  CLI::App* diffCmd = app.add_subcommand(
+      "diff", "Compare two PNG images or two folders of frames (matching file names).");
+  diffCmd->add_option("A", diff.a, "Image or folder")->required();
+  diffCmd->add_option("B", diff.b, "Image or folder")->required();
+  diffCmd->add_option("--threshold", diff.threshold,
+                      "A pixel is over when a channel differs by more than T levels (0-255; "
+                      "default 0)")
+      ->check(CLI::Range(0, 255));
+  diffCmd->add_option("--max-fraction", diff.maxFraction,
+                      "Largest fraction of pixels over the threshold an image may have and still "
+                      "match (0-1; default 0)")
+      ->check(CLI::Range(0.0, 1.0));
+  diffCmd->add_option("--out", diffOut,
+                      "Heat map: a PNG file (two files), or a folder receiving one per frame "
+                      "out of tolerance (two folders)");
+  diffCmd->add_flag("-q,--quiet", diff.quiet, "Print only the verdict");
+  diffCmd->footer(
+      "Prints per image: maximum channel difference, pixels over the threshold, mean difference, "
+      "PSNR and SSIM (11x11 Gaussian window on luma). Exit 0 when every image is within "
+      "tolerance, 1 when one is not (or differs in size, or is missing from a folder), 2 for bad "
+      "input.");
 
   try {
     app.parse(argc, argv);
@@ -72,6 +108,7 @@ int runCli(int argc, const char* const* argv, std::ostream& out, std::ostream& e
     std::string usage = "sluice --help";
     if (*run) usage = "sluice run --help";
     if (*check) usage = "sluice check --help";
+    if (*diffCmd) usage = "sluice diff --help";
     printError(err, std::string(e.what()) + " (see '" + usage + "')");
     return kExitBadInput;
   }
@@ -90,8 +127,14 @@ int runCli(int argc, const char* const* argv, std::ostream& out, std::ostream& e
       options.threads = threads;
       options.overwrite = overwrite;
       options.quiet = quiet;
+      if (!frameRange.empty()) options.frames = parseFrameRange(frameRange);
+      options.video = video;
       runScene(scene, options, out, err);
       return kExitOk;
+    }
+    if (*diffCmd) {
+      if (!diffOut.empty()) diff.out = diffOut;
+      return runDiff(diff, out);
     }
   } catch (const InputError& e) {
     for (const auto& m : e.messages())

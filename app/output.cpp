@@ -15,8 +15,9 @@ namespace {
 
 // What a run writes into its folder. --overwrite removes exactly these, never anything else a
 // user may keep beside them.
-constexpr const char* kOutputFiles[] = {"run.json", "last_good_state.csv"};
-constexpr const char* kOutputFolders[] = {"frames"};
+constexpr const char* kOutputFiles[] = {"run.json", "last_good_state.csv", "video.mp4",
+                                        "video_particles.mp4"};
+constexpr const char* kOutputFolders[] = {"frames", "frames_particles"};
 
 std::string quoted(const fs::path& p) {
   return "'" + p.string() + "'";
@@ -65,7 +66,7 @@ std::vector<std::string> earlierRunFiles(const fs::path& dir) {
   return found;
 }
 
-void prepareOutputFolder(const fs::path& dir, bool overwrite, bool frames) {
+void prepareOutputFolder(const fs::path& dir, bool overwrite, bool frames, bool particles) {
   std::error_code ec;
   if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
     throw InputError("output folder " + quoted(dir) + " exists and is not a folder");
@@ -92,10 +93,11 @@ void prepareOutputFolder(const fs::path& dir, bool overwrite, bool frames) {
 
   fs::create_directories(dir, ec);
   if (ec) throw InputError("cannot create output folder " + quoted(dir) + ": " + ec.message());
-  if (frames) {
-    fs::create_directories(dir / "frames", ec);
+  for (const auto& [wanted, name] : {std::pair{frames, "frames"}, {particles, "frames_particles"}}) {
+    if (!wanted) continue;
+    fs::create_directories(dir / name, ec);
     if (ec)
-      throw InputError("cannot create output folder " + quoted(dir / "frames") + ": " +
+      throw InputError("cannot create output folder " + quoted(dir / name) + ": " +
                        ec.message());
   }
   // Find out now, not after an hour of simulation, that nothing can be written.

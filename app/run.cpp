@@ -14,6 +14,7 @@
 
 #include "app/output.h"
 #include "app/progress.h"
+#include "app/video.h"
 #include "common/errors.h"
 #include "common/version.h"
 #include "render/gl/png_io.h"
@@ -84,6 +85,7 @@ struct Report {
   std::string renderer;
   std::size_t surfaceFrames = 0;
   std::size_t particlesRasterized = 0;  // last frame
+  std::size_t particlesDroppedLast = 0;
   std::size_t particlesDroppedTotal = 0;
   std::size_t particlesDroppedMax = 0;
   std::size_t trianglesMin = 0;
@@ -93,6 +95,10 @@ struct Report {
   double rasterSeconds = 0.0;
   double smoothSeconds = 0.0;
   double meshSeconds = 0.0;
+  int firstFrame = 0;
+  int lastFrame = -1;
+  double videoSeconds = 0.0;
+  std::vector<std::string> videos;
   std::optional<double> lastGoodTime;
   std::string lastGoodFile;
 };
@@ -114,6 +120,11 @@ json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan&
   j["stages"] = plan.names();
   j["frames_planned"] = report.framesPlanned;
   j["frames_written"] = report.framesWritten;
+  j["frame_range"] = {report.firstFrame, report.lastFrame};
+  j["views"] = json::array();
+  if (scene.output.frames) j["views"].push_back(scene.sim.dimension == 3 ? "surface" : "discs");
+  if (plan.particles) j["views"].push_back("particles");
+  j["video"] = report.videos;
   j["fps"] = scene.fps;
   j["end_time"] = scene.endTime();
   j["image"] = {{"width", scene.view.width}, {"height", scene.view.height}};
@@ -121,6 +132,7 @@ json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan&
                        {"surface", report.surfaceSeconds},
                        {"render", report.renderSeconds},
                        {"writing", report.writingSeconds},
+                       {"video", report.videoSeconds},
                        {"total", wallSeconds}};
   if (simulation) {
     const sim::SimStats& s = simulation->stats();
@@ -144,6 +156,7 @@ json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan&
   if (plan.surface) {
     j["surface"] = {{"frames", report.surfaceFrames},
                     {"particles_rasterized_last_frame", report.particlesRasterized},
+                    {"particles_dropped_last_frame", report.particlesDroppedLast},
                     {"particles_dropped_total", report.particlesDroppedTotal},
                     {"particles_dropped_max_per_frame", report.particlesDroppedMax},
                     {"triangles_min", report.trianglesMin},
@@ -170,15 +183,19 @@ std::vector<std::string> StagePlan::names() const {
   if (simulate) out.push_back("simulate");
   if (surface) out.push_back("surface");
   if (render) out.push_back("render");
+  if (particles) out.push_back("particles");
   if (write) out.push_back("write");
+  if (video) out.push_back("video");
   return out;
 }
 
-StagePlan planStages(const Scene& scene) {
+StagePlan planStages(const Scene& scene, bool video) {
   StagePlan plan;
-  plan.render = scene.output.frames;
-  plan.write = scene.output.frames;
+  plan.particles = scene.output.particles;
+  plan.render = scene.output.frames || plan.particles;
+  plan.write = plan.render;
   plan.surface = scene.output.frames && scene.sim.dimension == 3;
+  plan.video = plan.render && (video || scene.output.video);
   return plan;
 }
 
@@ -242,10 +259,19 @@ void checkScene(const Scene& scene, const fs::path& outputDir, std::ostream& out
 void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, std::ostream& log) {
   const auto wallStart = Clock::now();
   const std::string started = utcNow();
-  const StagePlan plan = planStages(scene);
+  const StagePlan plan = planStages(scene, options.video);
   const fs::path& dir = options.outputDir;
+  const int sceneFrames = scene.frameCount();
+  if (options.frames.first >= sceneFrames || options.frames.last >= sceneFrames) {
+    throw InputError("--frames " + std::to_string(options.frames.first) + ":" +
+                     (options.frames.last >= 0 ? std::to_string(options.frames.last) : "") +
+                     ": the scene has frames 0 to " + std::to_string(sceneFrames - 1));
+  }
+  // Before anything is written or simulated: a missing ffmpeg must not cost a run.
+  const fs::path ffmpeg = plan.video ? requireFfmpeg() : fs::path();
   // Throws before anything is written: an earlier run stays untouched.
-  prepareOutputFolder(dir, options.overwrite, plan.write);
+  prepareOutputFolder(dir, options.overwrite, plan.write && scene.output.frames,
+                      plan.write && plan.particles);
 
   // One limit for every TBB user in the process: the solver and OpenVDB's surface tools.
   std::optional<tbb::global_control> threadLimit;
@@ -259,7 +285,9 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
   sim::SimParams params = scene.sim;
   params.threads = options.threads;
   Report report;
-  report.framesPlanned = scene.frameCount();
+  report.firstFrame = options.frames.first;
+  report.lastFrame = options.frames.last >= 0 ? options.frames.last : sceneFrames - 1;
+  report.framesPlanned = report.lastFrame - report.firstFrame + 1;
   std::unique_ptr<sim::Simulation> simulation;
 
   auto writeRunJson = [&] {
@@ -287,14 +315,26 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
     }
     const float discRadius = kDiscRadiusRatio * static_cast<float>(scene.sim.spacing);
 
-    for (int i = 0; i < report.framesPlanned; ++i) {
+    for (int i = 0; i <= report.lastFrame; ++i) {
       auto t0 = Clock::now();
       const double t = scene.frameTime(i);
       if (t > simulation->stats().time) simulation->advanceTo(t);
-      const sim::ParticleFrame frame = simulation->frame();
       report.simulationSeconds += secondsSince(t0);
+      if (i < report.firstFrame) continue;  // simulated, not rendered
+      const sim::ParticleFrame frame = simulation->frame();
+      render::View view = scene.view;
+      view.camera = scene.cameraAnimation.at(t, scene.view.camera);
 
-      if (plan.render) {
+      if (plan.particles) {
+        t0 = Clock::now();
+        const render::Image image =
+            renderParticleView(*renderer, frame, scene.particles, view);
+        report.renderSeconds += secondsSince(t0);
+        t0 = Clock::now();
+        render::writePng(dir / "frames_particles" / frameName(i), image);
+        report.writingSeconds += secondsSince(t0);
+      }
+      if (plan.render && scene.output.frames) {
         render::Image image;
         if (plan.surface) {
           t0 = Clock::now();
@@ -302,6 +342,7 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
           const render::Mesh mesh = surface::reconstructSurface(frame, scene.surface, &stats);
           report.surfaceSeconds += secondsSince(t0);
           report.particlesRasterized = stats.particlesRasterized;
+          report.particlesDroppedLast = stats.particlesDropped;
           report.particlesDroppedTotal += stats.particlesDropped;
           report.particlesDroppedMax = std::max(report.particlesDroppedMax, stats.particlesDropped);
           report.trianglesMin = report.surfaceFrames == 0
@@ -315,23 +356,38 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
           report.meshSeconds += stats.meshSeconds;
           ++report.surfaceFrames;
           t0 = Clock::now();
-          image = renderer->renderMesh(mesh, scene.view);
+          image = renderer->renderMesh(mesh, view);
         } else {
           t0 = Clock::now();
-          image = renderer->renderDiscs(frame.positions, discRadius, scene.view);
+          image = renderer->renderDiscs(frame.positions, discRadius, view);
         }
         report.renderSeconds += secondsSince(t0);
         if (plan.write) {
           t0 = Clock::now();
           render::writePng(dir / "frames" / frameName(i), image);
           report.writingSeconds += secondsSince(t0);
-          ++report.framesWritten;
         }
       }
-      progress.frameDone(i, simulation->stats().time, simulation->stats().steps);
+      if (plan.write) ++report.framesWritten;
+      progress.frameDone(i - report.firstFrame, simulation->stats().time,
+                         simulation->stats().steps);
     }
-    // end need not be a whole number of frame intervals; the run still simulates to it.
-    if (scene.endTime() > simulation->stats().time) {
+    if (plan.video) {
+      const auto t0 = Clock::now();
+      if (scene.output.frames) {
+        encodeVideo(ffmpeg, dir / "frames", report.firstFrame, scene.fps, dir / "video.mp4");
+        report.videos.push_back("video.mp4");
+      }
+      if (plan.particles) {
+        encodeVideo(ffmpeg, dir / "frames_particles", report.firstFrame, scene.fps,
+                    dir / "video_particles.mp4");
+        report.videos.push_back("video_particles.mp4");
+      }
+      report.videoSeconds += secondsSince(t0);
+    }
+    // end need not be a whole number of frame intervals; the run still simulates to it (not
+    // with --frames ending early: the frames after B are not wanted).
+    if (options.frames.last < 0 && scene.endTime() > simulation->stats().time) {
       const auto t0 = Clock::now();
       simulation->advanceTo(scene.endTime());
       report.simulationSeconds += secondsSince(t0);

@@ -413,7 +413,7 @@ Scene parseScene(std::string_view text, const std::string& displayName,
 
   if (!r.object(root, "",
                 {"name", "dimension", "gravity", "container", "fluid", "physics", "solver", "time",
-                 "output", "camera", "light", "material", "surface"}))
+                 "output", "camera", "light", "material", "surface", "render", "particles"}))
     throw InputError(r.errors());
 
   with(root, "", "name", [&](const json& v, const std::string& p) {
@@ -639,9 +639,15 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   // Output.
   render::View& view = scene.view;
   with(root, "", "output", [&](const json& v, const std::string& p) {
-    if (!r.object(v, p, {"frames", "width", "height"})) return;
+    if (!r.object(v, p, {"frames", "width", "height", "particles", "video"})) return;
     with(v, p, "frames", [&](const json& x, const std::string& q) {
       if (auto b = r.boolean(x, q)) scene.output.frames = *b;
+    });
+    with(v, p, "particles", [&](const json& x, const std::string& q) {
+      if (auto b = r.boolean(x, q)) scene.output.particles = *b;
+    });
+    with(v, p, "video", [&](const json& x, const std::string& q) {
+      if (auto b = r.boolean(x, q)) scene.output.video = *b;
     });
     for (const char* key : {"width", "height"}) {
       with(v, p, key, [&](const json& x, const std::string& q) {
@@ -657,7 +663,7 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   double fov = 40.0;
   bool cameraOk = true;
   with(root, "", "camera", [&](const json& v, const std::string& p) {
-    if (!r.object(v, p, {"position", "target", "up", "fov"})) {
+    if (!r.object(v, p, {"position", "target", "up", "fov", "mode", "orbit", "path"})) {
       cameraOk = false;
       return;
     }
@@ -717,6 +723,180 @@ Scene parseScene(std::string_view text, const std::string& displayName,
     }
   }
 
+  // Camera animation: the fixed camera above supplies every default.
+  {
+    render::CameraAnimation& anim = scene.cameraAnimation;
+    const render::Camera& fixed = view.camera;
+    const Eigen::Vector3f centre = toFloat(0.5 * (sp.container.min + sp.container.max));
+    anim.orbitCentre = centre;
+    const Eigen::Vector3f rel = fixed.position - centre;
+    anim.orbitRadius = std::hypot(rel.x(), rel.z());
+    anim.orbitHeight = rel.y();
+    anim.orbitStartDegrees =
+        static_cast<float>(std::atan2(rel.x(), rel.z()) * 180.0 / M_PI);
+    const json* cam = root.contains("camera") && root["camera"].is_object() ? &root["camera"]
+                                                                              : nullptr;
+    std::string mode = "fixed";
+    if (cam) {
+      const bool hasOrbit = cam->contains("orbit"), hasPath = cam->contains("path");
+      if (hasOrbit && hasPath) r.error("/camera", "give either orbit or path, not both");
+      if (hasOrbit) mode = "orbit";
+      if (hasPath) mode = "path";
+      with(*cam, "/camera", "mode", [&](const json& x, const std::string& q) {
+        if (auto m = r.choice(x, q, {"fixed", "orbit", "path"})) {
+          if ((*m == "fixed" && (hasOrbit || hasPath)) || (*m == "orbit" && hasPath) ||
+              (*m == "path" && hasOrbit))
+            r.error(q, "'" + *m + "' does not match the camera's " +
+                           (hasOrbit ? "orbit" : "path") + " section");
+          else if (*m == "path" && !hasPath)
+            r.error(q, "'path' needs /camera/path with its keys");
+          else if (*m == "orbit" && !hasOrbit)
+            mode = "orbit";  // every orbit value from the fixed camera
+          else
+            mode = *m;
+        }
+      });
+      with(*cam, "/camera", "orbit", [&](const json& v, const std::string& p) {
+        if (!r.object(v, p, {"center", "radius", "height", "degrees_per_second", "start_degrees"}))
+          return;
+        with(v, p, "center", [&](const json& x, const std::string& q) {
+          if (auto c = r.vector(x, q, 3)) anim.orbitCentre = toFloat(*c);
+        });
+        with(v, p, "radius", [&](const json& x, const std::string& q) {
+          if (auto d = r.number(x, q); d && r.greater(q, *d, 0.0))
+            anim.orbitRadius = static_cast<float>(*d);
+        });
+        with(v, p, "height", [&](const json& x, const std::string& q) {
+          if (auto d = r.number(x, q)) anim.orbitHeight = static_cast<float>(*d);
+        });
+        with(v, p, "degrees_per_second", [&](const json& x, const std::string& q) {
+          if (auto d = r.number(x, q); d && r.within(q, *d, -36000.0, 36000.0))
+            anim.orbitDegreesPerSecond = static_cast<float>(*d);
+        });
+        with(v, p, "start_degrees", [&](const json& x, const std::string& q) {
+          if (auto d = r.number(x, q)) anim.orbitStartDegrees = static_cast<float>(*d);
+        });
+        if (!(anim.orbitRadius > 1e-6f))
+          r.error(p, "the orbit radius is 0 (the camera is above the centre); give radius");
+      });
+      with(*cam, "/camera", "path", [&](const json& v, const std::string& p) {
+        if (!r.object(v, p, {"interpolation", "keys"})) return;
+        with(v, p, "interpolation", [&](const json& x, const std::string& q) {
+          if (auto m = r.choice(x, q, {"smooth", "linear"})) anim.smooth = *m == "smooth";
+        });
+        auto keys = v.find("keys");
+        if (keys == v.end()) return;  // no keys: the fixed camera throughout
+        if (!keys->is_array() || keys->empty()) {
+          r.error(p + "/keys", "expected a list of at least one key {\"time\": ...}");
+          return;
+        }
+        for (std::size_t i = 0; i < keys->size(); ++i) {
+          const std::string kp = p + "/keys/" + std::to_string(i);
+          const json& k = (*keys)[i];
+          if (!r.object(k, kp, {"time", "position", "target", "fov"})) continue;
+          render::CameraKey key;
+          key.position = fixed.position;
+          key.target = fixed.target;
+          key.fovYDegrees = fixed.fovYDegrees;
+          bool timeOk = false;
+          with(k, kp, "time", [&](const json& x, const std::string& q) {
+            if (auto d = r.number(x, q); d && r.atLeast(q, *d, 0.0)) {
+              key.time = *d;
+              timeOk = true;
+            }
+          });
+          if (!k.contains("time")) {
+            if (i == 0)
+              timeOk = true;  // the first key defaults to t = 0
+            else
+              r.error(kp + "/time", "missing (required after the first key): seconds");
+          }
+          with(k, kp, "position", [&](const json& x, const std::string& q) {
+            if (auto c = r.vector(x, q, 3)) key.position = toFloat(*c);
+          });
+          with(k, kp, "target", [&](const json& x, const std::string& q) {
+            if (auto c = r.vector(x, q, 3)) key.target = toFloat(*c);
+          });
+          with(k, kp, "fov", [&](const json& x, const std::string& q) {
+            if (auto d = r.number(x, q); d && *d > 0.0 && *d < 180.0)
+              key.fovYDegrees = static_cast<float>(*d);
+            else if (d)
+              r.error(q, "must be in (0, 180) degrees, got " + formatNumber(*d));
+          });
+          const Eigen::Vector3f f = key.target - key.position;
+          if (f.norm() < 1e-9f)
+            r.error(kp, "position and target must differ");
+          else if (f.normalized().cross(fixed.up).norm() < 1e-6f)
+            r.error(kp, "looks along /camera/up; the image orientation is undefined");
+          if (timeOk && !anim.keys.empty() && !(key.time > anim.keys.back().time))
+            r.error(kp + "/time", "key times must increase strictly");
+          anim.keys.push_back(key);
+        }
+      });
+    }
+    anim.mode = mode == "orbit"  ? render::CameraAnimation::Mode::Orbit
+                : mode == "path" ? render::CameraAnimation::Mode::Path
+                                 : render::CameraAnimation::Mode::Fixed;
+  }
+
+  // Render: anti-aliasing, shadows, walls.
+  with(root, "", "render", [&](const json& v, const std::string& p) {
+    if (!r.object(v, p, {"samples", "walls", "shadows", "shadow_map_size", "pcf_radius"}))
+      return;
+    with(v, p, "samples", [&](const json& x, const std::string& q) {
+      if (auto d = r.integer(x, q)) {
+        if (*d == 1 || *d == 2 || *d == 4 || *d == 8)
+          view.samples = static_cast<int>(*d);
+        else
+          r.error(q, "expected 1, 2, 4 or 8 samples per pixel, got " + std::to_string(*d));
+      }
+    });
+    with(v, p, "walls", [&](const json& x, const std::string& q) {
+      if (auto m = r.choice(x, q, {"glass", "cut_away", "hidden"}))
+        view.walls = *m == "glass"      ? render::WallStyle::Glass
+                     : *m == "cut_away" ? render::WallStyle::CutAway
+                                        : render::WallStyle::Hidden;
+    });
+    with(v, p, "shadows", [&](const json& x, const std::string& q) {
+      if (auto b = r.boolean(x, q)) view.look.shadows = *b;
+    });
+    with(v, p, "shadow_map_size", [&](const json& x, const std::string& q) {
+      if (auto d = r.integer(x, q); d && r.within(q, static_cast<double>(*d), 64, 8192))
+        view.look.shadowMapSize = static_cast<int>(*d);
+    });
+    with(v, p, "pcf_radius", [&](const json& x, const std::string& q) {
+      if (auto d = r.integer(x, q); d && r.within(q, static_cast<double>(*d), 0, 4))
+        view.look.pcfRadius = static_cast<int>(*d);
+    });
+  });
+
+  // Particle view.
+  with(root, "", "particles", [&](const json& v, const std::string& p) {
+    if (!r.object(v, p, {"field", "colormap", "range", "radius_ratio", "legend"})) return;
+    ParticleViewSettings& pv = scene.particles;
+    with(v, p, "field", [&](const json& x, const std::string& q) {
+      if (auto m = r.choice(x, q, render::particleFieldNames()))
+        pv.field = *render::parseParticleField(*m);
+    });
+    with(v, p, "colormap", [&](const json& x, const std::string& q) {
+      if (auto m = r.choice(x, q, render::colorMapNames())) pv.colorMap = *render::parseColorMap(*m);
+    });
+    with(v, p, "range", [&](const json& x, const std::string& q) {
+      if (auto c = r.vector(x, q, 2)) {
+        if (!(c->y() > c->x()))
+          r.error(q, "expected [min, max] with max > min, got " + vectorText(*c, 2));
+        else
+          pv.range = std::pair{static_cast<float>(c->x()), static_cast<float>(c->y())};
+      }
+    });
+    with(v, p, "radius_ratio", [&](const json& x, const std::string& q) {
+      if (auto d = r.number(x, q); d && r.openClosed(q, *d, 0.0, 4.0)) pv.radiusRatio = *d;
+    });
+    with(v, p, "legend", [&](const json& x, const std::string& q) {
+      if (auto b = r.boolean(x, q)) pv.legend = *b;
+    });
+  });
+
   with(root, "", "light", [&](const json& v, const std::string& p) {
     if (!r.object(v, p, {"direction", "color", "intensity"})) return;
     with(v, p, "direction", [&](const json& x, const std::string& q) {
@@ -742,7 +922,41 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   });
 
   with(root, "", "material", [&](const json& v, const std::string& p) {
-    if (!r.object(v, p, {"water_color"})) return;
+    if (!r.object(v, p,
+                  {"water_color", "absorption", "absorption_color", "absorption_distance",
+                   "refraction", "ior", "specular", "shininess"}))
+      return;
+    render::WaterLook& look = view.look;
+    with(v, p, "absorption", [&](const json& x, const std::string& q) {
+      if (auto b = r.boolean(x, q)) look.absorption = *b;
+    });
+    with(v, p, "absorption_color", [&](const json& x, const std::string& q) {
+      if (auto c = r.vector(x, q, 3)) {
+        if (c->minCoeff() <= 0.0 || c->maxCoeff() > 1.0)
+          r.error(q, "components must be in (0, 1], got " + vectorText(*c, 3));
+        else
+          look.absorptionColor = toFloat(*c);
+      }
+    });
+    with(v, p, "absorption_distance", [&](const json& x, const std::string& q) {
+      if (auto d = r.number(x, q); d && r.openClosed(q, *d, 0.0, 1000.0))
+        look.absorptionDistance = static_cast<float>(*d);
+    });
+    with(v, p, "refraction", [&](const json& x, const std::string& q) {
+      if (auto d = r.number(x, q); d && r.within(q, *d, 0.0, 0.5))
+        look.refraction = static_cast<float>(*d);
+    });
+    with(v, p, "ior", [&](const json& x, const std::string& q) {
+      if (auto d = r.number(x, q); d && r.within(q, *d, 1.0, 3.0)) look.ior = static_cast<float>(*d);
+    });
+    with(v, p, "specular", [&](const json& x, const std::string& q) {
+      if (auto d = r.number(x, q); d && r.within(q, *d, 0.0, 10.0))
+        look.specular = static_cast<float>(*d);
+    });
+    with(v, p, "shininess", [&](const json& x, const std::string& q) {
+      if (auto d = r.number(x, q); d && r.within(q, *d, 1.0, 10000.0))
+        look.shininess = static_cast<float>(*d);
+    });
     with(v, p, "water_color", [&](const json& x, const std::string& q) {
       if (auto c = r.vector(x, q, 3)) {
         if (c->minCoeff() < 0.0 || c->maxCoeff() > 1.0)

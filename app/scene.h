@@ -11,6 +11,8 @@
 #include <string>
 #include <string_view>
 
+#include "app/views.h"
+#include "render/common/camera_path.h"
 #include "render/gl/renderer.h"
 #include "render/surface/surface.h"
 #include "sim/params.h"
@@ -20,6 +22,8 @@ namespace sluice::app {
 /// Which outputs a scene asks for. A stage no output needs is never run.
 struct OutputOptions {
   bool frames = true;  ///< rendered PNG frames in DIR/frames/
+  bool particles = false;  ///< the colour-mapped particle view in DIR/frames_particles/
+  bool video = false;      ///< encode the frame folders to DIR/video*.mp4 with ffmpeg
 };
 
 /// A loaded, validated scene: plain structs in SI units, ready for the stages.
@@ -33,6 +37,8 @@ struct Scene {
   bool cameraAuto = false;         ///< true when the camera was framed automatically
   double fps = 30.0;               ///< output frames per simulated second, 1/s
   OutputOptions output;
+  ParticleViewSettings particles;           ///< /particles: the particle view
+  render::CameraAnimation cameraAnimation;  ///< /camera/mode, orbit, path (view.camera = fixed)
 
   double endTime() const { return sim.endTime; }
   /// Output frames: frame 0 at t = 0, then every 1/fps up to and including the end time.

@@ -127,7 +127,11 @@ void runAndVerify(const std::string& sceneRelative, bool expectSurface) {
   if (expectSurface) {
     EXPECT_EQ(j["surface"]["frames"], frames);
     EXPECT_GT(j["surface"]["triangles_min"].get<long long>(), 100);
-    EXPECT_EQ(j["surface"]["particles_rasterized_last_frame"], fluid);
+    // Every particle of the last frame is either rasterised or counted as dropped, never lost
+    // silently; at this voxel size none should be dropped.
+    EXPECT_EQ(j["surface"]["particles_rasterized_last_frame"].get<long long>() +
+                  j["surface"]["particles_dropped_last_frame"].get<long long>(),
+              fluid);
     EXPECT_EQ(j["surface"]["particles_dropped_total"], 0);
     EXPECT_GT(j["wall_seconds"]["surface"].get<double>(), 0.0);
   } else {

@@ -192,7 +192,7 @@ TEST(SceneExamples, ValuesLandInTheStructs) {
   EXPECT_EQ(s.view.width, 960);
   EXPECT_EQ(s.view.height, 540);
   EXPECT_FALSE(s.cameraAuto);
-  EXPECT_FLOAT_EQ(s.view.camera.position.x(), 1.25f);
+  EXPECT_FLOAT_EQ(s.view.camera.position.x(), 1.3f);
   EXPECT_FLOAT_EQ(s.view.camera.fovYDegrees, 40.0f);
   EXPECT_NEAR(s.view.light.direction.norm(), 1.0f, 1e-6f);
   EXPECT_FLOAT_EQ(s.view.waterColor.z(), 0.72f);
