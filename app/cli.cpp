@@ -8,8 +8,8 @@
 
 #include "app/diff.h"
 #include "app/run.h"
-#include "app/views.h"
 #include "app/scene.h"
+#include "app/views.h"
 #include "common/errors.h"
 #include "common/version.h"
 
@@ -79,13 +79,15 @@ int runCli(int argc, const char* const* argv, std::ostream& out, std::ostream& e
       "diff", "Compare two PNG images or two folders of frames (matching file names).");
   diffCmd->add_option("A", diff.a, "Image or folder")->required();
   diffCmd->add_option("B", diff.b, "Image or folder")->required();
-  diffCmd->add_option("--threshold", diff.threshold,
-                      "A pixel is over when a channel differs by more than T levels (0-255; "
-                      "default 0)")
+  diffCmd
+      ->add_option("--threshold", diff.threshold,
+                   "A pixel is over when a channel differs by more than T levels (0-255; "
+                   "default 0)")
       ->check(CLI::Range(0, 255));
-  diffCmd->add_option("--max-fraction", diff.maxFraction,
-                      "Largest fraction of pixels over the threshold an image may have and still "
-                      "match (0-1; default 0)")
+  diffCmd
+      ->add_option("--max-fraction", diff.maxFraction,
+                   "Largest fraction of pixels over the threshold an image may have and still "
+                   "match (0-1; default 0)")
       ->check(CLI::Range(0.0, 1.0));
   diffCmd->add_option("--out", diffOut,
                       "Heat map: a PNG file (two files), or a folder receiving one per frame "

@@ -48,9 +48,8 @@ PairResult comparePair(const fs::path& a, const fs::path& b, const std::string& 
     char line[320];
     std::snprintf(line, sizeof line,
                   "%s: max %d, over %d: %zu px (%.4f %%), mean %.4f, PSNR %s dB, SSIM %.6f: %s",
-                  name.c_str(), d.maxAbs, o.threshold, d.differingPixels,
-                  100.0 * d.fractionOver(), d.meanAbs, psnrText(d.psnr).c_str(), d.ssim,
-                  r.ok ? "ok" : "DIFFERENT");
+                  name.c_str(), d.maxAbs, o.threshold, d.differingPixels, 100.0 * d.fractionOver(),
+                  d.meanAbs, psnrText(d.psnr).c_str(), d.ssim, r.ok ? "ok" : "DIFFERENT");
     out << line << '\n';
   }
   if (heatPath) render::writePng(*heatPath, render::diffHeatMap(ia, ib, o.threshold));
@@ -63,9 +62,8 @@ std::set<std::string> pngNames(const fs::path& dir) {
   for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
     if (!it->is_regular_file()) continue;
     std::string ext = it->path().extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) {
-      return static_cast<char>(std::tolower(c));
-    });
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
     if (ext == ".png") names.insert(it->path().filename().string());
   }
   if (ec) throw InputError("diff: cannot list '" + dir.string() + "': " + ec.message());

@@ -93,12 +93,12 @@ void prepareOutputFolder(const fs::path& dir, bool overwrite, bool frames, bool 
 
   fs::create_directories(dir, ec);
   if (ec) throw InputError("cannot create output folder " + quoted(dir) + ": " + ec.message());
-  for (const auto& [wanted, name] : {std::pair{frames, "frames"}, {particles, "frames_particles"}}) {
+  for (const auto& [wanted, name] :
+       {std::pair{frames, "frames"}, {particles, "frames_particles"}}) {
     if (!wanted) continue;
     fs::create_directories(dir / name, ec);
     if (ec)
-      throw InputError("cannot create output folder " + quoted(dir / name) + ": " +
-                       ec.message());
+      throw InputError("cannot create output folder " + quoted(dir / name) + ": " + ec.message());
   }
   // Find out now, not after an hour of simulation, that nothing can be written.
   // (A real write, not access(): root passes access() on read-only mounts.)

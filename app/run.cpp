@@ -128,12 +128,9 @@ json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan&
   j["fps"] = scene.fps;
   j["end_time"] = scene.endTime();
   j["image"] = {{"width", scene.view.width}, {"height", scene.view.height}};
-  j["wall_seconds"] = {{"simulation", report.simulationSeconds},
-                       {"surface", report.surfaceSeconds},
-                       {"render", report.renderSeconds},
-                       {"writing", report.writingSeconds},
-                       {"video", report.videoSeconds},
-                       {"total", wallSeconds}};
+  j["wall_seconds"] = {{"simulation", report.simulationSeconds}, {"surface", report.surfaceSeconds},
+                       {"render", report.renderSeconds},         {"writing", report.writingSeconds},
+                       {"video", report.videoSeconds},           {"total", wallSeconds}};
   if (simulation) {
     const sim::SimStats& s = simulation->stats();
     j["particles"] = {{"fluid", s.fluidParticles},
@@ -327,8 +324,7 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
 
       if (plan.particles) {
         t0 = Clock::now();
-        const render::Image image =
-            renderParticleView(*renderer, frame, scene.particles, view);
+        const render::Image image = renderParticleView(*renderer, frame, scene.particles, view);
         report.renderSeconds += secondsSince(t0);
         t0 = Clock::now();
         render::writePng(dir / "frames_particles" / frameName(i), image);

@@ -17,7 +17,7 @@ namespace sluice::app {
 /// false: no surface, no GL context; 2D: discs, no surface).
 struct StagePlan {
   bool simulate = true;
-  bool surface = false;  ///< 3D surface reconstruction
+  bool surface = false;    ///< 3D surface reconstruction
   bool render = false;     ///< OSMesa rendering
   bool write = false;      ///< PNG frames
   bool particles = false;  ///< the particle view (DIR/frames_particles/)

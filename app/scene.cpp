@@ -732,10 +732,9 @@ Scene parseScene(std::string_view text, const std::string& displayName,
     const Eigen::Vector3f rel = fixed.position - centre;
     anim.orbitRadius = std::hypot(rel.x(), rel.z());
     anim.orbitHeight = rel.y();
-    anim.orbitStartDegrees =
-        static_cast<float>(std::atan2(rel.x(), rel.z()) * 180.0 / M_PI);
-    const json* cam = root.contains("camera") && root["camera"].is_object() ? &root["camera"]
-                                                                              : nullptr;
+    anim.orbitStartDegrees = static_cast<float>(std::atan2(rel.x(), rel.z()) * 180.0 / M_PI);
+    const json* cam =
+        root.contains("camera") && root["camera"].is_object() ? &root["camera"] : nullptr;
     std::string mode = "fixed";
     if (cam) {
       const bool hasOrbit = cam->contains("orbit"), hasPath = cam->contains("path");
@@ -746,8 +745,8 @@ Scene parseScene(std::string_view text, const std::string& displayName,
         if (auto m = r.choice(x, q, {"fixed", "orbit", "path"})) {
           if ((*m == "fixed" && (hasOrbit || hasPath)) || (*m == "orbit" && hasPath) ||
               (*m == "path" && hasOrbit))
-            r.error(q, "'" + *m + "' does not match the camera's " +
-                           (hasOrbit ? "orbit" : "path") + " section");
+            r.error(q, "'" + *m + "' does not match the camera's " + (hasOrbit ? "orbit" : "path") +
+                           " section");
           else if (*m == "path" && !hasPath)
             r.error(q, "'path' needs /camera/path with its keys");
           else if (*m == "orbit" && !hasOrbit)
@@ -841,8 +840,7 @@ Scene parseScene(std::string_view text, const std::string& displayName,
 
   // Render: anti-aliasing, shadows, walls.
   with(root, "", "render", [&](const json& v, const std::string& p) {
-    if (!r.object(v, p, {"samples", "walls", "shadows", "shadow_map_size", "pcf_radius"}))
-      return;
+    if (!r.object(v, p, {"samples", "walls", "shadows", "shadow_map_size", "pcf_radius"})) return;
     with(v, p, "samples", [&](const json& x, const std::string& q) {
       if (auto d = r.integer(x, q)) {
         if (*d == 1 || *d == 2 || *d == 4 || *d == 8)
@@ -879,7 +877,8 @@ Scene parseScene(std::string_view text, const std::string& displayName,
         pv.field = *render::parseParticleField(*m);
     });
     with(v, p, "colormap", [&](const json& x, const std::string& q) {
-      if (auto m = r.choice(x, q, render::colorMapNames())) pv.colorMap = *render::parseColorMap(*m);
+      if (auto m = r.choice(x, q, render::colorMapNames()))
+        pv.colorMap = *render::parseColorMap(*m);
     });
     with(v, p, "range", [&](const json& x, const std::string& q) {
       if (auto c = r.vector(x, q, 2)) {
@@ -947,7 +946,8 @@ Scene parseScene(std::string_view text, const std::string& displayName,
         look.refraction = static_cast<float>(*d);
     });
     with(v, p, "ior", [&](const json& x, const std::string& q) {
-      if (auto d = r.number(x, q); d && r.within(q, *d, 1.0, 3.0)) look.ior = static_cast<float>(*d);
+      if (auto d = r.number(x, q); d && r.within(q, *d, 1.0, 3.0))
+        look.ior = static_cast<float>(*d);
     });
     with(v, p, "specular", [&](const json& x, const std::string& q) {
       if (auto d = r.number(x, q); d && r.within(q, *d, 0.0, 10.0))

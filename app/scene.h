@@ -21,7 +21,7 @@ namespace sluice::app {
 
 /// Which outputs a scene asks for. A stage no output needs is never run.
 struct OutputOptions {
-  bool frames = true;  ///< rendered PNG frames in DIR/frames/
+  bool frames = true;      ///< rendered PNG frames in DIR/frames/
   bool particles = false;  ///< the colour-mapped particle view in DIR/frames_particles/
   bool video = false;      ///< encode the frame folders to DIR/video*.mp4 with ffmpeg
 };

@@ -69,7 +69,8 @@ void encodeVideo(const fs::path& ffmpeg, const fs::path& framesDir, int firstFra
   argv.push_back(nullptr);
   pid_t pid = 0;
   const int spawned = posix_spawn(&pid, ffmpeg.c_str(), nullptr, nullptr, argv.data(), environ);
-  if (spawned != 0) throw Error("video: cannot start " + ffmpeg.string() + ": " + std::strerror(spawned));
+  if (spawned != 0)
+    throw Error("video: cannot start " + ffmpeg.string() + ": " + std::strerror(spawned));
   int status = 0;
   while (waitpid(pid, &status, 0) < 0) {
     if (errno != EINTR) throw Error(std::string("video: waitpid: ") + std::strerror(errno));

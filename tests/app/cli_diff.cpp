@@ -101,9 +101,9 @@ TEST(CliDiff, BadInputExitsTwo) {
     std::fputs("not a png", f);
     std::fclose(f);
   }
-  for (const char* args : {"diff a.png missing.png", "diff a.png folder", "diff a.png junk.png",
-                           "diff a.png a.png --threshold 300", "diff a.png",
-                           "diff folder folder"}) {
+  for (const char* args :
+       {"diff a.png missing.png", "diff a.png folder", "diff a.png junk.png",
+        "diff a.png a.png --threshold 300", "diff a.png", "diff folder folder"}) {
     const auto r = runSluice(args, dir.path());
     EXPECT_EQ(r.code, 2) << args << "\n" << r.out << r.err;
     EXPECT_NE(r.err.find("sluice: error:"), std::string::npos) << args << r.err;
