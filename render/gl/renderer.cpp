@@ -195,13 +195,16 @@ struct Renderer::Impl {
   GLuint mBackDepthFbo = 0;
   GLuint mBackDepthTexture = 0;
   GLuint mShadowFbo = 0;
-  GLuint mShadowTexture = 0;
+  GLuint mShadowTexture = 0;  ///< opaque casters (obstacles), compare mode
+  GLuint mWaterShadowFbo = 0;
+  GLuint mWaterShadowTexture = 0;  ///< RG32F: the water's (last, 1 - first) depth from the light
 
   GLuint mSkyProgram = 0;
   GLuint mLitProgram = 0;
   GLuint mFlatProgram = 0;
   GLuint mDiscProgram = 0;
   GLuint mDepthProgram = 0;
+  GLuint mDepthSpanProgram = 0;
   GLuint mParticleProgram = 0;
 
   GLuint mEmptyVao = 0;
@@ -344,8 +347,10 @@ struct Renderer::Impl {
 
   void ensureShadowMap(int size) {
     if (size == mShadowSize) return;
-    if (mShadowFbo) glDeleteFramebuffers(1, &mShadowFbo);
-    if (mShadowTexture) glDeleteTextures(1, &mShadowTexture);
+    for (GLuint* f : {&mShadowFbo, &mWaterShadowFbo})
+      if (*f) glDeleteFramebuffers(1, f);
+    for (GLuint* t : {&mShadowTexture, &mWaterShadowTexture})
+      if (*t) glDeleteTextures(1, t);
     mShadowTexture = depthTexture(size, size, true);
     glGenFramebuffers(1, &mShadowFbo);
     glBindFramebuffer(GL_FRAMEBUFFER, mShadowFbo);
@@ -353,6 +358,18 @@ struct Renderer::Impl {
     glDrawBuffer(GL_NONE);
     glReadBuffer(GL_NONE);
     requireComplete("shadow map");
+    glGenTextures(1, &mWaterShadowTexture);
+    glBindTexture(GL_TEXTURE_2D, mWaterShadowTexture);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RG32F, size, size, 0, GL_RG, GL_FLOAT, nullptr);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    glGenFramebuffers(1, &mWaterShadowFbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, mWaterShadowFbo);
+    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, mWaterShadowTexture,
+                           0);
+    requireComplete("water shadow map");
     mShadowSize = size;
     checkGl("shadow map setup");
   }
@@ -389,6 +406,8 @@ struct Renderer::Impl {
     mFlatProgram = linkProgram(shaders::kFlatVertex, shaders::kFlatFragment, "flat");
     mDiscProgram = linkProgram(shaders::kDiscVertex, shaders::kDiscFragment, "disc");
     mDepthProgram = linkProgram(shaders::kDepthVertex, shaders::kDepthFragment, "depth");
+    mDepthSpanProgram =
+        linkProgram(shaders::kDepthVertex, shaders::kDepthSpanFragment, "depth span");
     mParticleProgram =
         linkProgram(shaders::kParticleVertex, shaders::kParticleFragment, "particle");
 
@@ -441,6 +460,7 @@ struct Renderer::Impl {
     glUniform1i(glGetUniformLocation(mLitProgram, "uShadowMap"), 0);
     glUniform1i(glGetUniformLocation(mLitProgram, "uBackground"), 1);
     glUniform1i(glGetUniformLocation(mLitProgram, "uBackDepth"), 2);
+    glUniform1i(glGetUniformLocation(mLitProgram, "uWaterShadowMap"), 3);
     checkGl("program setup");
   }
 
@@ -829,7 +849,6 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
   if (shadows) {
     r.ensureShadowMap(view.look.shadowMapSize);
     lightViewProj = lightViewProjection(view.light, bounds);
-    glBindFramebuffer(GL_FRAMEBUFFER, r.mShadowFbo);
     glViewport(0, 0, r.mShadowSize, r.mShadowSize);
     glDisable(GL_MULTISAMPLE);
     glDisable(GL_BLEND);
@@ -837,14 +856,32 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
     glDepthFunc(GL_LESS);
     glDepthMask(GL_TRUE);
     glClearDepth(1.0);
-    glClear(GL_DEPTH_BUFFER_BIT);
     // Slope-scaled offset against shadow acne (the receivers add a normal offset too).
     glEnable(GL_POLYGON_OFFSET_FILL);
     glPolygonOffset(2.0f, 4.0f);
     glUseProgram(r.mDepthProgram);
     glUniformMatrix4fv(glGetUniformLocation(r.mDepthProgram, "uViewProj"), 1, GL_FALSE,
                        lightViewProj.data());
-    if (!mesh.empty()) r.drawMesh(indexCount);
+    glBindFramebuffer(GL_FRAMEBUFFER, r.mWaterShadowFbo);
+    glClearColor(0.0f, 0.0f, 0.0f, 0.0f);
+    glClear(GL_COLOR_BUFFER_BIT);
+    if (!mesh.empty()) {
+      glDisable(GL_DEPTH_TEST);
+      glDisable(GL_POLYGON_OFFSET_FILL);
+      glEnable(GL_BLEND);
+      glBlendEquation(GL_MAX);
+      glUseProgram(r.mDepthSpanProgram);
+      glUniformMatrix4fv(glGetUniformLocation(r.mDepthSpanProgram, "uViewProj"), 1, GL_FALSE,
+                         lightViewProj.data());
+      r.drawMesh(indexCount);
+      glBlendEquation(GL_FUNC_ADD);
+      glDisable(GL_BLEND);
+      glEnable(GL_DEPTH_TEST);
+      glEnable(GL_POLYGON_OFFSET_FILL);
+      glUseProgram(r.mDepthProgram);
+    }
+    glBindFramebuffer(GL_FRAMEBUFFER, r.mShadowFbo);
+    glClear(GL_DEPTH_BUFFER_BIT);
     glBindVertexArray(r.mSolidVao);
     for (const auto& d : solids.draws)
       if (d.castsShadow) glDrawArrays(GL_TRIANGLES, d.first, d.count);
@@ -857,6 +894,8 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
   glBindTexture(GL_TEXTURE_2D, r.mBackgroundColor);
   glActiveTexture(GL_TEXTURE2);
   glBindTexture(GL_TEXTURE_2D, r.mBackDepthTexture);
+  glActiveTexture(GL_TEXTURE3);
+  glBindTexture(GL_TEXTURE_2D, r.mWaterShadowTexture);
   glActiveTexture(GL_TEXTURE0);
 
   r.setLitUniforms(view, viewProj);
@@ -867,6 +906,9 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
   glUniform1f(r.litLoc("uNormalBias"),
               1.5f * 2.0f * boundsRadius / static_cast<float>(std::max(r.mShadowSize, 1)));
   glUniformMatrix4fv(r.litLoc("uLightViewProj"), 1, GL_FALSE, lightViewProj.data());
+  // lightViewProjection's orthographic depth spans 2 bounding radii.
+  glUniform1f(r.litLoc("uLightDepthRange"),
+              2.0f * (0.5f * (bounds.hi - bounds.lo).norm() * 1.02f + 1e-4f));
   glUniformMatrix4fv(r.litLoc("uView"), 1, GL_FALSE, viewMatrix.data());
   const Eigen::Vector2f viewport(static_cast<float>(view.width), static_cast<float>(view.height));
   glUniform2fv(r.litLoc("uViewport"), 1, viewport.data());

@@ -60,7 +60,9 @@ void main() {
 /// does not shimmer; MSAA does not anti-alias procedural textures) and solids (uMode 2: walls,
 /// obstacles, of uAlbedo), all lit by one directional light whose shadow map is sampled with
 /// percentage-closer filtering (Reeves et al. 1987): (2 uPcf + 1)^2 taps of the hardware's
-/// bilinear depth comparison.
+/// bilinear depth comparison for the opaque casters (obstacles), and the same taps of a second
+/// map holding the water's first surface seen from the light, through which the light is
+/// attenuated by Beer-Lambert absorption (coloured, soft shadows of water; no caustics).
 /// Water: Schlick's (1994) Fresnel reflectance, F0 from the index of refraction, reflecting the
 /// sky environment; the transmitted part is the background (sky, floor, walls; rendered before
 /// the water into uBackground) looked up displaced by the view-space normal (screen-space
@@ -88,6 +90,8 @@ uniform float uShadowTexel;
 uniform float uNormalBias;
 uniform mat4 uLightViewProj;
 uniform sampler2DShadow uShadowMap;
+uniform sampler2D uWaterShadowMap;
+uniform float uLightDepthRange;
 uniform int uAbsorb;
 uniform vec3 uSigma;
 uniform float uRefraction;
@@ -110,22 +114,31 @@ float checker(vec2 p) {
   return 0.5 - 0.5 * i.x * i.y;
 }
 
-float lightVisibility(vec3 world, vec3 n) {
-  if (uShadows == 0) return 1.0;
+vec3 lightVisibility(vec3 world, vec3 n) {
+  if (uShadows == 0) return vec3(1.0);
   // Offset along the normal facing the light: removes acne on surfaces lit at grazing angles.
   vec3 nl = dot(n, uToLight) < 0.0 ? -n : n;
   vec4 lc = uLightViewProj * vec4(world + nl * uNormalBias, 1.0);
   vec3 p = lc.xyz / lc.w * 0.5 + 0.5;
-  if (p.x < 0.0 || p.y < 0.0 || p.x > 1.0 || p.y > 1.0 || p.z > 1.0) return 1.0;
-  float sum = 0.0;
+  if (p.x < 0.0 || p.y < 0.0 || p.x > 1.0 || p.y > 1.0 || p.z > 1.0) return vec3(1.0);
+  float solid = 0.0;
+  vec3 water = vec3(0.0);
   float taps = 0.0;
   for (int dy = -uPcf; dy <= uPcf; ++dy) {
     for (int dx = -uPcf; dx <= uPcf; ++dx) {
-      sum += texture(uShadowMap, vec3(p.xy + vec2(dx, dy) * uShadowTexel, p.z));
+      vec2 uv = p.xy + vec2(dx, dy) * uShadowTexel;
+      solid += texture(uShadowMap, vec3(uv, p.z));
+      // Water is not opaque: the light reaching a point has crossed the water between the
+      // first and the last water surface the light meets before the point, and keeps
+      // exp(-sigma L) of it (orthographic light: depth is linear over uLightDepthRange metres;
+      // the gaps of a water body folded over itself count as water).
+      vec2 span = texture(uWaterShadowMap, uv).rg;  // (last, 1 - first) water depth
+      float path = max(min(p.z, span.r) - (1.0 - span.g), 0.0) * uLightDepthRange;
+      water += exp(-uSigma * path);
       taps += 1.0;
     }
   }
-  return sum / taps;
+  return (solid / taps) * (water / taps);
 }
 
 float linearDepth(float d) {
@@ -139,7 +152,7 @@ void main() {
   if (dot(N, V) < 0.0) N = -N;
   float nDotL = max(dot(N, uToLight), 0.0);
   vec3 ambient = 0.25 * mix(uHorizon, uZenith, 0.5);
-  float visible = nDotL > 0.0 ? lightVisibility(vWorld, N) : 0.0;
+  vec3 visible = nDotL > 0.0 ? lightVisibility(vWorld, N) : vec3(0.0);
   vec3 color;
   if (uMode == 0) {
     vec3 H = normalize(uToLight + V);
@@ -182,6 +195,14 @@ void main() { gl_Position = uViewProj * vec4(aPosition, 1.0); }
 
 inline constexpr const char* kDepthFragment = R"(
 void main() {}
+)";
+
+/// The water's depth span from the light in one pass without a depth test: blended with
+/// GL_MAX into an RG32F target cleared to 0, red keeps the largest depth (last surface) and
+/// green the largest 1 - depth (first surface).
+inline constexpr const char* kDepthSpanFragment = R"(
+out vec4 fragColor;
+void main() { fragColor = vec4(gl_FragCoord.z, 1.0 - gl_FragCoord.z, 0.0, 1.0); }
 )";
 
 /// Particle view: one point sprite per particle, sized to the projected sphere diameter.

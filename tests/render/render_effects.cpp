@@ -120,20 +120,25 @@ Mesh floatingSphere() {
   return test::uvSphere({0.0f, 0.5f, 0.0f}, 0.25f, 64, 32);
 }
 
-TEST(RenderEffects, ShadowDarkensTheFloorUnderTheWaterOnly) {
+TEST(RenderEffects, WaterShadowIsBeerLambertAttenuatedLight) {
+  // Straight down through the sphere's centre the light crosses 2r = 0.5 m of water, so the
+  // floor under it gets T = absorptionColor^(0.5 / absorptionDistance) of the direct light:
+  // shadowed / unshadowed = (a + T) / (a + 1) per channel, a the ambient 0.25 x mid-sky. Away
+  // from the shadow the floor does not change.
   View view = floorView();
   Renderer renderer(view.width, view.height);
-  const Image lit = [&] {
-    View v = view;
-    v.look.shadows = false;
-    return renderer.renderMesh(floatingSphere(), v);
-  }();
+  View off = view;
+  off.look.shadows = false;
+  const Image lit = renderer.renderMesh(floatingSphere(), off);
   const Image shadowed = renderer.renderMesh(floatingSphere(), view);
-  // Straight down: the shadow is the disc of radius 0.25 around the origin on the floor. Direct
-  // light is 1 against an ambient of about 0.14, so the umbra keeps under 30 % of the light.
-  const Eigen::Vector2f under = test::project(view, {0.0f, 0.0f, 0.1f});
-  EXPECT_LT(luma(shadowed.pixel(int(under.x()), int(under.y()))),
-            0.3f * luma(lit.pixel(int(under.x()), int(under.y()))));
+  const Eigen::Vector2f under = test::project(view, {0.0f, 0.0f, 0.0f});
+  const Eigen::Vector3f s = linearOf(shadowed.pixel(int(under.x()), int(under.y())));
+  const Eigen::Vector3f l = linearOf(lit.pixel(int(under.x()), int(under.y())));
+  for (int c = 0; c < 3; ++c) {
+    const float a = 0.25f * 0.5f * (view.skyHorizonColor[c] + view.skyZenithColor[c]);
+    const float t = std::pow(view.look.absorptionColor[c], 0.5f / view.look.absorptionDistance);
+    EXPECT_NEAR(s[c] / l[c], (a + t) / (a + 1.0f), 0.04f) << "channel " << c;
+  }
   for (const Eigen::Vector3f& p : {Eigen::Vector3f(0.7f, 0.0f, 0.0f), {-0.6f, 0.0f, 0.5f}}) {
     const Eigen::Vector2f q = test::project(view, p);
     EXPECT_LE(maxChannelDifference(
@@ -150,14 +155,15 @@ TEST(RenderEffects, PcfWidensThePenumbra) {
   // (2r + 1)^2 kernel over a coarse map spreads the edge over several texels.
   View view = floorView();
   view.look.shadowMapSize = 256;
+  view.obstacles.push_back({{-0.3f, 0.5f, -0.3f}, {0.3f, 0.6f, 0.3f}, {0.5f, 0.5f, 0.5f}});
   Renderer renderer(view.width, view.height);
   View off = view;
   off.look.shadows = false;
-  const Image lit = renderer.renderMesh(floatingSphere(), off);
+  const Image lit = renderer.renderMesh(Mesh{}, off);
   const auto penumbra = [&](int radius) {
     View v = view;
     v.look.pcfRadius = radius;
-    const Image s = renderer.renderMesh(floatingSphere(), v);
+    const Image s = renderer.renderMesh(Mesh{}, v);
     int count = 0;
     for (int y = 0; y < s.height; ++y) {
       for (int x = 0; x < s.width; ++x) {
