@@ -1,6 +1,9 @@
-// Renderer benchmark: context + shader set-up once, then the median of N frames for a wavy water
-// surface of ~200k triangles at 960x540, 2D disc scenes of 10k and 100k particles, and PNG
-// writing. Usage: bench_render [--frames N] [--out DIR] (DIR receives one PNG of each scene).
+// Renderer benchmark at 1280x720: context + shader set-up once, then the median of N frames for a
+// wavy water surface of about 1M triangles with every effect on (4x MSAA, refraction,
+// absorption with its depth pass, water and obstacle shadow maps with PCF, glass walls, an
+// obstacle) and with the effects off; the particle view of 1M particles (3D sphere impostors and
+// 2D discs); 2D discs; PNG writing; the vorticity estimate. Usage:
+//   bench_render [--frames N] [--out DIR]   (DIR receives one PNG of each scene)
 // Results and the machine they were measured on: docs/rendering.md.
 
 #include <Eigen/Core>
@@ -16,6 +19,7 @@
 #include <vector>
 
 #include "render/common/mesh.h"
+#include "render/common/particle_fields.h"
 #include "render/gl/png_io.h"
 #include "render/gl/renderer.h"
 
@@ -83,8 +87,8 @@ Mesh waterSlab(int n) {
 
 View mesh3dView() {
   View view;
-  view.width = 960;
-  view.height = 540;
+  view.width = 1280;
+  view.height = 720;
   view.camera.position = {1.6f, 1.0f, 1.7f};
   view.camera.target = {0.5f, 0.2f, 0.5f};
   view.camera.fovYDegrees = 40.0f;
@@ -95,8 +99,8 @@ View mesh3dView() {
 
 View discView() {
   View view;
-  view.width = 960;
-  view.height = 540;
+  view.width = 1280;
+  view.height = 720;
   view.camera.position = {0.5f, 0.3f, 1.4f};
   view.camera.target = {0.5f, 0.3f, 0.0f};
   view.camera.fovYDegrees = 40.0f;
@@ -119,10 +123,25 @@ std::vector<Eigen::Vector3f> discBlock(int count, float& spacing) {
   return centres;
 }
 
+/// n^3 particles on a lattice filling the left of the unit tank, values rising with height.
+void particleBlock(int n, std::vector<Eigen::Vector3f>& centres, std::vector<float>& values,
+                   float& spacing) {
+  spacing = 0.5f / n;
+  centres.clear();
+  values.clear();
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        centres.emplace_back((i + 0.5f) * spacing, (j + 0.5f) * spacing,
+                             (k + 0.5f) * 2.0f * spacing);
+        values.push_back(static_cast<float>(j) / n);
+      }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  int frames = 9;
+  int frames = 5;
   std::filesystem::path out;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
@@ -136,34 +155,88 @@ int main(int argc, char** argv) {
     }
   }
   const char* threads = std::getenv("LP_NUM_THREADS");
-  std::printf("LP_NUM_THREADS=%s, median (min) of %d runs\n", threads ? threads : "(unset)",
-              frames);
+  std::printf("LP_NUM_THREADS=%s, median (min) of %d runs, 1280x720\n",
+              threads ? threads : "(unset)", frames);
 
   auto start = Clock::now();
-  sluice::render::Renderer renderer(960, 540);
-  std::printf("context + shaders            %8.1f ms   %s\n", 1e3 * seconds(start, Clock::now()),
-              renderer.rendererString().c_str());
+  sluice::render::Renderer renderer(1280, 720);
+  std::printf("context + shaders (once)         %8.1f ms   %s\n",
+              1e3 * seconds(start, Clock::now()), renderer.rendererString().c_str());
 
-  const Mesh slab = waterSlab(316);
-  const View view3d = mesh3dView();
+  const Mesh slab = waterSlab(707);
+  View all = mesh3dView();
+  all.obstacles.push_back({{0.75f, 0.0f, 0.3f}, {0.9f, 0.25f, 0.45f}, {0.6f, 0.35f, 0.2f}});
+  View plain = all;
+  plain.look.absorption = false;
+  plain.look.shadows = false;
+  plain.samples = 1;
   Image image;
   // llvmpipe JIT-compiles each shader variant at its first draw: the first frame pays for it.
   start = Clock::now();
-  renderer.renderMesh(slab, view3d);
-  std::printf("first mesh frame (JIT)       %8.1f ms\n", 1e3 * seconds(start, Clock::now()));
-  Timing t = timeRuns(frames, [&] { image = renderer.renderMesh(slab, view3d); });
-  std::printf("mesh %zu tris 960x540       %8.1f ms (%.1f)\n", slab.triangles.size(),
+  renderer.renderMesh(slab, all);
+  std::printf("first mesh frame (JIT)           %8.1f ms\n", 1e3 * seconds(start, Clock::now()));
+  Timing t = timeRuns(frames, [&] { image = renderer.renderMesh(slab, all); });
+  std::printf("mesh %zu tris, every effect  %8.1f ms (%.1f)\n", slab.triangles.size(),
               1e3 * t.median, 1e3 * t.min);
   if (!out.empty()) sluice::render::writePng(out / "bench_mesh.png", image);
+  renderer.renderMesh(slab, plain);
+  t = timeRuns(frames, [&] { renderer.renderMesh(slab, plain); });
+  std::printf("mesh %zu tris, effects off   %8.1f ms (%.1f)\n", slab.triangles.size(),
+              1e3 * t.median, 1e3 * t.min);
+  View msaaOnly = plain;
+  msaaOnly.samples = 4;
+  renderer.renderMesh(slab, msaaOnly);
+  t = timeRuns(frames, [&] { renderer.renderMesh(slab, msaaOnly); });
+  std::printf("mesh %zu tris, 4x MSAA only  %8.1f ms (%.1f)\n", slab.triangles.size(),
+              1e3 * t.median, 1e3 * t.min);
 
   const std::filesystem::path pngPath =
       (out.empty() ? std::filesystem::temp_directory_path() : out) / "bench_write.png";
   t = timeRuns(frames, [&] { sluice::render::writePng(pngPath, image); });
-  std::printf("writePng 960x540             %8.1f ms (%.1f)   %ju bytes\n", 1e3 * t.median,
+  std::printf("writePng                         %8.1f ms (%.1f)   %ju bytes\n", 1e3 * t.median,
               1e3 * t.min, static_cast<std::uintmax_t>(std::filesystem::file_size(pngPath)));
   t = timeRuns(frames, [&] { image = sluice::render::readPng(pngPath); });
-  std::printf("readPng 960x540              %8.1f ms (%.1f)\n", 1e3 * t.median, 1e3 * t.min);
+  std::printf("readPng                          %8.1f ms (%.1f)\n", 1e3 * t.median, 1e3 * t.min);
   if (out.empty()) std::filesystem::remove(pngPath);
+
+  {
+    std::vector<Eigen::Vector3f> centres;
+    std::vector<float> values;
+    float spacing = 0.0f;
+    particleBlock(100, centres, values, spacing);
+    sluice::render::ParticleStyle style;
+    style.radius = 0.5f * spacing;
+    style.label = "speed m/s";
+    View view = mesh3dView();
+    renderer.renderParticles(centres, values, style, view);
+    t = timeRuns(frames, [&] { image = renderer.renderParticles(centres, values, style, view); });
+    std::printf("particle view %zu spheres     %8.1f ms (%.1f)\n", centres.size(), 1e3 * t.median,
+                1e3 * t.min);
+    if (!out.empty()) sluice::render::writePng(out / "bench_particles.png", image);
+
+    float spacing2d = 0.0f;
+    const std::vector<Eigen::Vector3f> discs = discBlock(1000000, spacing2d);
+    style.spheres = false;
+    style.radius = 0.5f * spacing2d;
+    const std::vector<float> discValues(discs.size(), 0.5f);
+    renderer.renderParticles(discs, discValues, style, discView());
+    t = timeRuns(frames,
+                 [&] { image = renderer.renderParticles(discs, discValues, style, discView()); });
+    std::printf("particle view %zu discs       %8.1f ms (%.1f)\n", discs.size(), 1e3 * t.median,
+                1e3 * t.min);
+
+    // Vorticity (CPU, one thread) of a 100k-particle block in rigid rotation.
+    particleBlock(46, centres, values, spacing);
+    std::vector<Eigen::Vector3f> velocities;
+    for (const auto& c : centres)
+      velocities.push_back(Eigen::Vector3f(0.0f, 0.0f, 1.0f).cross(c));
+    t = timeRuns(std::min(frames, 3), [&] {
+      sluice::render::vorticity(centres, velocities, {}, 1000.0 * std::pow(spacing, 3), 1000.0,
+                                1.3 * spacing, 3);
+    });
+    std::printf("vorticity %zu particles       %8.1f ms (%.1f)\n", centres.size(), 1e3 * t.median,
+                1e3 * t.min);
+  }
 
   for (int count : {10000, 100000}) {
     float spacing = 0.0f;
@@ -171,7 +244,8 @@ int main(int argc, char** argv) {
     const View view = discView();
     renderer.renderDiscs(centres, 0.5f * spacing, view);
     t = timeRuns(frames, [&] { image = renderer.renderDiscs(centres, 0.5f * spacing, view); });
-    std::printf("discs %6d 960x540         %8.1f ms (%.1f)\n", count, 1e3 * t.median, 1e3 * t.min);
+    std::printf("discs %6d                     %8.1f ms (%.1f)\n", count, 1e3 * t.median,
+                1e3 * t.min);
     if (!out.empty()) {
       sluice::render::writePng(out / ("bench_discs_" + std::to_string(count) + ".png"), image);
     }
