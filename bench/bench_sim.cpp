@@ -78,7 +78,7 @@ int runScenes(int threads) {
     double spacing, end;
   };
   for (const Scene& s :
-       {Scene{"dam_break_2d", 2, 0.005, 1.0}, Scene{"dam_break_3d", 3, 0.01, 1.5}}) {
+       {Scene{"dam_break_2d", 2, 0.00625, 1.0}, Scene{"dam_break_3d", 3, 0.01, 1.5}}) {
     const auto t0 = std::chrono::steady_clock::now();
     const std::clock_t c0 = std::clock();
     const auto sim = Simulation::create(damBreak(s.dim, s.spacing, threads));
