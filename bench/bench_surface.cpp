@@ -1,7 +1,9 @@
 // Surface reconstruction benchmark: time per frame (median of N runs, with the raster / smooth /
 // mesh split) for a settled block and a splash-like random cloud of 25k, 100k and 1M particles,
 // default SurfaceParams unless overridden. Usage: bench_surface [--runs N] [--max-particles N]
-// [--threads N] [--smooth N] [--voxel-ratio R] [--adaptivity A].
+// [--threads N] [--smooth N] [--voxel-ratio R] [--adaptivity A] [--raster tagged|all|both]
+// [--method filter_chain|averaged_positions|both]. Each scene runs for every chosen raster mode
+// and smoothing method; "tag" is the tagging time (included in median_s).
 // Results and the machine they were measured on: docs/surface.md.
 
 #include <tbb/global_control.h>
@@ -80,12 +82,24 @@ Result timeRuns(const ParticleFrame& frame, int runs) {
   return {all[all.size() / 2].first, all[all.size() / 2].second};
 }
 
+std::vector<bool> gRasterModes{true};  // taggedRaster values to run
+std::vector<sluice::surface::SmoothMethod> gMethods{sluice::surface::SmoothMethod::FilterChain};
+
 void report(const char* name, const ParticleFrame& frame, int runs) {
-  const Result r = timeRuns(frame, runs);
-  std::printf("%-8s %9zu %5d %9.3f %8.3f %8.3f %8.3f %10zu %11zu %7zu\n", name, frame.size(), runs,
-              r.median, r.stats.rasterSeconds, r.stats.smoothSeconds, r.stats.meshSeconds,
-              r.stats.triangles, r.stats.activeVoxels, r.stats.particlesDropped);
-  std::fflush(stdout);
+  for (const bool tagged : gRasterModes) {
+    for (const auto method : gMethods) {
+      gParams.taggedRaster = tagged;
+      gParams.method = method;
+      const Result r = timeRuns(frame, runs);
+      const char* m = method == sluice::surface::SmoothMethod::FilterChain ? "chain" : "averaged";
+      std::printf("%-8s %-6s %-8s %9zu %4d %8.3f %6.3f %7.3f %7.3f %6.3f %9zu %10zu %9zu %5zu\n",
+                  name, tagged ? "tagged" : "all", m, frame.size(), runs, r.median,
+                  r.stats.tagSeconds, r.stats.rasterSeconds, r.stats.smoothSeconds,
+                  r.stats.meshSeconds, r.stats.triangles, r.stats.activeVoxels,
+                  r.stats.particlesTagged, r.stats.particlesDropped);
+      std::fflush(stdout);
+    }
+  }
 }
 
 }  // namespace
@@ -101,6 +115,20 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--smooth")) gParams.smoothIterations = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--voxel-ratio")) gParams.voxelRatio = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--adaptivity")) gParams.adaptivity = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--raster")) {
+      const std::string v = argv[i + 1];
+      gRasterModes = v == "all"    ? std::vector<bool>{false}
+                     : v == "both" ? std::vector<bool>{true, false}
+                                   : std::vector<bool>{true};
+    }
+    if (!std::strcmp(argv[i], "--method")) {
+      using sluice::surface::SmoothMethod;
+      const std::string v = argv[i + 1];
+      gMethods = v == "averaged_positions" ? std::vector{SmoothMethod::AveragedPositions}
+                 : v == "both"
+                     ? std::vector{SmoothMethod::FilterChain, SmoothMethod::AveragedPositions}
+                     : std::vector{SmoothMethod::FilterChain};
+    }
   }
   std::unique_ptr<tbb::global_control> limit;
   if (threads > 0) {
@@ -108,8 +136,9 @@ int main(int argc, char** argv) {
                                                   threads);
   }
   const double dp = 0.01;
-  std::printf("%-8s %9s %5s %9s %8s %8s %8s %10s %11s %7s\n", "scene", "particles", "runs",
-              "median_s", "raster", "smooth", "mesh", "triangles", "voxels", "dropped");
+  std::printf("%-8s %-6s %-8s %9s %4s %8s %6s %7s %7s %6s %9s %10s %9s %5s\n", "scene", "raster",
+              "method", "particles", "runs", "median_s", "tag", "raster", "smooth", "mesh",
+              "triangles", "voxels", "tagged", "drop");
   // 25k: the default scene's column (20 x 40 x 30 at dp = 0.01 m); 100k: a settled layer in its
   // 0.8 x 0.3 m tank; 1M: a layer of 200 x 50 x 100.
   const struct { int nx, ny, nz; } blocks[] = {{20, 40, 30}, {80, 42, 30}, {200, 50, 100}};

@@ -5,6 +5,7 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Interpolation.h>
 #include <openvdb/tools/LevelSetFilter.h>
+#include <openvdb/tools/LevelSetRebuild.h>
 #include <openvdb/tools/LevelSetUtil.h>
 #include <openvdb/tools/Morphology.h>
 #include <openvdb/tools/ParticlesToLevelSet.h>
@@ -23,6 +24,8 @@
 #include <Eigen/Geometry>
 
 #include "common/errors.h"
+#include "render/surface/averaged.h"
+#include "render/surface/tagging.h"
 
 namespace sluice::surface {
 namespace {
@@ -122,6 +125,43 @@ void trimInterior(GridT& grid) {
   openvdb::tools::pruneLevelSet(grid.tree());
 }
 
+/// Marks the voxels around the interior (untagged) particles as inside: the union of the surface
+/// shell's spheres and these voxels is the union of every particle's sphere up to the interior,
+/// which the filters never see (trimInterior removes it from the band). Each particle marks its
+/// voxel, then a closing (dilate reach + 1, erode 1) fills the lattice cells between particles
+/// and any one- or two-voxel holes of a disordered distribution. The marked region reaches
+/// ceil(dp / 2 voxel) voxels (0.87 dp at the default voxel, diagonally) beyond an interior
+/// particle; interior particles lie at least one spacing inside the outer layer's centres, whose
+/// spheres reach 0.9 dp beyond them, so the zero crossing stays the shell's.
+void fillInterior(GridT& grid, const std::vector<Eigen::Vector3f>& interior, double dp,
+                  double voxel) {
+  if (interior.empty()) return;
+  openvdb::BoolTree mask(false);
+  {
+    openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(mask);
+    const openvdb::math::Transform& xf = grid.transform();
+    for (const auto& p : interior)
+      acc.setValueOn(xf.worldToIndexCellCentered(openvdb::Vec3d(p.x(), p.y(), p.z())), true);
+  }
+  const int reach = std::max(1, static_cast<int>(std::ceil(0.5 * dp / voxel - 1e-9)));
+  openvdb::tools::dilateActiveValues(mask, reach + 1, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                     openvdb::tools::IGNORE_TILES);
+  openvdb::tools::erodeActiveValues(mask, 1, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                    openvdb::tools::IGNORE_TILES);
+  using Leaf = GridT::TreeType::LeafNodeType;
+  std::vector<std::pair<const openvdb::BoolTree::LeafNodeType*, Leaf*>> pairs;
+  for (auto it = mask.cbeginLeaf(); it; ++it)
+    pairs.emplace_back(&*it, grid.tree().touchLeaf(it->origin()));
+  const float inside = -grid.background();
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, pairs.size(), 16), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      Leaf& leaf = *pairs[i].second;
+      for (auto it = pairs[i].first->cbeginValueOn(); it; ++it)
+        leaf.setValueOn(it.pos(), std::min(leaf.getValue(it.pos()), inside));
+    }
+  });
+}
+
 }  // namespace
 
 std::vector<std::string> SurfaceParams::validate() const {
@@ -143,6 +183,12 @@ std::vector<std::string> SurfaceParams::validate() const {
   if (!(std::isfinite(adaptivity) && adaptivity >= 0.0 && adaptivity <= 1.0)) {
     errors.push_back("/surface/adaptivity: must be in [0, 1], got " + fmt(adaptivity));
   }
+  if (!(std::isfinite(averagingRatio) && averagingRatio >= radiusRatio && averagingRatio <= 4.0)) {
+    errors.push_back("/surface/averaging_ratio: must be in [radius_ratio, 4] = [" +
+                     fmt(radiusRatio) + ", 4], got " + fmt(averagingRatio));
+  }
+  for (auto& e : tagging.validate())
+    errors.push_back(std::move(e));
   if (smoothIterations < 0) {
     errors.push_back("/surface/smooth_iterations: must be >= 0, got " +
                      std::to_string(smoothIterations));
@@ -212,19 +258,46 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
     return std::chrono::duration<double>(Clock::now() - t).count();
   };
   auto t0 = Clock::now();
-  auto grid = makeGrid(voxel);
-
   {
+    TaggingParams tp = params.tagging;
+    st.surfaceTags = tagSurface(frame, tp);
+    st.particlesTagged = static_cast<std::size_t>(
+        std::count(st.surfaceTags.begin(), st.surfaceTags.end(), std::uint8_t{1}));
+  }
+  st.tagSeconds = since(t0);
+  t0 = Clock::now();
+
+  std::vector<Eigen::Vector3f> shell, interior;
+  if (params.taggedRaster) {
+    shell.reserve(st.particlesTagged);
+    interior.reserve(frame.positions.size() - st.particlesTagged);
+    for (std::size_t i = 0; i < frame.positions.size(); ++i)
+      (st.surfaceTags[i] ? shell : interior).push_back(frame.positions[i]);
+  }
+  const std::vector<Eigen::Vector3f>& rasterized = params.taggedRaster ? shell : frame.positions;
+
+  GridT::Ptr grid;
+  if (params.method == SmoothMethod::AveragedPositions) {
+    grid = rasterized.empty() ? makeGrid(voxel)
+                              : detail::rasterizeAveragedSpheres(
+                                    rasterized, radius, params.averagingRatio * dp, kHalfWidth,
+                                    openvdb::math::Transform::createLinearTransform(voxel));
+    grid->setGridClass(openvdb::GRID_LEVEL_SET);
+    st.particlesRasterized = rasterized.size();
+  } else {
+    grid = makeGrid(voxel);
     openvdb::tools::ParticlesToLevelSet<GridT> raster(*grid);
-    raster.rasterizeSpheres(ParticleList(frame.positions), radius);
+    raster.rasterizeSpheres(ParticleList(rasterized), radius);
     raster.finalize(/*prune=*/true);
     st.particlesDropped = raster.getMinCount() + raster.getMaxCount();
-    st.particlesRasterized = frame.positions.size() - st.particlesDropped;
+    st.particlesRasterized = rasterized.size() - st.particlesDropped;
   }
-  if (st.particlesRasterized == 0) {
+  if (st.particlesRasterized == 0 && interior.empty()) {
     if (vdbPath) writeVdb(*vdbPath, grid);
     return mesh;
   }
+  fillInterior(*grid, interior, dp, voxel);
+  st.particlesRasterized += interior.size();
   trimInterior(*grid);
   st.rasterSeconds = since(t0);
   t0 = Clock::now();
@@ -261,10 +334,12 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
     // dp): the erosion goes h(r) - dp/2 further, so the mesh encloses N dp^3.
     const double dilation = params.smoothIterations > 0 ? kDilationRatio * dp : 0.0;
     const double volumeErosion = std::max(0.0, meanFaceHeight(radius, dp) - 0.5 * dp);
-    if (dilation > 0.0) offset(-dilation);
-    for (int i = 0; i < params.smoothIterations; ++i)
-      filter.meanCurvature();
-    offset(dilation + volumeErosion);
+    if (params.method == SmoothMethod::FilterChain) {
+      if (dilation > 0.0) offset(-dilation);
+      for (int i = 0; i < params.smoothIterations; ++i)
+        filter.meanCurvature();
+      offset(dilation + volumeErosion);
+    }
   }
   st.activeVoxels = grid->activeVoxelCount();
   st.smoothSeconds = since(t0);

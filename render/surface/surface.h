@@ -4,21 +4,39 @@
 /// files: this header is light on purpose.
 
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
 
 #include "render/common/mesh.h"
+#include "render/surface/tagging.h"
 #include "sim/frame.h"
 
 namespace sluice::surface {
+
+/// How the particles become a smooth level set.
+enum class SmoothMethod {
+  /// Union of spheres, then dilate / mean-curvature flow / erode with a volume calibration.
+  FilterChain,
+  /// Zhu & Bridson 2005 averaged positions and radii (openvdb::points::rasterizeSmoothSpheres):
+  /// each point of space sees the kernel-weighted mean of the nearby particles as one sphere.
+  AveragedPositions,
+};
 
 struct SurfaceParams {
   double voxelRatio = 0.5;   ///< voxel size / particle spacing (dimensionless)
   double radiusRatio = 1.0;  ///< particle sphere radius / particle spacing (dimensionless)
   double adaptivity = 0.0;   ///< volumeToMesh adaptivity, 0..1
-  int smoothIterations = 2;  ///< level-set smoothing passes (0: none)
+  int smoothIterations = 2;  ///< level-set smoothing passes (0: none; FilterChain only)
+  SmoothMethod method = SmoothMethod::FilterChain;
+  /// Averaged positions: kernel support over particle spacing (dimensionless, >= radius_ratio).
+  double averagingRatio = 2.0;
+  /// Rasterise only the tagged (surface) particles as spheres and fill the interior from the
+  /// untagged ones' voxels; false rasterises every particle (the reference, several times slower).
+  bool taggedRaster = true;
+  TaggingParams tagging;  ///< which particles are surface particles
 
   /// Every problem found, as "<json path>: <what is wrong>". Empty when valid.
   std::vector<std::string> validate() const;
@@ -28,8 +46,12 @@ struct SurfaceParams {
 struct SurfaceStats {
   std::size_t particlesRasterized = 0;
   std::size_t particlesDropped = 0;  ///< particles OpenVDB ignored (too small for the voxel)
+  std::size_t particlesTagged = 0;   ///< surface particles (tagSurface)
+  /// Per particle of the frame, 1 = surface (see tagSurface), in frame order.
+  std::vector<std::uint8_t> surfaceTags;
   std::size_t activeVoxels = 0;
   std::size_t triangles = 0;
+  double tagSeconds = 0.0;     ///< s, wall time: surface tagging
   double rasterSeconds = 0.0;  ///< s, wall time: particles to level set (and interior trim)
   double smoothSeconds = 0.0;  ///< s, wall time: normalisation, smoothing chain, volume erosion
   double meshSeconds = 0.0;    ///< s, wall time: volumeToMesh, triangles, normals

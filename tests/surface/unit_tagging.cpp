@@ -1,0 +1,256 @@
+// Surface tagging (kernel density deficit), tagged-only rasterisation against rasterising every
+// particle, and the averaged-positions (Zhu & Bridson) method. Includes only the public headers.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <unordered_map>
+
+#include "common/errors.h"
+#include "render/surface/surface.h"
+#include "render/surface/tagging.h"
+
+namespace sluice::surface {
+namespace {
+
+constexpr double kDp = 0.01;  // m
+
+sim::ParticleFrame block(int nx, int ny, int nz, double jitter = 0.0, unsigned seed = 7) {
+  sim::ParticleFrame f;
+  f.spacing = kDp;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < ny; ++j)
+      for (int k = 0; k < nz; ++k) {
+        Eigen::Vector3f p((i + 0.5) * kDp, (j + 0.5) * kDp, (k + 0.5) * kDp);
+        if (jitter > 0) p += float(jitter * kDp) * Eigen::Vector3f(u(rng), u(rng), u(rng));
+        f.positions.push_back(p);
+      }
+  return f;
+}
+
+/// A hand-built dam-break frame: a jittered column collapsing into a wedge along the floor
+/// (surge front), a thinning tongue ahead of it, and a few loose drops above it.
+sim::ParticleFrame damBreakFrame() {
+  sim::ParticleFrame f;
+  f.spacing = kDp;
+  std::mt19937 rng(2026);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  for (int i = 0; i < 40; ++i) {
+    // Column height falls linearly from 20 dp at the wall to 2 dp at the front.
+    const int h = std::max(2, 20 - i / 2);
+    for (int j = 0; j < h; ++j)
+      for (int k = 0; k < 8; ++k) {
+        Eigen::Vector3f p((i + 0.5) * kDp, (j + 0.5) * kDp, (k + 0.5) * kDp);
+        p += 0.15f * float(kDp) * Eigen::Vector3f(u(rng), u(rng), u(rng));
+        f.positions.push_back(p);
+      }
+  }
+  for (int d = 0; d < 6; ++d)
+    f.positions.emplace_back((30 + 1.7 * d) * kDp, (8 + 0.5 * d) * kDp, 4.0 * kDp);
+  return f;
+}
+
+double volume(const render::Mesh& m) {
+  double v = 0.0;
+  for (const auto& t : m.triangles)
+    v += m.vertices[t[0]].cast<double>().dot(
+             m.vertices[t[1]].cast<double>().cross(m.vertices[t[2]].cast<double>())) /
+         6.0;
+  return v;
+}
+
+/// Largest distance from a vertex of `a` to the nearest vertex of `b` (hash grid of cell `cell`).
+double maxNearestDistance(const render::Mesh& a, const render::Mesh& b, double cell) {
+  std::unordered_map<long long, std::vector<Eigen::Vector3f>> grid;
+  const auto key = [cell](long long x, long long y, long long z) {
+    return (x * 73856093LL) ^ (y * 19349663LL) ^ (z * 83492791LL);
+  };
+  const auto coord = [cell](float v) { return static_cast<long long>(std::floor(v / cell)); };
+  for (const auto& v : b.vertices)
+    grid[key(coord(v.x()), coord(v.y()), coord(v.z()))].push_back(v);
+  double worst = 0.0;
+  for (const auto& v : a.vertices) {
+    double best = 1e30;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          auto it = grid.find(key(coord(v.x()) + dx, coord(v.y()) + dy, coord(v.z()) + dz));
+          if (it == grid.end()) continue;
+          for (const auto& w : it->second)
+            best = std::min(best, double((w - v).norm()));
+        }
+    worst = std::max(worst, best);
+  }
+  return worst;
+}
+
+TEST(Tagging, LatticeDensityIsOneInsideAndAboutHalfOnAFace) {
+  const sim::ParticleFrame f = block(12, 12, 12);
+  const std::vector<float> rho = relativeDensity(f, TaggingParams{});
+  // Particle (i, j, k) at index (i * 12 + j) * 12 + k.
+  const auto at = [&](int i, int j, int k) { return rho[(i * 12 + j) * 12 + k]; };
+  EXPECT_NEAR(at(6, 6, 6), 1.0, 1e-5);
+  EXPECT_NEAR(at(2, 6, 6), 1.0, 1e-5);  // the support is 2 dp: two layers see a full lattice
+  // Default support 2.5 dp: a face keeps 0.80 of the interior density (the particle itself and
+  // its face neighbours weigh most), a corner 0.51.
+  EXPECT_NEAR(at(0, 6, 6), 0.80, 0.01);
+  EXPECT_NEAR(at(1, 6, 6), 0.996, 0.003);
+  EXPECT_LT(at(0, 0, 0), at(0, 0, 6));  // an edge lacks more than a face, a corner more again
+  EXPECT_NEAR(at(0, 0, 0), 0.51, 0.01);
+}
+
+TEST(Tagging, StillBlockInteriorUntaggedFacesTagged) {
+  const int n = 12;
+  const sim::ParticleFrame f = block(n, n, n);
+  const std::vector<std::uint8_t> tags = tagSurface(f, TaggingParams{});
+  ASSERT_EQ(tags.size(), f.size());
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k) {
+        const int depth = std::min({i, j, k, n - 1 - i, n - 1 - j, n - 1 - k});
+        const std::uint8_t t = tags[(i * n + j) * n + k];
+        if (depth == 0) {
+          EXPECT_EQ(t, 1) << i << " " << j << " " << k;
+        } else if (depth >= 2) {
+          EXPECT_EQ(t, 0) << i << " " << j << " " << k;
+        }
+      }
+}
+
+/// Fractions of face particles and of particles 3 or more layers deep that are tagged, for a
+/// block of n^3 with every position moved uniformly by up to +-jitter dp per axis.
+std::pair<double, double> taggedFractions(int n, double jitter) {
+  const sim::ParticleFrame f = block(n, n, n, jitter);
+  const std::vector<std::uint8_t> tags = tagSurface(f, TaggingParams{});
+  double deepTagged = 0, deep = 0, face = 0, faceTagged = 0;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k) {
+        const int depth = std::min({i, j, k, n - 1 - i, n - 1 - j, n - 1 - k});
+        const std::uint8_t t = tags[(i * n + j) * n + k];
+        if (depth == 0) {
+          ++face;
+          faceTagged += t;
+        } else if (depth >= 3) {
+          ++deep;
+          deepTagged += t;
+        }
+      }
+  return {faceTagged / face, deepTagged / deep};
+}
+
+TEST(Tagging, JitteredBlockAndTwoDimensions) {
+  // +-0.05 dp (measured relative density: faces 0.48..0.85, deep 0.97..1.04): exact.
+  const auto [face5, deep5] = taggedFractions(14, 0.05);
+  EXPECT_EQ(face5, 1.0);
+  EXPECT_EQ(deep5, 0.0);
+  // +-0.15 dp is noisier than a settled SPH fluid (deep 0.91..1.12, faces up to 0.95): most faces
+  // and few deep particles. The missed faces cost nothing in the reconstruction (their interior
+  // fill reaches nearly as far as their sphere; TaggedRaster tests on jittered blocks).
+  const auto [face15, deep15] = taggedFractions(14, 0.15);
+  EXPECT_GT(face15, 0.8);
+  EXPECT_LT(deep15, 0.02);
+
+  sim::ParticleFrame f2;
+  f2.dimension = 2;
+  f2.spacing = kDp;
+  for (int i = 0; i < 10; ++i)
+    for (int j = 0; j < 10; ++j)
+      f2.positions.emplace_back((i + 0.5) * kDp, (j + 0.5) * kDp, 0.0f);
+  const std::vector<std::uint8_t> t2 = tagSurface(f2, TaggingParams{});
+  EXPECT_EQ(t2[0 * 10 + 5], 1);
+  EXPECT_EQ(t2[5 * 10 + 5], 0);
+  EXPECT_EQ(t2[9 * 10 + 9], 1);
+}
+
+TEST(Tagging, InvalidParamsAreRejected) {
+  TaggingParams p;
+  p.threshold = 1.5;
+  EXPECT_EQ(p.validate().size(), 1u);
+  EXPECT_THROW(tagSurface(block(2, 2, 2), p), InputError);
+}
+
+void expectTaggedMatchesAll(const sim::ParticleFrame& frame, SmoothMethod method) {
+  SurfaceParams tagged;
+  tagged.method = method;
+  SurfaceParams all = tagged;
+  all.taggedRaster = false;
+  SurfaceStats st, sa;
+  const render::Mesh mt = reconstructSurface(frame, tagged, &st);
+  const render::Mesh ma = reconstructSurface(frame, all, &sa);
+  ASSERT_FALSE(ma.empty());
+  EXPECT_LT(st.particlesTagged, frame.size());
+  const double voxel = tagged.voxelRatio * kDp;
+  // Within one voxel both ways; no inner shell (which would double the triangles).
+  EXPECT_LT(maxNearestDistance(mt, ma, voxel), voxel);
+  EXPECT_LT(maxNearestDistance(ma, mt, voxel), voxel);
+  EXPECT_NEAR(double(mt.triangles.size()) / ma.triangles.size(), 1.0, 0.05);
+  EXPECT_NEAR(volume(mt) / volume(ma), 1.0, 0.01);
+}
+
+TEST(TaggedRaster, MatchesAllParticlesOnABlock) {
+  expectTaggedMatchesAll(block(16, 16, 16), SmoothMethod::FilterChain);
+}
+
+TEST(TaggedRaster, MatchesAllParticlesOnAJitteredBlock) {
+  expectTaggedMatchesAll(block(16, 12, 16, 0.15), SmoothMethod::FilterChain);
+}
+
+TEST(TaggedRaster, MatchesAllParticlesOnADamBreakFrame) {
+  expectTaggedMatchesAll(damBreakFrame(), SmoothMethod::FilterChain);
+}
+
+TEST(TaggedRaster, MatchesAllParticlesWithAveragedPositions) {
+  expectTaggedMatchesAll(damBreakFrame(), SmoothMethod::AveragedPositions);
+}
+
+TEST(TaggedRaster, StatsCarryTheTagsAndRunsAreIdentical) {
+  const sim::ParticleFrame f = damBreakFrame();
+  SurfaceStats a, b;
+  const render::Mesh ma = reconstructSurface(f, SurfaceParams{}, &a);
+  const render::Mesh mb = reconstructSurface(f, SurfaceParams{}, &b);
+  ASSERT_EQ(a.surfaceTags.size(), f.size());
+  EXPECT_EQ(a.surfaceTags, tagSurface(f, TaggingParams{}));
+  EXPECT_EQ(a.particlesTagged,
+            std::size_t(std::count(a.surfaceTags.begin(), a.surfaceTags.end(), 1)));
+  ASSERT_EQ(ma.vertices.size(), mb.vertices.size());
+  ASSERT_EQ(ma.triangles.size(), mb.triangles.size());
+  EXPECT_EQ(0, std::memcmp(ma.vertices.data(), mb.vertices.data(),
+                           ma.vertices.size() * sizeof(Eigen::Vector3f)));
+  EXPECT_EQ(0, std::memcmp(ma.triangles.data(), mb.triangles.data(),
+                           ma.triangles.size() * sizeof(ma.triangles[0])));
+}
+
+TEST(AveragedPositions, LoneDropSurvivesAndTwoDropsStaySeparate) {
+  SurfaceParams p;
+  p.method = SmoothMethod::AveragedPositions;
+  sim::ParticleFrame one;
+  one.spacing = kDp;
+  one.positions.emplace_back(0.0123f, 0.0456f, -0.0078f);
+  const render::Mesh m1 = reconstructSurface(one, p);
+  ASSERT_FALSE(m1.empty());
+  double mean = 0.0;
+  for (const auto& v : m1.vertices)
+    mean += (v - one.positions[0]).norm();
+  mean /= m1.vertices.size();
+  // A lone particle is a sphere of radius r = radius_ratio dp (here 1 dp) in Zhu & Bridson's
+  // method: within a voxel.
+  EXPECT_NEAR(mean, p.radiusRatio * kDp, p.voxelRatio * kDp);
+
+  sim::ParticleFrame two = one;
+  two.positions.push_back(one.positions[0] + Eigen::Vector3f(3.0f * kDp, 0, 0));
+  const render::Mesh m2 = reconstructSurface(two, p);
+  const float mid = one.positions[0].x() + 1.5f * kDp;
+  for (const auto& v : m2.vertices)
+    EXPECT_GT(std::abs(v.x() - mid), 0.25f * kDp);
+  EXPECT_NEAR(double(m2.triangles.size()), 2.0 * m1.triangles.size(), 0.1 * m1.triangles.size());
+}
+
+}  // namespace
+}  // namespace sluice::surface
