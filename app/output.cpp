@@ -17,7 +17,7 @@ namespace {
 // user may keep beside them.
 constexpr const char* kOutputFiles[] = {"run.json", "last_good_state.csv", "video.mp4",
                                         "video_particles.mp4"};
-constexpr const char* kOutputFolders[] = {"frames", "frames_particles"};
+constexpr const char* kOutputFolders[] = {"frames", "frames_particles", "surface"};
 
 std::string quoted(const fs::path& p) {
   return "'" + p.string() + "'";

@@ -19,6 +19,7 @@
 #include "common/version.h"
 #include "render/gl/png_io.h"
 #include "render/gl/renderer.h"
+#include "render/surface/contour2d.h"
 #include "render/surface/surface.h"
 #include "sim/simulation.h"
 
@@ -50,6 +51,13 @@ std::string utcNow() {
 std::string frameName(int i) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "frame_%05d.png", i);
+  return buf;
+}
+
+/// "00042": the frame number as the surface exports name it.
+std::string frameStem(int i) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%05d", i);
   return buf;
 }
 
@@ -85,6 +93,9 @@ struct Report {
   std::string renderer;
   std::size_t surfaceFrames = 0;
   std::size_t particlesRasterized = 0;  // last frame
+  std::size_t particlesTagged = 0;      // last frame
+  double tagSeconds = 0.0;
+  std::vector<std::string> surfaceExports;  // file kinds written per frame: "vdb", "ply"
   std::size_t particlesDroppedLast = 0;
   std::size_t particlesDroppedTotal = 0;
   std::size_t particlesDroppedMax = 0;
@@ -122,7 +133,11 @@ json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan&
   j["frames_written"] = report.framesWritten;
   j["frame_range"] = {report.firstFrame, report.lastFrame};
   j["views"] = json::array();
-  if (scene.output.frames) j["views"].push_back(scene.sim.dimension == 3 ? "surface" : "discs");
+  if (scene.output.frames) {
+    j["views"].push_back(scene.sim.dimension == 3 ? "surface"
+                         : scene.output.region2d  ? "region"
+                                                  : "discs");
+  }
   if (plan.particles) j["views"].push_back("particles");
   j["video"] = report.videos;
   j["fps"] = scene.fps;
@@ -153,6 +168,12 @@ json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan&
   if (plan.surface) {
     j["surface"] = {{"frames", report.surfaceFrames},
                     {"particles_rasterized_last_frame", report.particlesRasterized},
+                    {"particles_tagged_last_frame", report.particlesTagged},
+                    {"method", scene.surface.method == surface::SmoothMethod::FilterChain
+                                   ? "filter_chain"
+                                   : "averaged_positions"},
+                    {"tagged_raster", scene.surface.taggedRaster},
+                    {"exports", report.surfaceExports},
                     {"particles_dropped_last_frame", report.particlesDroppedLast},
                     {"particles_dropped_total", report.particlesDroppedTotal},
                     {"particles_dropped_max_per_frame", report.particlesDroppedMax},
@@ -161,7 +182,8 @@ json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan&
                     {"triangles_last_frame", report.trianglesLast},
                     {"active_voxels_last_frame", report.activeVoxelsLast},
                     {"stage_seconds",
-                     {{"raster", report.rasterSeconds},
+                     {{"tag", report.tagSeconds},
+                      {"raster", report.rasterSeconds},
                       {"smooth", report.smoothSeconds},
                       {"mesh", report.meshSeconds}}}};
   } else {
@@ -191,7 +213,9 @@ StagePlan planStages(const Scene& scene, bool video) {
   plan.particles = scene.output.particles;
   plan.render = scene.output.frames || plan.particles;
   plan.write = plan.render;
-  plan.surface = scene.output.frames && scene.sim.dimension == 3;
+  // Reconstruction only when a frame shows or exports the surface: no grid is built otherwise.
+  plan.surface = (scene.output.frames || scene.output.surfaceVdb || scene.output.surfacePly) &&
+                 scene.sim.dimension == 3;
   plan.video = plan.render && (video || scene.output.video);
   return plan;
 }
@@ -282,6 +306,13 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
   sim::SimParams params = scene.sim;
   params.threads = options.threads;
   Report report;
+  if (scene.output.surfaceVdb) report.surfaceExports.push_back("vdb");
+  if (scene.output.surfacePly) report.surfaceExports.push_back("ply");
+  if (plan.surface && !report.surfaceExports.empty()) {
+    std::error_code ec;
+    fs::create_directories(dir / "surface", ec);
+    if (ec) throw InputError("cannot create " + (dir / "surface").string() + ": " + ec.message());
+  }
   report.firstFrame = options.frames.first;
   report.lastFrame = options.frames.last >= 0 ? options.frames.last : sceneFrames - 1;
   report.framesPlanned = report.lastFrame - report.firstFrame + 1;
@@ -330,29 +361,55 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
         render::writePng(dir / "frames_particles" / frameName(i), image);
         report.writingSeconds += secondsSince(t0);
       }
+      render::Mesh mesh;
+      if (plan.surface) {
+        t0 = Clock::now();
+        surface::SurfaceStats stats;
+        const std::string stem = "surface_" + frameStem(i);
+        mesh = scene.output.surfaceVdb
+                   ? surface::reconstructSurface(frame, scene.surface, &stats,
+                                                 dir / "surface" / (stem + ".vdb"))
+                   : surface::reconstructSurface(frame, scene.surface, &stats);
+        report.surfaceSeconds += secondsSince(t0);
+        if (scene.output.surfacePly) {
+          t0 = Clock::now();
+          surface::writePly(dir / "surface" / (stem + ".ply"), mesh);
+          report.writingSeconds += secondsSince(t0);
+        }
+        report.particlesRasterized = stats.particlesRasterized;
+        report.particlesTagged = stats.particlesTagged;
+        report.particlesDroppedLast = stats.particlesDropped;
+        report.particlesDroppedTotal += stats.particlesDropped;
+        report.particlesDroppedMax = std::max(report.particlesDroppedMax, stats.particlesDropped);
+        report.trianglesMin = report.surfaceFrames == 0
+                                  ? stats.triangles
+                                  : std::min(report.trianglesMin, stats.triangles);
+        report.trianglesMax = std::max(report.trianglesMax, stats.triangles);
+        report.trianglesLast = stats.triangles;
+        report.activeVoxelsLast = stats.activeVoxels;
+        report.tagSeconds += stats.tagSeconds;
+        report.rasterSeconds += stats.rasterSeconds;
+        report.smoothSeconds += stats.smoothSeconds;
+        report.meshSeconds += stats.meshSeconds;
+        ++report.surfaceFrames;
+      }
       if (plan.render && scene.output.frames) {
         render::Image image;
         if (plan.surface) {
           t0 = Clock::now();
-          surface::SurfaceStats stats;
-          const render::Mesh mesh = surface::reconstructSurface(frame, scene.surface, &stats);
-          report.surfaceSeconds += secondsSince(t0);
-          report.particlesRasterized = stats.particlesRasterized;
-          report.particlesDroppedLast = stats.particlesDropped;
-          report.particlesDroppedTotal += stats.particlesDropped;
-          report.particlesDroppedMax = std::max(report.particlesDroppedMax, stats.particlesDropped);
-          report.trianglesMin = report.surfaceFrames == 0
-                                    ? stats.triangles
-                                    : std::min(report.trianglesMin, stats.triangles);
-          report.trianglesMax = std::max(report.trianglesMax, stats.triangles);
-          report.trianglesLast = stats.triangles;
-          report.activeVoxelsLast = stats.activeVoxels;
-          report.rasterSeconds += stats.rasterSeconds;
-          report.smoothSeconds += stats.smoothSeconds;
-          report.meshSeconds += stats.meshSeconds;
-          ++report.surfaceFrames;
-          t0 = Clock::now();
           image = renderer->renderMesh(mesh, view);
+        } else if (scene.output.region2d) {
+          t0 = Clock::now();
+          surface::ContourStats cst;
+          const render::Mesh region = surface::contourRegion2d(frame, scene.contour, &cst);
+          report.surfaceSeconds += secondsSince(t0);
+          report.trianglesLast = cst.triangles;
+          t0 = Clock::now();
+          // A flat region has no thickness for Beer-Lambert absorption (it would come out
+          // clear): it is drawn opaque in the water colour, lit like the 3D surface.
+          render::View flat = view;
+          flat.look.absorption = false;
+          image = renderer->renderMesh(region, flat);
         } else {
           t0 = Clock::now();
           image = renderer->renderDiscs(frame.positions, discRadius, view);

@@ -968,11 +968,41 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   });
 
   with(root, "", "surface", [&](const json& v, const std::string& p) {
+    // Read in 2D and 3D: the 2D water region (ignored by 3D scenes).
+    const auto read2d = [&] {
+      with(v, p, "view_2d", [&](const json& x, const std::string& q) {
+        if (auto m = r.choice(x, q, {"discs", "region"})) scene.output.region2d = *m == "region";
+      });
+      with(v, p, "contour_cell_ratio", [&](const json& x, const std::string& q) {
+        if (auto d = r.number(x, q); d && r.within(q, *d, 0.05, 1.0)) scene.contour.cellRatio = *d;
+      });
+    };
     if (dim == 2) {
-      r.error(p, "applies to 3D scenes only (2D scenes draw the particles as discs)");
+      if (v.is_object()) {
+        for (const auto& item : v.items()) {
+          if (item.key() != "view_2d" && item.key() != "contour_cell_ratio" &&
+              item.key() != "tag_support_ratio")
+            r.error(p + "/" + item.key(), "applies to 3D scenes only");
+        }
+      }
+      if (!r.object(v, p,
+                    {"voxel_ratio", "radius_ratio", "smooth_iterations", "adaptivity", "method",
+                     "averaging_ratio", "tagged_raster", "tag_threshold", "tag_support_ratio",
+                     "export_vdb", "export_ply", "view_2d", "contour_cell_ratio"}))
+        return;
+      read2d();
+      with(v, p, "tag_support_ratio", [&](const json& x, const std::string& q) {
+        if (auto d = r.number(x, q); d && r.within(q, *d, 1.0, 4.0))
+          scene.contour.supportRatio = *d;
+      });
       return;
     }
-    if (!r.object(v, p, {"voxel_ratio", "radius_ratio", "smooth_iterations", "adaptivity"})) return;
+    if (!r.object(v, p,
+                  {"voxel_ratio", "radius_ratio", "smooth_iterations", "adaptivity", "method",
+                   "averaging_ratio", "tagged_raster", "tag_threshold", "tag_support_ratio",
+                   "export_vdb", "export_ply", "view_2d", "contour_cell_ratio"}))
+      return;
+    read2d();
     surface::SurfaceParams& s = scene.surface;
     with(v, p, "voxel_ratio", [&](const json& x, const std::string& q) {
       if (auto d = r.number(x, q); d && r.openClosed(q, *d, 0.0, 4.0)) s.voxelRatio = *d;
@@ -986,6 +1016,30 @@ Scene parseScene(std::string_view text, const std::string& displayName,
     });
     with(v, p, "adaptivity", [&](const json& x, const std::string& q) {
       if (auto d = r.number(x, q); d && r.within(q, *d, 0.0, 1.0)) s.adaptivity = *d;
+    });
+    with(v, p, "method", [&](const json& x, const std::string& q) {
+      if (auto m = r.choice(x, q, {"filter_chain", "averaged_positions"})) {
+        s.method = *m == "filter_chain" ? surface::SmoothMethod::FilterChain
+                                        : surface::SmoothMethod::AveragedPositions;
+      }
+    });
+    with(v, p, "averaging_ratio", [&](const json& x, const std::string& q) {
+      if (auto d = r.number(x, q); d && r.within(q, *d, 0.5, 4.0)) s.averagingRatio = *d;
+    });
+    with(v, p, "tagged_raster", [&](const json& x, const std::string& q) {
+      if (auto b = r.boolean(x, q)) s.taggedRaster = *b;
+    });
+    with(v, p, "tag_threshold", [&](const json& x, const std::string& q) {
+      if (auto d = r.number(x, q); d && r.within(q, *d, 0.01, 0.9)) s.tagging.threshold = *d;
+    });
+    with(v, p, "tag_support_ratio", [&](const json& x, const std::string& q) {
+      if (auto d = r.number(x, q); d && r.within(q, *d, 1.0, 4.0)) s.tagging.supportRatio = *d;
+    });
+    with(v, p, "export_vdb", [&](const json& x, const std::string& q) {
+      if (auto b = r.boolean(x, q)) scene.output.surfaceVdb = *b;
+    });
+    with(v, p, "export_ply", [&](const json& x, const std::string& q) {
+      if (auto b = r.boolean(x, q)) scene.output.surfacePly = *b;
     });
   });
 

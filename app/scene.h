@@ -14,6 +14,7 @@
 #include "app/views.h"
 #include "render/common/camera_path.h"
 #include "render/gl/renderer.h"
+#include "render/surface/contour2d.h"
 #include "render/surface/surface.h"
 #include "sim/params.h"
 
@@ -21,9 +22,12 @@ namespace sluice::app {
 
 /// Which outputs a scene asks for. A stage no output needs is never run.
 struct OutputOptions {
-  bool frames = true;      ///< rendered PNG frames in DIR/frames/
-  bool particles = false;  ///< the colour-mapped particle view in DIR/frames_particles/
-  bool video = false;      ///< encode the frame folders to DIR/video*.mp4 with ffmpeg
+  bool frames = true;       ///< rendered PNG frames in DIR/frames/
+  bool particles = false;   ///< the colour-mapped particle view in DIR/frames_particles/
+  bool video = false;       ///< encode the frame folders to DIR/video*.mp4 with ffmpeg
+  bool surfaceVdb = false;  ///< /surface/export_vdb: DIR/surface/surface_NNNNN.vdb per frame
+  bool surfacePly = false;  ///< /surface/export_ply: DIR/surface/surface_NNNNN.ply per frame
+  bool region2d = false;    ///< /surface/view_2d = "region": 2D frames as a filled water region
 };
 
 /// A loaded, validated scene: plain structs in SI units, ready for the stages.
@@ -33,6 +37,7 @@ struct Scene {
   std::string sha256;              ///< lowercase hex SHA-256 of the file's bytes
   sim::SimParams sim;              ///< physics and solver (endTime = time.end)
   surface::SurfaceParams surface;  ///< 3D surface reconstruction
+  surface::ContourParams contour;  ///< 2D water region (output.region2d)
   render::View view;               ///< camera, light, water colour, image size, container
   bool cameraAuto = false;         ///< true when the camera was framed automatically
   double fps = 30.0;               ///< output frames per simulated second, 1/s
