@@ -273,6 +273,30 @@ void checkScene(const Scene& scene, const fs::path& outputDir, std::ostream& out
   } else {
     out << "image size: none (output.frames is false)\n";
   }
+  if (plan.render) {
+    std::string views = scene.output.frames
+                            ? (scene.sim.dimension == 3 ? "surface (frames/)" : "discs (frames/)")
+                            : "";
+    if (plan.particles) {
+      const auto fields = render::particleFieldNames();
+      const auto maps = render::colorMapNames();
+      views += std::string(views.empty() ? "" : ", ") +
+               "particles (frames_particles/): " + fields[static_cast<int>(scene.particles.field)] +
+               ", " + maps[static_cast<int>(scene.particles.colorMap)] +
+               (scene.particles.range ? "" : ", range per frame");
+    }
+    out << "views: " << views << '\n';
+    const auto& anim = scene.cameraAnimation;
+    const char* mode = anim.mode == render::CameraAnimation::Mode::Orbit  ? "orbit"
+                       : anim.mode == render::CameraAnimation::Mode::Path ? "path"
+                                                                          : "fixed";
+    std::snprintf(line, sizeof line, "camera motion: %s%s\n", mode,
+                  anim.mode == render::CameraAnimation::Mode::Path
+                      ? (" (" + std::to_string(anim.keys.size()) + " keys)").c_str()
+                      : "");
+    out << line;
+    if (scene.output.video) out << "video: DIR/video.mp4 (needs ffmpeg)\n";
+  }
   out << "stages: " << stages << '\n';
   out << "output: " << outputDir.string() << '\n';
 }
