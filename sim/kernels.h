@@ -1,6 +1,7 @@
 #pragma once
 /// @file
-/// SPH smoothing kernels, normalised in 2D and 3D, compact support of radius 2h.
+/// SPH smoothing kernels, normalised in 2D and 3D, compact support of radius kSupportRatio * h
+/// (2h, or 3h for the truncated Gaussian); the neighbour grid's cell size is supportRadius().
 ///
 /// A kernel is a small value type templated on the dimension, built once from the smoothing
 /// length h. It offers W(r) and the gradient factor F(r) = (1/r) dW/dr, so that
@@ -8,9 +9,10 @@
 /// which keeps the pair loop free of a division by r. Every method is templated on the scalar so
 /// that the solver evaluates pairs in float (or eight at a time, simd.h) and the tests in double.
 ///
-/// Adding a kernel (Gaussian, quadratic, ...): a new struct with the same members, a new
+/// Adding a kernel: a new struct with the same members, a new
 /// KernelType in params.h and one more case in Simulation::create().
 
+#include <cmath>
 #include <numbers>
 
 #include "sim/simd.h"
@@ -95,6 +97,85 @@ struct WendlandC2Kernel {
   }
 
   double h, invH, alpha, gradScale;
+};
+
+/// Gaussian kernel truncated at q = 3 (Monaghan 1992; Liu & Liu 2003), shifted so that it is
+/// continuous at the cut and renormalised over the ball of radius 3h:
+///   W(q) = sigma (exp(-q^2) - exp(-9))   for 0 <= q < 3,
+/// with sigma = 1 / (pi h^2 (1 - 10 e^-9)) in 2D and
+/// sigma = 1 / (h^3 (pi^1.5 erf(3) - 42 pi e^-9)) in 3D (the exact integrals of the shifted
+/// profile). The truncation removes 1.2e-4 of the untruncated peak; the gradient jumps by
+/// 6 sigma e^-9 / h at the cut, far below float noise in the pair sums.
+template <int Dim>
+struct GaussianKernel {
+  static_assert(Dim == 2 || Dim == 3, "2D or 3D only");
+  static constexpr double kSupportRatio = 3.0;
+  static constexpr const char* kName = "gaussian";
+
+  explicit GaussianKernel(double smoothingLength)
+      : h(smoothingLength),
+        invH(1.0 / smoothingLength),
+        cut(std::exp(-9.0)),
+        sigma(Dim == 2 ? 1.0 / (std::numbers::pi * h * h * (1.0 - 10.0 * std::exp(-9.0)))
+                       : 1.0 / (h * h * h *
+                                (std::pow(std::numbers::pi, 1.5) * std::erf(3.0) -
+                                 42.0 * std::numbers::pi * std::exp(-9.0)))),
+        gradScale(-2.0 * sigma / (h * h)) {}
+
+  double supportRadius() const { return kSupportRatio * h; }
+
+  template <class T>
+  T value(T r) const {
+    const T q = r * T(invH);
+    return select(q < T(3), T(sigma) * (kernelExp(-q * q) - T(cut)), T(0));
+  }
+
+  /// (1/r) dW/dr = -2 sigma exp(-q^2) / h^2, finite at r = 0.
+  template <class T>
+  T gradientFactor(T r) const {
+    const T q = r * T(invH);
+    return select(q < T(3), T(gradScale) * kernelExp(-q * q), T(0));
+  }
+
+  double h, invH, cut, sigma, gradScale;
+};
+
+/// Quadratic kernel of Johnson, Stryk & Beissel (1996), support 2h:
+///   W(q) = sigma (3/16 q^2 - 3/4 q + 3/4) = sigma 3/16 (2 - q)^2   for 0 <= q < 2,
+/// with sigma = 2 / (pi h^2) in 2D and 5 / (4 pi h^3) in 3D. Its slope does not vanish at
+/// r = 0 (dW/dr = -3/4 sigma / h), so (1/r) dW/dr is evaluated at q >= 1e-6: the self pair of
+/// the padded SIMD lanes (r = 0, v_ab = 0) then still adds an exact zero, never 0 * inf.
+template <int Dim>
+struct QuadraticKernel {
+  static_assert(Dim == 2 || Dim == 3, "2D or 3D only");
+  static constexpr double kSupportRatio = 2.0;
+  static constexpr const char* kName = "quadratic";
+
+  explicit QuadraticKernel(double smoothingLength)
+      : h(smoothingLength),
+        invH(1.0 / smoothingLength),
+        sigma(Dim == 2 ? 2.0 / (std::numbers::pi * h * h)
+                       : 5.0 / (4.0 * std::numbers::pi * h * h * h)),
+        gradScale(sigma / (h * h)) {}
+
+  double supportRadius() const { return kSupportRatio * h; }
+
+  template <class T>
+  T value(T r) const {
+    const T q = r * T(invH);
+    const T a = T(2) - q;
+    return select(q < T(2), T(sigma) * T(0.1875) * a * a, T(0));
+  }
+
+  /// (1/r) dW/dr = sigma / h^2 (3/8 - 3 / (4 q)).
+  template <class T>
+  T gradientFactor(T r) const {
+    const T q0 = r * T(invH);
+    const T q = select(q0 < T(1e-6), T(1e-6), q0);
+    return select(q0 < T(2), T(gradScale) * (T(0.375) - T(0.75) / q), T(0));
+  }
+
+  double h, invH, sigma, gradScale;
 };
 
 }  // namespace sluice::sim

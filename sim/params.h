@@ -12,7 +12,8 @@
 
 namespace sluice::sim {
 
-enum class KernelType { CubicSpline, Wendland };
+/// Smoothing kernel (kernels.h); scene key /solver/kernel.
+enum class KernelType { CubicSpline, Wendland, Gaussian, Quadratic };
 enum class EquationOfState { Tait };
 enum class Integrator { Symplectic };
 enum class ViscosityType { None, Artificial };

@@ -20,6 +20,14 @@ inline T select(bool c, T a, T b) {
   return c ? a : b;
 }
 
+/// exp(x) for the kernels (Gaussian); the Float8 overload below is a polynomial.
+inline double kernelExp(double x) {
+  return std::exp(x);
+}
+inline float kernelExp(float x) {
+  return std::exp(x);
+}
+
 #if defined(SLUICE_SIM_HAVE_AVX2)
 struct Mask8 {
   __m256 m;
@@ -80,6 +88,28 @@ inline Float8 max(Float8 a, Float8 b) {
 }
 inline Float8 abs(Float8 a) {
   return _mm256_andnot_ps(_mm256_set1_ps(-0.0f), a.v);
+}
+
+/// exp(x) on eight floats, for x in [-87, 87]: x = n ln2 + r, |r| <= ln2 / 2, 2^n from the
+/// exponent bits and e^r from the degree-7 Taylor-like minimax polynomial of Cephes (relative
+/// error about 2e-7, i.e. float rounding).
+inline Float8 kernelExp(Float8 x) {
+  __m256 v = _mm256_min_ps(_mm256_max_ps(x.v, _mm256_set1_ps(-87.0f)), _mm256_set1_ps(87.0f));
+  const __m256 fx = _mm256_round_ps(_mm256_mul_ps(v, _mm256_set1_ps(1.44269504088896341f)),
+                                    _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  // Two-part ln2 so that r keeps full float precision.
+  v = _mm256_fnmadd_ps(fx, _mm256_set1_ps(0.693359375f), v);
+  v = _mm256_fnmadd_ps(fx, _mm256_set1_ps(-2.12194440e-4f), v);
+  __m256 y = _mm256_set1_ps(1.9875691500e-4f);
+  y = _mm256_fmadd_ps(y, v, _mm256_set1_ps(1.3981999507e-3f));
+  y = _mm256_fmadd_ps(y, v, _mm256_set1_ps(8.3334519073e-3f));
+  y = _mm256_fmadd_ps(y, v, _mm256_set1_ps(4.1665795894e-2f));
+  y = _mm256_fmadd_ps(y, v, _mm256_set1_ps(1.6666665459e-1f));
+  y = _mm256_fmadd_ps(y, v, _mm256_set1_ps(5.0000001201e-1f));
+  y = _mm256_fmadd_ps(y, _mm256_mul_ps(v, v), _mm256_add_ps(v, _mm256_set1_ps(1.0f)));
+  const __m256i e =
+      _mm256_slli_epi32(_mm256_add_epi32(_mm256_cvtps_epi32(fx), _mm256_set1_epi32(127)), 23);
+  return _mm256_mul_ps(y, _mm256_castsi256_ps(e));
 }
 
 /// In-place transpose of an 8x8 float block: r[k] holds record k on entry, field k on return.

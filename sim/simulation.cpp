@@ -16,6 +16,10 @@ std::unique_ptr<Simulation> Simulation::create(const SimParams& params) {
         return std::make_unique<WcsphSolver<2, CubicSplineKernel<2>>>(params);
       case KernelType::Wendland:
         return std::make_unique<WcsphSolver<2, WendlandC2Kernel<2>>>(params);
+      case KernelType::Gaussian:
+        return std::make_unique<WcsphSolver<2, GaussianKernel<2>>>(params);
+      case KernelType::Quadratic:
+        return std::make_unique<WcsphSolver<2, QuadraticKernel<2>>>(params);
     }
   } else {
     switch (params.kernel) {
@@ -23,6 +27,10 @@ std::unique_ptr<Simulation> Simulation::create(const SimParams& params) {
         return std::make_unique<WcsphSolver<3, CubicSplineKernel<3>>>(params);
       case KernelType::Wendland:
         return std::make_unique<WcsphSolver<3, WendlandC2Kernel<3>>>(params);
+      case KernelType::Gaussian:
+        return std::make_unique<WcsphSolver<3, GaussianKernel<3>>>(params);
+      case KernelType::Quadratic:
+        return std::make_unique<WcsphSolver<3, QuadraticKernel<3>>>(params);
     }
   }
   throw InputError("/solver/kernel: unknown kernel");

@@ -62,11 +62,15 @@ void checkConserved(int dim, KernelType kernel) {
 TEST(Momentum, ConservedByPairForces2D) {
   checkConserved(2, KernelType::CubicSpline);
   checkConserved(2, KernelType::Wendland);
+  checkConserved(2, KernelType::Gaussian);
+  checkConserved(2, KernelType::Quadratic);
 }
 
 TEST(Momentum, ConservedByPairForces3D) {
   checkConserved(3, KernelType::CubicSpline);
   checkConserved(3, KernelType::Wendland);
+  checkConserved(3, KernelType::Gaussian);
+  checkConserved(3, KernelType::Quadratic);
 }
 
 }  // namespace
