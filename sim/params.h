@@ -14,7 +14,8 @@ namespace sluice::sim {
 
 /// Smoothing kernel (kernels.h); scene key /solver/kernel.
 enum class KernelType { CubicSpline, Wendland, Gaussian, Quadratic };
-enum class EquationOfState { Tait };
+/// Equation of state (eos.h); scene key /solver/eos.
+enum class EquationOfState { Tait, Linear };
 enum class Integrator { Symplectic };
 enum class ViscosityType { None, Artificial };
 

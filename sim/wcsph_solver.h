@@ -8,7 +8,7 @@
 /// - Monaghan (1992) artificial viscosity: for v_ab . r_ab < 0,
 ///     Pi_ab = (-alpha c0 mu_ab + beta mu_ab^2) / rho_ab,  mu_ab = h v_ab.r_ab / (r_ab^2 + eta^2),
 ///     eta^2 = 0.01 h^2, rho_ab = (rho_a + rho_b)/2 (c_ab taken as c0)
-/// - Tait equation of state (eos.h)
+/// - Tait or linear equation of state (eos.h)
 /// - dynamic boundary particles (Crespo et al. 2007): fixed particles whose density follows the
 ///   continuity equation and whose pressure follows the EOS; their density is kept >= rho0 as
 ///   in DualSPHysics, so that walls never pull fluid in
@@ -125,7 +125,7 @@ class WcsphSolver final : public Simulation {
 
   SimParams mParams;
   Kernel mKernel;
-  TaitEos mEos;
+  Eos mEos;
   double mDp = 0, mH = 0, mMass = 0;
   float mEta2 = 0;
   NeighborGrid mGrid;
@@ -178,7 +178,7 @@ WcsphSolver<Dim, Kernel>::WcsphSolver(const SimParams& params)
     const double height = top - params.container.min[1];
     c0 = params.soundSpeedFactor * std::sqrt(2.0 * params.gravity.head(Dim).norm() * height);
   }
-  mEos = TaitEos(params.restDensity, c0, params.taitGamma);
+  mEos = Eos(params.restDensity, c0, params.taitGamma, params.eos);
 
   // Domain: the container expanded by the boundary layers and one support radius; upward it
   // reaches four container heights above the top, since run-up jets rise far above the walls
@@ -483,7 +483,7 @@ template <int Dim, class Kernel>
 void WcsphSolver<Dim, Kernel>::packFluid(const std::vector<VecD>& x, const std::vector<VecF>& v,
                                          const std::vector<float>& rho) {
   const std::size_t nb = mSet.boundaryCount;
-  const TaitEos eos = mEos;
+  const Eos eos = mEos;
   // x, v are per fluid particle when their size is the fluid count, else global.
   const std::size_t offset = x.size() == mSet.size() ? nb : 0;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(nb, mSet.size(), 2048), [&](const auto& r) {
@@ -504,7 +504,7 @@ void WcsphSolver<Dim, Kernel>::packFluid(const std::vector<VecD>& x, const std::
 
 template <int Dim, class Kernel>
 void WcsphSolver<Dim, Kernel>::packBoundary(const std::vector<float>& rho) {
-  const TaitEos eos = mEos;
+  const Eos eos = mEos;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mActiveCells.size(), 64),
                     [&](const auto& r) {
                       for (std::size_t k = r.begin(); k < r.end(); ++k) {
@@ -757,7 +757,7 @@ void WcsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
 
   // Predictor: half step of density and velocity from the rates at t^n, position from v^n.
   t0 = Clock::now();
-  const TaitEos eos = mEos;
+  const Eos eos = mEos;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(nb, mSet.size(), 2048), [&](const auto& r) {
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       PairData& d = mPair[i];
