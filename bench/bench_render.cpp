@@ -179,9 +179,25 @@ int main(int argc, char** argv) {
   std::printf("mesh %zu tris, every effect  %8.1f ms (%.1f)\n", slab.triangles.size(),
               1e3 * t.median, 1e3 * t.min);
   if (!out.empty()) sluice::render::writePng(out / "bench_mesh.png", image);
+  for (int samples : {2, 1}) {
+    View fewer = all;
+    fewer.samples = samples;
+    renderer.renderMesh(slab, fewer);
+    t = timeRuns(frames, [&] { renderer.renderMesh(slab, fewer); });
+    std::printf("mesh %zu tris, effects, %dx AA %8.1f ms (%.1f)\n", slab.triangles.size(), samples,
+                1e3 * t.median, 1e3 * t.min);
+  }
   renderer.renderMesh(slab, plain);
   t = timeRuns(frames, [&] { renderer.renderMesh(slab, plain); });
   std::printf("mesh %zu tris, effects off   %8.1f ms (%.1f)\n", slab.triangles.size(),
+              1e3 * t.median, 1e3 * t.min);
+  // The same pass on 1/16 of the pixels: what the per-triangle (vertex, setup) work costs alone.
+  View small = plain;
+  small.width = 320;
+  small.height = 180;
+  renderer.renderMesh(slab, small);
+  t = timeRuns(frames, [&] { renderer.renderMesh(slab, small); });
+  std::printf("mesh %zu tris, off, 320x180  %8.1f ms (%.1f)\n", slab.triangles.size(),
               1e3 * t.median, 1e3 * t.min);
   View msaaOnly = plain;
   msaaOnly.samples = 4;
