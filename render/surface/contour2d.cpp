@@ -18,11 +18,11 @@ std::string fmt(double v) {
   return s.str();
 }
 
-/// Wendland C2 shape (1 - q)^4 (1 + 4q) (Wendland 1995), as in tagging.cpp.
-inline double wendland(double q) {
-  if (q >= 1.0) return 0.0;
-  const double a = 1.0 - q;
-  return a * a * a * a * (1.0 + 4.0 * q);
+/// Poly6 shape (1 - q^2)^3 (Mueller, Charypar & Gross 2003), as in tagging.cpp.
+inline double poly6(double q2) {
+  if (q2 >= 1.0) return 0.0;
+  const double a = 1.0 - q2;
+  return a * a * a;
 }
 
 }  // namespace
@@ -85,7 +85,7 @@ render::Mesh contourRegion2d(const sim::ParticleFrame& frame, const ContourParam
       for (long i = std::max(0L, ci - reach); i <= std::min(nx - 1, ci + reach); ++i) {
         const double dx = x0 + i * cell - p.x(), dy = y0 + j * cell - p.y();
         const double d = std::sqrt(dx * dx + dy * dy);
-        density[j * nx + i] += wendland(d / support);
+        density[j * nx + i] += poly6(d * d / (support * support));
         nearest[j * nx + i] = std::min(nearest[j * nx + i], d);
       }
     }

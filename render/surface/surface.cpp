@@ -339,6 +339,11 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
       for (int i = 0; i < params.smoothIterations; ++i)
         filter.meanCurvature();
       offset(dilation + volumeErosion);
+    } else {
+      // Averaged spheres put a flat face a full radius beyond the outer particle centres (the
+      // mean position just outside a face is the outer layer's; measured: the top of a 16^3
+      // block at 16.5 dp, volume 1.18 N dp^3); the fluid's face is dp/2 beyond them.
+      offset(std::max(0.0, radius - 0.5 * dp));
     }
   }
   st.activeVoxels = grid->activeVoxelCount();

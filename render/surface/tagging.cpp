@@ -23,12 +23,13 @@ std::string fmt(double v) {
   return s.str();
 }
 
-/// Wendland C2 kernel shape (1 - q)^4 (1 + 4q), q = r / support (Wendland 1995), without its
-/// normalisation: the densities are divided by the lattice value, so the constant cancels.
-inline double wendland(double q) {
-  if (q >= 1.0) return 0.0;
-  const double a = 1.0 - q;
-  return a * a * a * a * (1.0 + 4.0 * q);
+/// Poly6 kernel shape (1 - q^2)^3, q = r / support (Mueller, Charypar & Gross 2003), without its
+/// normalisation: the densities are divided by the lattice value, so the constant cancels. A
+/// function of q^2, so no square root per pair (Wendland C2 needed one: 1.6x slower here).
+inline double poly6(double q2) {
+  if (q2 >= 1.0) return 0.0;
+  const double a = 1.0 - q2;
+  return a * a * a;
 }
 
 }  // namespace
@@ -48,7 +49,7 @@ double latticeDensity(int dimension, double supportRatio) {
   for (int i = -n; i <= n; ++i) {
     for (int j = -n; j <= n; ++j) {
       for (int k = (dimension == 3 ? -n : 0); k <= (dimension == 3 ? n : 0); ++k) {
-        sum += wendland(std::sqrt(double(i * i + j * j + k * k)) / supportRatio);
+        sum += poly6(double(i * i + j * j + k * k) / (supportRatio * supportRatio));
       }
     }
   }
@@ -66,8 +67,9 @@ std::vector<float> relativeDensity(const sim::ParticleFrame& frame, const Taggin
   const double support = params.supportRatio * frame.spacing;
   const double norm = 1.0 / latticeDensity(is3d ? 3 : 2, params.supportRatio);
 
-  // Uniform grid of cells one support wide, particles sorted by cell (counting sort): the
-  // neighbours of a particle are in its cell and the adjacent ones.
+  // Uniform grid of cells half a support wide, particles sorted by cell (counting sort): the
+  // neighbours of a particle are within two cells of its own. Half-support cells scan 0.58x the
+  // candidates of support-wide ones (5^3 x 1/8 against 3^3 cells).
   Eigen::Vector3f lo = frame.positions[0], hi = frame.positions[0];
   for (const auto& p : frame.positions) {
     if (!p.allFinite())
@@ -75,7 +77,8 @@ std::vector<float> relativeDensity(const sim::ParticleFrame& frame, const Taggin
     lo = lo.cwiseMin(p);
     hi = hi.cwiseMax(p);
   }
-  const float inv = static_cast<float>(1.0 / support);
+  constexpr long kReach = 2;
+  const float inv = static_cast<float>(kReach / support);
   std::array<long, 3> dims{};
   for (int a = 0; a < 3; ++a)
     dims[a] = static_cast<long>((hi[a] - lo[a]) * inv) + 1;
@@ -107,7 +110,7 @@ std::vector<float> relativeDensity(const sim::ParticleFrame& frame, const Taggin
     }
   }
   const float support2 = static_cast<float>(support * support);
-  const float invSupport = inv;
+  const float invSupport2 = static_cast<float>(1.0 / (support * support));
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
     for (std::size_t s = r.begin(); s < r.end(); ++s) {
       const Eigen::Vector3f p = sorted[s];
@@ -115,16 +118,16 @@ std::vector<float> relativeDensity(const sim::ParticleFrame& frame, const Taggin
       for (int a = 0; a < 3; ++a)
         c[a] = std::clamp(static_cast<long>((p[a] - lo[a]) * inv), 0L, dims[a] - 1);
       double sum = 0.0;
-      const long z0 = is3d ? std::max(0L, c[2] - 1) : 0,
-                 z1 = is3d ? std::min(dims[2] - 1, c[2] + 1) : 0;
+      const long z0 = is3d ? std::max(0L, c[2] - kReach) : 0,
+                 z1 = is3d ? std::min(dims[2] - 1, c[2] + kReach) : 0;
       for (long z = z0; z <= z1; ++z) {
-        for (long y = std::max(0L, c[1] - 1); y <= std::min(dims[1] - 1, c[1] + 1); ++y) {
+        for (long y = std::max(0L, c[1] - kReach); y <= std::min(dims[1] - 1, c[1] + kReach); ++y) {
           const long row = (z * dims[1] + y) * dims[0];
-          const long x0 = std::max(0L, c[0] - 1), x1 = std::min(dims[0] - 1, c[0] + 1);
+          const long x0 = std::max(0L, c[0] - kReach), x1 = std::min(dims[0] - 1, c[0] + kReach);
           // Cells x0..x1 of one row are contiguous in the sorted order.
           for (std::uint32_t t = start[row + x0]; t < start[row + x1 + 1]; ++t) {
             const float d2 = (sorted[t] - p).squaredNorm();
-            if (d2 < support2) sum += wendland(std::sqrt(d2) * invSupport);
+            if (d2 < support2) sum += poly6(d2 * invSupport2);
           }
         }
       }

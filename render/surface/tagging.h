@@ -26,9 +26,9 @@ struct TaggingParams {
 
 /// Kernel density of every particle relative to the interior of a full lattice (1 inside a
 /// block of particles on the lattice of spacing frame.spacing, ~0.5 at a flat face), with the
-/// Wendland C2 kernel of support `supportRatio * spacing`, summed over the particle's neighbours
-/// and itself. 2D frames use the 2D kernel in the z = 0 plane. Deterministic (each value is a sum
-/// in a fixed order). Throws InputError for invalid params or a frame without a spacing.
+/// poly6 kernel (1 - q^2)^3 of support `supportRatio * spacing`, summed over the particle's
+/// neighbours and itself. 2D frames use the 2D kernel in the z = 0 plane. Deterministic (each value
+/// is a sum in a fixed order). Throws InputError for invalid params or a frame without a spacing.
 std::vector<float> relativeDensity(const sim::ParticleFrame& frame, const TaggingParams& params);
 
 /// 1 for surface particles (relative density < 1 - threshold), 0 for interior ones.
