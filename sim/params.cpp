@@ -72,6 +72,10 @@ std::vector<std::string> SimParams::validate() const {
   if (!(taitGamma >= 1.0 && taitGamma <= 10.0)) {
     add("/physics/tait_gamma", "must be in [1, 10], got " + fmt(taitGamma));
   }
+  if (integrator == Integrator::Verlet && (verletEulerEvery < 1 || verletEulerEvery > 100000)) {
+    add("/solver/verlet_euler_every",
+        "must be in [1, 100000], got " + std::to_string(verletEulerEvery));
+  }
   if (!(cfl > 0.0 && cfl <= 1.0)) add("/solver/cfl", "must be in (0, 1], got " + fmt(cfl));
   if (viscosity == ViscosityType::Artificial) {
     nonNegative("/solver/viscosity/alpha", alpha);

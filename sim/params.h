@@ -16,7 +16,8 @@ namespace sluice::sim {
 enum class KernelType { CubicSpline, Wendland, Gaussian, Quadratic };
 /// Equation of state (eos.h); scene key /solver/eos.
 enum class EquationOfState { Tait, Linear };
-enum class Integrator { Symplectic };
+/// Time integrator (integrators.h); scene key /solver/integrator.
+enum class Integrator { Symplectic, PredictorCorrector, Verlet, Beeman };
 enum class ViscosityType { None, Artificial };
 
 /// A block of fluid particles filling the box [min, max] on a simple cubic lattice.
@@ -40,6 +41,7 @@ struct SimParams {
   EquationOfState eos = EquationOfState::Tait;
   double taitGamma = 7.0;  ///< Tait exponent (dimensionless)
   Integrator integrator = Integrator::Symplectic;
+  int verletEulerEvery = 40;  ///< Verlet: an Euler step every N steps (SPHysics uses 40)
   ViscosityType viscosity = ViscosityType::Artificial;
   double alpha = 0.01;     ///< artificial viscosity alpha
   double beta = 0.0;       ///< artificial viscosity beta

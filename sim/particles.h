@@ -26,6 +26,12 @@ struct ParticleSet {
   std::vector<float> mass;        ///< kg (2D: kg/m)
   std::vector<std::uint32_t> id;  ///< creation index; fluid ids are 0..initialFluid-1
   std::size_t boundaryCount = 0;
+  // History of the multi-step integrators, empty (and free) unless the integrator needs it;
+  // indexed like the attributes above, so they follow every permutation.
+  std::vector<VecF> previousVelocity;      ///< Verlet: v^{n-1}
+  std::vector<float> previousDensity;      ///< Verlet: rho^{n-1}
+  std::vector<VecF> previousAcceleration;  ///< Beeman: a^{n-1}
+  std::vector<float> previousDensityRate;  ///< Beeman: drho/dt^{n-1}
 
   std::size_t size() const { return position.size(); }
   std::size_t fluidCount() const { return position.size() - boundaryCount; }
@@ -47,6 +53,10 @@ struct ParticleSet {
     permute(density, order, mScratchFloat);
     permute(mass, order, mScratchFloat);
     permute(id, order, mScratchId);
+    if (!previousVelocity.empty()) permute(previousVelocity, order, mScratchVelocity);
+    if (!previousDensity.empty()) permute(previousDensity, order, mScratchFloat);
+    if (!previousAcceleration.empty()) permute(previousAcceleration, order, mScratchVelocity);
+    if (!previousDensityRate.empty()) permute(previousDensityRate, order, mScratchFloat);
   }
 
   /// Bytes held by the attribute arrays and their scratch copies.
@@ -55,7 +65,9 @@ struct ParticleSet {
            (density.capacity() + mass.capacity()) * sizeof(float) +
            id.capacity() * sizeof(std::uint32_t) + mScratchPosition.capacity() * sizeof(VecD) +
            mScratchVelocity.capacity() * sizeof(VecF) + mScratchFloat.capacity() * sizeof(float) +
-           mScratchId.capacity() * sizeof(std::uint32_t);
+           mScratchId.capacity() * sizeof(std::uint32_t) +
+           (previousVelocity.capacity() + previousAcceleration.capacity()) * sizeof(VecF) +
+           (previousDensity.capacity() + previousDensityRate.capacity()) * sizeof(float);
   }
 
  private:

@@ -33,6 +33,7 @@
 
 #include "common/errors.h"
 #include "sim/eos.h"
+#include "sim/integrators.h"
 #include "sim/neighbor_grid.h"
 #include "sim/particles.h"
 #include "sim/simd.h"
@@ -101,6 +102,10 @@ class WcsphSolver final : public Simulation {
     int components = 1;
     const char* reason = "is not finite";
   };
+  struct Check {
+    Failure failure;
+    double deviationSum = 0, deviationMax = 0;
+  };
 
   using Clock = std::chrono::steady_clock;
   void addStage(const char* name, Clock::time_point since) {
@@ -120,6 +125,13 @@ class WcsphSolver final : public Simulation {
   /// Sort, neighbour lists and rates (accelerations, density rates) at the current state; sets
   /// the time step estimate.
   Rates evaluateAtCurrentState();
+  /// Packs the stage state given per fluid particle (a State) and per active boundary particle
+  /// (a density, kept >= rho0), and evaluates the rates there on the lists of t^n.
+  template <class FluidStage, class BoundaryStage>
+  void evaluateStage(FluidStage fluidStage, BoundaryStage boundaryStage, Clock::time_point t0);
+  /// Computes the new state per particle, checks every value, and commits only if all pass.
+  template <class FluidNew, class BoundaryNew>
+  Check correctAndCommit(FluidNew fluidNew, BoundaryNew boundaryNew);
   double timeStepFrom(const Rates& r) const;
   [[noreturn]] void fail(const Failure& f, bool boundary) const;
 
@@ -150,6 +162,9 @@ class WcsphSolver final : public Simulation {
   std::vector<VecD> mNewPosition;  ///< per fluid particle
   std::vector<VecF> mNewVelocity;  ///< per fluid particle
   std::vector<float> mNewDensity;  ///< per fluid particle
+  std::vector<VecF> mAccN;         ///< Beeman: a^n per fluid particle
+  std::vector<float> mDrhoN;       ///< Beeman: drho^n per particle
+  bool mHistoryValid = false;      ///< Beeman: the previous-rate arrays hold t^{n-1}
 
   SimStats mStats;
   double mDtEstimate = 0;
@@ -197,6 +212,13 @@ WcsphSolver<Dim, Kernel>::WcsphSolver(const SimParams& params)
 
   mArena.execute([&] {
     createParticles();
+    if (params.integrator == Integrator::Verlet) {
+      mSet.previousVelocity = mSet.velocity;
+      mSet.previousDensity = mSet.density;
+    } else if (params.integrator == Integrator::Beeman) {
+      mSet.previousAcceleration.assign(mSet.size(), VecF::Zero());
+      mSet.previousDensityRate.assign(mSet.size(), 0.0f);
+    }
     evaluateAtCurrentState();
   });
 }
@@ -354,6 +376,10 @@ void WcsphSolver<Dim, Kernel>::sortFluid() {
   mNewPosition.resize(n - nb);
   mNewVelocity.resize(n - nb);
   mNewDensity.resize(n - nb);
+  if (mParams.integrator == Integrator::Beeman) {
+    mAccN.resize(n - nb);
+    mDrhoN.resize(n);
+  }
 }
 
 template <int Dim, class Kernel>
@@ -728,47 +754,21 @@ void WcsphSolver<Dim, Kernel>::fail(const Failure& f, bool boundary) const {
 }
 
 template <int Dim, class Kernel>
-void WcsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
+template <class FluidStage, class BoundaryStage>
+void WcsphSolver<Dim, Kernel>::evaluateStage(FluidStage fluidStage, BoundaryStage boundaryStage,
+                                             Clock::time_point t0) {
   const std::size_t nb = mSet.boundaryCount;
   const float rho0 = static_cast<float>(mParams.restDensity);
-
-  // Forces at t^n, and the time step from them.
-  const Rates rates = evaluateAtCurrentState();
-  auto t0 = Clock::now();
-
-  double dt = timeStepFrom(rates);
-  mDtEstimate = dt;
-  if (!(dt > 0.0) || !std::isfinite(dt)) {
-    Failure f;
-    f.quantity = "time step";
-    f.reason = "is not a positive finite number";
-    f.value[0] = dt;
-    fail(f, false);
-  }
-  mStats.minTimeStep = mStats.steps == 0 ? dt : std::min(mStats.minTimeStep, dt);
-  // Land exactly on the target; halve the last two steps instead of leaving a sliver.
-  if (dt >= maxDt) {
-    dt = maxDt;
-  } else if (2.0 * dt > maxDt) {
-    dt = 0.5 * maxDt;
-  }
-  const float halfDt = static_cast<float>(0.5 * dt);
-  const float dtF = static_cast<float>(dt);
-
-  // Predictor: half step of density and velocity from the rates at t^n, position from v^n.
-  t0 = Clock::now();
   const Eos eos = mEos;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(nb, mSet.size(), 2048), [&](const auto& r) {
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       PairData& d = mPair[i];
-      const VecD& x = mSet.position[i];
-      const VecF& v = mSet.velocity[i];
-      const VecF& a = mAcc[i - nb];
+      const auto s = fluidStage(i);
       for (int k = 0; k < Dim; ++k) {
-        d.x[k] = static_cast<float>(x[k] + 0.5 * dt * v[k]);
-        d.v[k] = v[k] + halfDt * a[k];
+        d.x[k] = static_cast<float>(s.x[k]);
+        d.v[k] = s.v[k];
       }
-      d.rho = mSet.density[i] + halfDt * mDrho[i];
+      d.rho = s.rho;
       d.pTerm = eos.pressure(d.rho) / (d.rho * d.rho);
       if constexpr (Dim == 2) d.mass = mSet.mass[i];
       mRhoHalf[i] = d.rho;
@@ -780,30 +780,28 @@ void WcsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
                         const std::uint32_t c = mActiveCells[k];
                         for (std::uint32_t i = mBoundaryStart[c]; i < mBoundaryStart[c + 1]; ++i) {
                           PairData& d = mPair[i];
-                          d.rho = std::max(rho0, mSet.density[i] + halfDt * mDrho[i]);
+                          d.rho = std::max(rho0, static_cast<float>(boundaryStage(i)));
                           d.pTerm = eos.pressure(d.rho) / (d.rho * d.rho);
                           mRhoHalf[i] = d.rho;
                         }
                       }
                     });
   addStage("integrate", t0);
-
-  // Forces at t^{n+1/2}, on the neighbour lists of t^n (particles move far less than the
-  // support radius in one step, as in DualSPHysics).
   t0 = Clock::now();
   interactFluid();
   addStage("forces", t0);
   t0 = Clock::now();
   interactBoundary();
   addStage("boundaries", t0);
+}
 
-  // Corrector into scratch arrays; the state is committed only if every value passes.
-  t0 = Clock::now();
+template <int Dim, class Kernel>
+template <class FluidNew, class BoundaryNew>
+typename WcsphSolver<Dim, Kernel>::Check WcsphSolver<Dim, Kernel>::correctAndCommit(
+    FluidNew fluidNew, BoundaryNew boundaryNew) {
+  const std::size_t nb = mSet.boundaryCount;
+  const float rho0 = static_cast<float>(mParams.restDensity);
   const double maxSpeed = 10.0 * mEos.c0;  // a WCSPH flow never reaches Mach 10: a blow-up
-  struct Check {
-    Failure failure;
-    double deviationSum = 0, deviationMax = 0;
-  };
   auto join = [](Check x, const Check& y) {
     if (y.failure.index < x.failure.index) x.failure = y.failure;
     x.deviationSum += y.deviationSum;
@@ -815,11 +813,10 @@ void WcsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
       [&](const auto& r, Check check) {
         for (std::size_t i = r.begin(); i < r.end(); ++i) {
           const std::size_t f = i - nb;
-          const VecF& v = mSet.velocity[i];
-          const VecF vNew = v + dtF * mAcc[f];
-          const VecD xNew = mSet.position[i] + (0.5 * dt) * (v + vNew).template cast<double>();
-          const float eps = -mDrho[i] / mRhoHalf[i] * dtF;
-          const float rhoNew = mSet.density[i] * (2.0f - eps) / (2.0f + eps);
+          const auto s = fluidNew(i);
+          const VecD xNew = s.x;
+          const VecF vNew = s.v;
+          const float rhoNew = s.rho;
           mNewPosition[f] = xNew;
           mNewVelocity[f] = vNew;
           mNewDensity[f] = rhoNew;
@@ -854,15 +851,14 @@ void WcsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
       join);
   if (fluidCheck.failure.quantity[0] != '\0') fail(fluidCheck.failure, false);
 
-  // Boundary densities: computed in place of the half-step values, committed below.
+  // Boundary densities: computed in place of the stage values, committed below.
   const Failure boundaryFailure = tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, mActiveCells.size(), 64), Failure{},
       [&](const auto& r, Failure failure) {
         for (std::size_t k = r.begin(); k < r.end(); ++k) {
           const std::uint32_t c = mActiveCells[k];
           for (std::uint32_t i = mBoundaryStart[c]; i < mBoundaryStart[c + 1]; ++i) {
-            const float eps = -mDrho[i] / mRhoHalf[i] * dtF;
-            const float rhoNew = std::max(rho0, mSet.density[i] * (2.0f - eps) / (2.0f + eps));
+            const float rhoNew = std::max(rho0, static_cast<float>(boundaryNew(i)));
             mRhoHalf[i] = rhoNew;
             if (!std::isfinite(rhoNew) && i < failure.index) {
               failure.index = i;
@@ -876,18 +872,157 @@ void WcsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
       [](Failure x, const Failure& y) { return y.index < x.index ? y : x; });
   if (boundaryFailure.quantity[0] != '\0') fail(boundaryFailure, true);
 
-  // Commit.
-  std::copy(mNewPosition.begin(), mNewPosition.end(),
-            mSet.position.begin() + static_cast<std::ptrdiff_t>(nb));
-  std::copy(mNewVelocity.begin(), mNewVelocity.end(),
-            mSet.velocity.begin() + static_cast<std::ptrdiff_t>(nb));
-  std::copy(mNewDensity.begin(), mNewDensity.end(),
-            mSet.density.begin() + static_cast<std::ptrdiff_t>(nb));
+  // Commit; the multi-step integrators keep the state (Verlet) or rates (Beeman) of t^n.
+  const auto fluidBegin = static_cast<std::ptrdiff_t>(nb);
+  if (mParams.integrator == Integrator::Verlet) {
+    std::copy(mSet.velocity.begin() + fluidBegin, mSet.velocity.end(),
+              mSet.previousVelocity.begin() + fluidBegin);
+    std::copy(mSet.density.begin() + fluidBegin, mSet.density.end(),
+              mSet.previousDensity.begin() + fluidBegin);
+    for (std::uint32_t c : mActiveCells) {
+      for (std::uint32_t i = mBoundaryStart[c]; i < mBoundaryStart[c + 1]; ++i)
+        mSet.previousDensity[i] = mSet.density[i];
+    }
+  } else if (mParams.integrator == Integrator::Beeman) {
+    std::copy(mAccN.begin(), mAccN.end(), mSet.previousAcceleration.begin() + fluidBegin);
+    for (std::size_t i = nb; i < mSet.size(); ++i)
+      mSet.previousDensityRate[i] = mDrhoN[i];
+    for (std::uint32_t c : mActiveCells) {
+      for (std::uint32_t i = mBoundaryStart[c]; i < mBoundaryStart[c + 1]; ++i)
+        mSet.previousDensityRate[i] = mDrhoN[i];
+    }
+  }
+  std::copy(mNewPosition.begin(), mNewPosition.end(), mSet.position.begin() + fluidBegin);
+  std::copy(mNewVelocity.begin(), mNewVelocity.end(), mSet.velocity.begin() + fluidBegin);
+  std::copy(mNewDensity.begin(), mNewDensity.end(), mSet.density.begin() + fluidBegin);
   for (std::uint32_t c : mActiveCells) {
     for (std::uint32_t i = mBoundaryStart[c]; i < mBoundaryStart[c + 1]; ++i) {
       mSet.density[i] = mRhoHalf[i];
     }
   }
+  return fluidCheck;
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
+  const std::size_t nb = mSet.boundaryCount;
+
+  // Forces at t^n, and the time step from them.
+  const Rates rates = evaluateAtCurrentState();
+  auto t0 = Clock::now();
+
+  double dt = timeStepFrom(rates);
+  mDtEstimate = dt;
+  if (!(dt > 0.0) || !std::isfinite(dt)) {
+    Failure f;
+    f.quantity = "time step";
+    f.reason = "is not a positive finite number";
+    f.value[0] = dt;
+    fail(f, false);
+  }
+  mStats.minTimeStep = mStats.steps == 0 ? dt : std::min(mStats.minTimeStep, dt);
+  // Land exactly on the target; halve the last two steps instead of leaving a sliver.
+  if (dt >= maxDt) {
+    dt = maxDt;
+  } else if (2.0 * dt > maxDt) {
+    dt = 0.5 * maxDt;
+  }
+  t0 = Clock::now();
+  namespace in = integration;
+  using State = in::State<VecD, VecF, float>;
+  Check check;
+  switch (mParams.integrator) {
+    case Integrator::Symplectic:
+    case Integrator::PredictorCorrector: {
+      // Predictor: half step from the rates at t^n; rates at the prediction on the lists of t^n
+      // (particles move far less than the support radius in one step, as in DualSPHysics).
+      evaluateStage(
+          [&](std::size_t i) {
+            return in::predictHalf(mSet.position[i], mSet.velocity[i], mSet.density[i],
+                                   mAcc[i - nb], mDrho[i], dt);
+          },
+          [&](std::size_t i) { return mSet.density[i] + static_cast<float>(0.5 * dt) * mDrho[i]; },
+          t0);
+      t0 = Clock::now();
+      if (mParams.integrator == Integrator::Symplectic) {
+        check = correctAndCommit(
+            [&](std::size_t i) {
+              return in::symplecticCorrect(mSet.position[i], mSet.velocity[i], mSet.density[i],
+                                           mAcc[i - nb], mDrho[i], mRhoHalf[i], dt);
+            },
+            [&](std::size_t i) {
+              return in::symplecticDensity(mSet.density[i], mDrho[i], mRhoHalf[i], dt);
+            });
+      } else {
+        check = correctAndCommit(
+            [&](std::size_t i) {
+              return in::predictorCorrectorCorrect(mSet.position[i], mSet.velocity[i],
+                                                   mSet.density[i], mAcc[i - nb], mDrho[i], dt);
+            },
+            [&](std::size_t i) {
+              return in::predictorCorrectorDensity(mSet.density[i], mDrho[i], dt);
+            });
+      }
+      break;
+    }
+    case Integrator::Verlet: {
+      // One evaluation per step; every N-th step (and the first) an Euler step.
+      const bool euler =
+          mStats.steps % static_cast<decltype(mStats.steps)>(mParams.verletEulerEvery) == 0;
+      const double dtPrev = euler ? dt : mStats.lastTimeStep;
+      check = correctAndCommit(
+          [&](std::size_t i) {
+            return in::verletStep(mSet.position[i], mSet.velocity[i], mSet.previousVelocity[i],
+                                  mSet.density[i], mSet.previousDensity[i], mAcc[i - nb], mDrho[i],
+                                  dt, dtPrev, euler);
+          },
+          [&](std::size_t i) {
+            return in::verletDensity(mSet.density[i], mSet.previousDensity[i], mDrho[i], dt, dtPrev,
+                                     euler);
+          });
+      break;
+    }
+    case Integrator::Beeman: {
+      // Rates of t^n are kept (the second evaluation overwrites mAcc, mDrho); the first step
+      // has no t^{n-1} and takes the rates of t^n for it.
+      std::copy(mAcc.begin(), mAcc.end(), mAccN.begin());
+      std::copy(mDrho.begin(), mDrho.end(), mDrhoN.begin());
+      if (!mHistoryValid) {
+        std::copy(mAcc.begin(), mAcc.end(),
+                  mSet.previousAcceleration.begin() + static_cast<std::ptrdiff_t>(nb));
+        std::copy(mDrho.begin(), mDrho.end(), mSet.previousDensityRate.begin());
+      }
+      evaluateStage(
+          [&](std::size_t i) {
+            return in::beemanPredict(mSet.position[i], mSet.velocity[i], mSet.density[i],
+                                     mAccN[i - nb], mSet.previousAcceleration[i], mDrhoN[i],
+                                     mSet.previousDensityRate[i], dt);
+          },
+          [&](std::size_t i) {
+            return in::beemanPredictDensity(mSet.density[i], mDrhoN[i], mSet.previousDensityRate[i],
+                                            dt);
+          },
+          t0);
+      t0 = Clock::now();
+      check = correctAndCommit(
+          [&](std::size_t i) {
+            // The predictor's x^{n+1} is final; recomputing it is cheaper than storing it.
+            const State p = in::beemanPredict(mSet.position[i], mSet.velocity[i], mSet.density[i],
+                                              mAccN[i - nb], mSet.previousAcceleration[i],
+                                              mDrhoN[i], mSet.previousDensityRate[i], dt);
+            return in::beemanCorrect(p.x, mSet.velocity[i], mSet.density[i], mAcc[i - nb],
+                                     mAccN[i - nb], mSet.previousAcceleration[i], mDrho[i],
+                                     mDrhoN[i], mSet.previousDensityRate[i], dt);
+          },
+          [&](std::size_t i) {
+            return in::beemanCorrectDensity(mSet.density[i], mDrho[i], mDrhoN[i],
+                                            mSet.previousDensityRate[i], dt);
+          });
+      break;
+    }
+  }
+  mHistoryValid = true;
+  const Check& fluidCheck = check;
   addStage("integrate", t0);
 
   const std::size_t nf = mSet.fluidCount();
@@ -986,6 +1121,8 @@ std::size_t WcsphSolver<Dim, Kernel>::memoryBytes() const {
   add(mNewPosition);
   add(mNewVelocity);
   add(mNewDensity);
+  add(mAccN);
+  add(mDrhoN);
   bytes += mCellLists.capacity() * sizeof(mCellLists[0]);
   for (const auto& l : mCellLists)
     bytes += l.capacity() * sizeof(std::uint32_t);

@@ -25,12 +25,14 @@ Eigen::Vector3d momentum(const sluice::sim::ParticleFrame& f, double* scale) {
   return p;
 }
 
-void checkConserved(int dim, KernelType kernel) {
+void checkConserved(int dim, KernelType kernel,
+                    sluice::sim::Integrator integrator = sluice::sim::Integrator::Symplectic) {
   SimParams p;
   p.dimension = dim;
   p.gravity = Eigen::Vector3d::Zero();
   p.soundSpeed = 10.0;
   p.kernel = kernel;
+  p.integrator = integrator;
   p.spacing = dim == 2 ? 0.01 : 0.02;
   p.alpha = 0.1;  // viscosity on, so its pair term is checked too
   p.container = Box{{0, 0, 0}, {1, 1, dim == 3 ? 1.0 : 0.0}};
@@ -64,6 +66,15 @@ TEST(Momentum, ConservedByPairForces2D) {
   checkConserved(2, KernelType::Wendland);
   checkConserved(2, KernelType::Gaussian);
   checkConserved(2, KernelType::Quadratic);
+}
+
+// Every integrator applies the same pair forces to both sides of a pair: all conserve.
+TEST(Momentum, ConservedByEveryIntegrator) {
+  using sluice::sim::Integrator;
+  for (Integrator i : {Integrator::PredictorCorrector, Integrator::Verlet, Integrator::Beeman}) {
+    checkConserved(2, KernelType::CubicSpline, i);
+  }
+  checkConserved(3, KernelType::Wendland, Integrator::Verlet);
 }
 
 TEST(Momentum, ConservedByPairForces3D) {
