@@ -81,6 +81,7 @@ std::vector<std::string> SimParams::validate() const {
     nonNegative("/solver/viscosity/alpha", alpha);
     nonNegative("/solver/viscosity/beta", beta);
   }
+  if (viscosity == ViscosityType::Laminar) positive("/solver/viscosity/nu", laminarViscosity);
   if (boundaryLayers < 1 || boundaryLayers > 16) {
     add("/solver/boundary_layers", "must be in [1, 16], got " + std::to_string(boundaryLayers));
   }

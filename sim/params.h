@@ -18,7 +18,8 @@ enum class KernelType { CubicSpline, Wendland, Gaussian, Quadratic };
 enum class EquationOfState { Tait, Linear };
 /// Time integrator (integrators.h); scene key /solver/integrator.
 enum class Integrator { Symplectic, PredictorCorrector, Verlet, Beeman };
-enum class ViscosityType { None, Artificial };
+/// Viscosity model; scene key /solver/viscosity/type.
+enum class ViscosityType { None, Artificial, Laminar };
 
 /// A block of fluid particles filling the box [min, max] on a simple cubic lattice.
 struct FluidBlock {
@@ -43,11 +44,12 @@ struct SimParams {
   Integrator integrator = Integrator::Symplectic;
   int verletEulerEvery = 40;  ///< Verlet: an Euler step every N steps (SPHysics uses 40)
   ViscosityType viscosity = ViscosityType::Artificial;
-  double alpha = 0.01;     ///< artificial viscosity alpha
-  double beta = 0.0;       ///< artificial viscosity beta
-  int boundaryLayers = 3;  ///< layers of dynamic boundary particles
-  double endTime = 1.0;    ///< s
-  int threads = 0;         ///< 0: all cores
+  double alpha = 0.01;               ///< artificial viscosity alpha
+  double beta = 0.0;                 ///< artificial viscosity beta
+  double laminarViscosity = 1.0e-6;  ///< m^2/s, kinematic viscosity nu0 of the laminar model
+  int boundaryLayers = 3;            ///< layers of dynamic boundary particles
+  double endTime = 1.0;              ///< s
+  int threads = 0;                   ///< 0: all cores
 
   /// Every problem found, as "<json path>: <what is wrong>". Empty when valid.
   std::vector<std::string> validate() const;

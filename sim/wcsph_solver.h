@@ -120,7 +120,13 @@ class WcsphSolver final : public Simulation {
   void packFluid(const std::vector<VecD>& x, const std::vector<VecF>& v,
                  const std::vector<float>& rho);
   void packBoundary(const std::vector<float>& rho);
-  Rates interactFluid();
+  /// The fluid pair loop, dispatched once per call on the viscosity model.
+  Rates interactFluid() {
+    return mParams.viscosity == ViscosityType::Laminar ? interactFluidWith<true>()
+                                                       : interactFluidWith<false>();
+  }
+  template <bool Laminar>
+  Rates interactFluidWith();
   void interactBoundary();
   /// Sort, neighbour lists and rates (accelerations, density rates) at the current state; sets
   /// the time step estimate.
@@ -545,8 +551,12 @@ void WcsphSolver<Dim, Kernel>::packBoundary(const std::vector<float>& rho) {
 }
 
 template <int Dim, class Kernel>
-typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid() {
+template <bool Laminar>
+typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluidWith() {
   const Kernel kernel = mKernel;
+  // Laminar viscosity of Lo & Shao (2002): 4 nu0 m_b (r_ab . grad W) / ((rho_a + rho_b)
+  // (r_ab^2 + eta^2)) v_ab, with r_ab . grad W = F r_ab^2.
+  const float nu4 = static_cast<float>(4.0 * mParams.laminarViscosity);
   const float h = static_cast<float>(mH);
   const float eta2 = mEta2;
   const float alphaC0 = static_cast<float>(
@@ -624,6 +634,17 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
                 sx = sx - sc * dx;
                 sy = sy - sc * dy;
                 sz = sz - sc * dz;
+                if constexpr (Laminar) {
+                  const Float8 lam = Float8(nu4) * mb * f * r2 / ((rhoA + rhoB) * (r2 + eta2v));
+                  if constexpr (Dim == 3) {
+                    sx = sx + lam * (ua - rec[3]);
+                    sy = sy + lam * (va - rec[4]);
+                    sz = sz + lam * (wa - rec[5]);
+                  } else {
+                    sx = sx + lam * (ua - rec[2]);
+                    sy = sy + lam * (va - rec[3]);
+                  }
+                }
               }
               acc0 = sx.sum();
               acc1 = sy.sum();
@@ -656,6 +677,12 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
               acc0 -= s * dx[0];
               acc1 -= s * dx[1];
               acc2 -= s * dx[2];
+              if constexpr (Laminar) {
+                const float lam = nu4 * mb * f * r2 / ((pa.rho + pb.rho) * (r2 + eta2));
+                acc0 += lam * (pa.v[0] - pb.v[0]);
+                acc1 += lam * (pa.v[1] - pb.v[1]);
+                if constexpr (Dim == 3) acc2 += lam * (pa.v[Dim - 1] - pb.v[Dim - 1]);
+              }
             }
             const float acc[3] = {acc0, acc1, acc2};
             VecF& out = mAcc[a - nb];
@@ -713,7 +740,11 @@ double WcsphSolver<Dim, Kernel>::timeStepFrom(const Rates& r) const {
   const double acc = std::sqrt(static_cast<double>(r.maxAcc2));
   const double dtForce = acc > 0.0 ? std::sqrt(mH / acc) : std::numeric_limits<double>::infinity();
   const double dtCv = mH / (mEos.c0 + static_cast<double>(r.maxMu));
-  return mParams.cfl * std::min(dtForce, dtCv);
+  // Laminar viscosity: the explicit diffusion limit 0.125 h^2 / nu (Morris et al. 1997).
+  const double dtVisc = mParams.viscosity == ViscosityType::Laminar
+                            ? 0.125 * mH * mH / mParams.laminarViscosity / mParams.cfl
+                            : std::numeric_limits<double>::infinity();
+  return std::min(mParams.cfl * std::min(dtForce, dtCv), dtVisc);
 }
 
 template <int Dim, class Kernel>
