@@ -82,6 +82,9 @@ std::vector<std::string> SimParams::validate() const {
     nonNegative("/solver/viscosity/beta", beta);
   }
   if (viscosity == ViscosityType::Laminar) positive("/solver/viscosity/nu", laminarViscosity);
+  if (!(densityDiffusion >= 0.0 && densityDiffusion <= 1.0)) {
+    add("/solver/density_diffusion/delta", "must be in [0, 1], got " + fmt(densityDiffusion));
+  }
   if (boundaryLayers < 1 || boundaryLayers > 16) {
     add("/solver/boundary_layers", "must be in [1, 16], got " + std::to_string(boundaryLayers));
   }

@@ -47,6 +47,7 @@ struct SimParams {
   double alpha = 0.01;               ///< artificial viscosity alpha
   double beta = 0.0;                 ///< artificial viscosity beta
   double laminarViscosity = 1.0e-6;  ///< m^2/s, kinematic viscosity nu0 of the laminar model
+  double densityDiffusion = 0.0;     ///< delta of delta-SPH (Molteni & Colagrossi 2009); 0: off
   int boundaryLayers = 3;            ///< layers of dynamic boundary particles
   double endTime = 1.0;              ///< s
   int threads = 0;                   ///< 0: all cores

@@ -121,11 +121,16 @@ class WcsphSolver final : public Simulation {
                  const std::vector<float>& rho);
   void packBoundary(const std::vector<float>& rho);
   /// The fluid pair loop, dispatched once per call on the viscosity model.
+  /// The fluid pair loop, dispatched once per call on the viscosity model and on density
+  /// diffusion, so that an unused term costs nothing per pair.
   Rates interactFluid() {
-    return mParams.viscosity == ViscosityType::Laminar ? interactFluidWith<true>()
-                                                       : interactFluidWith<false>();
+    const bool laminar = mParams.viscosity == ViscosityType::Laminar;
+    const bool diffusion = mParams.densityDiffusion > 0.0;
+    if (diffusion)
+      return laminar ? interactFluidWith<true, true>() : interactFluidWith<false, true>();
+    return laminar ? interactFluidWith<true, false>() : interactFluidWith<false, false>();
   }
-  template <bool Laminar>
+  template <bool Laminar, bool Diffusion>
   Rates interactFluidWith();
   void interactBoundary();
   /// Sort, neighbour lists and rates (accelerations, density rates) at the current state; sets
@@ -551,9 +556,13 @@ void WcsphSolver<Dim, Kernel>::packBoundary(const std::vector<float>& rho) {
 }
 
 template <int Dim, class Kernel>
-template <bool Laminar>
+template <bool Laminar, bool Diffusion>
 typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluidWith() {
   const Kernel kernel = mKernel;
+  // Delta-SPH density diffusion of Molteni & Colagrossi (2009), fluid-fluid pairs only:
+  // drho_a/dt += delta h c0 sum_b 2 (rho_a - rho_b) (r_ab . grad_a W_ab) / (r_ab^2 + eta^2)
+  // m_b/rho_b (r_ab . grad W = F r^2 < 0, so density flows from the denser particle).
+  const float diff2 = static_cast<float>(2.0 * mParams.densityDiffusion * mH * mEos.c0);
   // Laminar viscosity of Lo & Shao (2002): 4 nu0 m_b (r_ab . grad W) / ((rho_a + rho_b)
   // (r_ab^2 + eta^2)) v_ab, with r_ab . grad W = F r_ab^2.
   const float nu4 = static_cast<float>(4.0 * mParams.laminarViscosity);
@@ -634,6 +643,14 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
                 sx = sx - sc * dx;
                 sy = sy - sc * dy;
                 sz = sz - sc * dz;
+                if constexpr (Diffusion) {
+                  const __m256i ids = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(idx));
+                  const Mask8 fluidB{_mm256_castsi256_ps(
+                      _mm256_cmpgt_epi32(ids, _mm256_set1_epi32(static_cast<int>(nb) - 1)))};
+                  const Float8 term =
+                      Float8(diff2) * (rhoA - rhoB) * f * r2 / (r2 + eta2v) * mb / rhoB;
+                  sd = sd + select(fluidB, term, zero);
+                }
                 if constexpr (Laminar) {
                   const Float8 lam = Float8(nu4) * mb * f * r2 / ((rhoA + rhoB) * (r2 + eta2v));
                   if constexpr (Dim == 3) {
@@ -677,6 +694,10 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
               acc0 -= s * dx[0];
               acc1 -= s * dx[1];
               acc2 -= s * dx[2];
+              if constexpr (Diffusion) {
+                const float term = diff2 * (pa.rho - pb.rho) * f * r2 / (r2 + eta2) * mb / pb.rho;
+                drho += neighbours[n] >= nb ? term : 0.0f;
+              }
               if constexpr (Laminar) {
                 const float lam = nu4 * mb * f * r2 / ((pa.rho + pb.rho) * (r2 + eta2));
                 acc0 += lam * (pa.v[0] - pb.v[0]);

@@ -1,0 +1,80 @@
+// Delta-SPH density diffusion (Molteni & Colagrossi 2009): on a patch with a random velocity
+// field (no gravity, no walls within reach), the continuity equation builds density noise; the
+// diffusion term must damp it, must leave momentum alone (it only changes densities), and must
+// be off by default.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "sim/simulation.h"
+
+namespace {
+
+using sluice::sim::Box;
+using sluice::sim::SimParams;
+using sluice::sim::Simulation;
+
+struct Noise {
+  double densityStd = 0;
+  Eigen::Vector2d momentum = Eigen::Vector2d::Zero();
+};
+
+Noise run(double delta) {
+  SimParams p;
+  p.dimension = 2;
+  p.gravity = Eigen::Vector3d::Zero();
+  p.soundSpeed = 10.0;
+  p.spacing = 0.01;
+  p.densityDiffusion = delta;
+  p.container = Box{{0, 0, 0}, {1, 1, 0}};
+  p.fluid.push_back({Box{{0.3, 0.3, 0}, {0.7, 0.7, 0}}, Eigen::Vector3d::Zero()});
+  const auto sim = Simulation::create(p);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  for (std::size_t i = 0; i < sim->stats().fluidParticles; ++i)
+    sim->setFluidVelocity(i, Eigen::Vector3d(u(rng), u(rng), 0.0));
+  for (int i = 0; i < 60; ++i)
+    sim->step();
+  const auto f = sim->frame();
+  // Density noise of the interior (4 h from the free edges, whose kernel deficit is not noise).
+  double sum = 0, sum2 = 0;
+  int n = 0;
+  Noise out;
+  for (std::size_t i = 0; i < f.positions.size(); ++i) {
+    out.momentum += f.particleMass * f.velocities[i].head<2>().cast<double>();
+    const Eigen::Vector3f x = f.positions[i];
+    const double m = 4 * 1.3 * p.spacing;
+    if (x.x() < 0.3 + m || x.x() > 0.7 - m || x.y() < 0.3 + m || x.y() > 0.7 - m) continue;
+    sum += f.densities[i];
+    sum2 += static_cast<double>(f.densities[i]) * f.densities[i];
+    ++n;
+  }
+  const double mean = sum / n;
+  out.densityStd = std::sqrt(std::max(0.0, sum2 / n - mean * mean));
+  return out;
+}
+
+TEST(DensityDiffusion, DampsDensityNoise) {
+  const Noise off = run(0.0), on = run(0.1);
+  std::printf("interior density std: delta 0 -> %.4f, delta 0.1 -> %.4f kg/m^3\n", off.densityStd,
+              on.densityStd);
+  EXPECT_GT(off.densityStd, 0.5) << "the random field must build density noise";
+  // delta = 0.1 (the usual value) over 60 steps: a clear reduction, not a rounding effect.
+  EXPECT_LT(on.densityStd, 0.8 * off.densityStd);
+  // Momentum is untouched by a density-only term (both runs start from the same velocities).
+  EXPECT_LT((on.momentum - off.momentum).norm(), 1e-3);
+}
+
+TEST(DensityDiffusion, OffByDefaultAndValidated) {
+  SimParams p;
+  EXPECT_EQ(p.densityDiffusion, 0.0);
+  p.container = Box{{0, 0, 0}, {1, 1, 1}};
+  p.fluid.push_back({Box{{0, 0, 0}, {0.5, 0.5, 0.5}}, Eigen::Vector3d::Zero()});
+  p.densityDiffusion = -0.1;
+  const auto errors = p.validate();
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_NE(errors[0].find("/solver/density_diffusion/delta"), std::string::npos);
+}
+
+}  // namespace
