@@ -175,6 +175,68 @@ TEST(CliRun, NoFramesRunsNoSurfaceAndNoRenderer) {
   EXPECT_NEAR(j["simulated_time"].get<double>(), 0.05, 1e-9);
 }
 
+/// A copy of a test scene with `patch` merged in, written into `dir`.
+fs::path patchedScene(const std::string& sceneRelative, const json& patch, const fs::path& dir) {
+  json j = json::parse(readFile(sourcePath(sceneRelative)), nullptr, true, /*comments=*/true);
+  j.merge_patch(patch);
+  const fs::path p = dir / "scene.json";
+  std::ofstream(p) << j.dump(2);
+  return p;
+}
+
+TEST(CliRun, SurfaceExportsWithoutFramesWriteVdbAndPlyPerFrame) {
+  TempDir dir("exports");
+  const fs::path out = dir.path() / "result";
+  const fs::path scene =
+      patchedScene("scenes/test/tiny_3d.json", json::parse(R"({"output": {"frames": false},
+                      "surface": {"export_vdb": true, "export_ply": true,
+                                  "method": "averaged_positions"}})"),
+                   dir.path());
+  const Result r =
+      runSluice("run " + quote(scene.string()) + " -o " + quote(out.string()), dir.path());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json j = json::parse(readFile(out / "run.json"));
+  EXPECT_EQ(j["stages"], json::array({"simulate", "surface"}));
+  EXPECT_TRUE(j["renderer"].is_null());
+  const int frames = j["frames_planned"].get<int>();
+  std::vector<std::string> expected;
+  for (int i = 0; i < frames; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "surface_%05d", i);
+    expected.push_back(std::string(name) + ".ply");
+    expected.push_back(std::string(name) + ".vdb");
+  }
+  std::sort(expected.begin(), expected.end());
+  EXPECT_EQ(filesIn(out / "surface"), expected);  // and no .tmp left behind
+  const std::string ply = readFile(out / "surface" / "surface_00000.ply");
+  EXPECT_EQ(ply.rfind("ply\nformat binary_little_endian 1.0\n", 0), 0u);
+  const std::string vdb = readFile(out / "surface" / "surface_00000.vdb");
+  ASSERT_GE(vdb.size(), 8u);
+  EXPECT_EQ(static_cast<unsigned char>(vdb[0]), 0x20);  // OpenVDB magic 0x56444220, little endian
+  EXPECT_EQ(vdb.substr(1, 3), "BDV");
+  EXPECT_EQ(j["surface"]["frames"], frames);
+  EXPECT_EQ(j["surface"]["exports"], json::array({"vdb", "ply"}));
+  EXPECT_EQ(j["surface"]["method"], "averaged_positions");
+  EXPECT_GT(j["surface"]["particles_tagged_last_frame"].get<long long>(), 0);
+  EXPECT_LT(j["surface"]["particles_tagged_last_frame"].get<long long>(),
+            j["particles"]["fluid"].get<long long>());
+  EXPECT_EQ(j["surface"]["particles_dropped_total"], 0);
+}
+
+TEST(CliRun, TwoDimensionalRegionViewRendersTheWaterRegion) {
+  TempDir dir("region");
+  const fs::path out = dir.path() / "result";
+  const fs::path scene = patchedScene(
+      "scenes/test/tiny_2d.json", json::parse(R"({"surface": {"view_2d": "region"}})"), dir.path());
+  const Result r =
+      runSluice("run " + quote(scene.string()) + " -o " + quote(out.string()), dir.path());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json j = json::parse(readFile(out / "run.json"));
+  EXPECT_EQ(j["views"], json::array({"region"}));
+  EXPECT_EQ(j["frames_written"], j["frames_planned"]);
+  EXPECT_EQ(pngSize(out / "frames" / "frame_00000.png"), std::make_pair(160, 90));
+}
+
 TEST(CliRun, DefaultOutputFolderIsOutSceneName) {
   TempDir dir("default_out");
   const Result r = runSluice(
