@@ -271,8 +271,15 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
   if (params.taggedRaster) {
     shell.reserve(st.particlesTagged);
     interior.reserve(frame.positions.size() - st.particlesTagged);
+    // Averaged positions at the surface also weigh the particles up to one averaging support
+    // below the tagged layer: they join the shell, or the tagged surface would lie up to a voxel
+    // off the all-particle one (measured 1.17 voxels on the dam-break test frame).
+    const std::vector<std::uint8_t> rasterTags =
+        params.method == SmoothMethod::AveragedPositions
+            ? expandTags(frame, st.surfaceTags, params.averagingRatio * dp)
+            : st.surfaceTags;
     for (std::size_t i = 0; i < frame.positions.size(); ++i)
-      (st.surfaceTags[i] ? shell : interior).push_back(frame.positions[i]);
+      (rasterTags[i] ? shell : interior).push_back(frame.positions[i]);
   }
   const std::vector<Eigen::Vector3f>& rasterized = params.taggedRaster ? shell : frame.positions;
 

@@ -32,6 +32,79 @@ inline double poly6(double q2) {
   return a * a * a;
 }
 
+/// Calls `visit(i, j, d2)` for every pair of particles i, j (including i == j) closer than
+/// `radius`, i in parallel chunks, the j of one i in a fixed order; `visit` may write slot i only.
+template <class Visit>
+void forEachNeighbour(const std::vector<Eigen::Vector3f>& positions, bool is3d, double radius,
+                      Visit&& visit) {
+  const std::size_t n = positions.size();
+  if (n == 0) return;
+  // Uniform grid of cells half a radius wide, particles sorted by cell (counting sort): the
+  // neighbours of a particle are within two cells of its own. Half-radius cells scan 0.58x the
+  // candidates of radius-wide ones (5^3 x 1/8 against 3^3 cells).
+  Eigen::Vector3f lo = positions[0], hi = positions[0];
+  for (const auto& p : positions) {
+    if (!p.allFinite())
+      throw NumericalError("surface tagging: a particle has a non-finite position");
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  constexpr long kReach = 2;
+  const float inv = static_cast<float>(kReach / radius);
+  std::array<long, 3> dims{};
+  for (int a = 0; a < 3; ++a)
+    dims[a] = static_cast<long>((hi[a] - lo[a]) * inv) + 1;
+  if (!is3d) dims[2] = 1;
+  const long cells = dims[0] * dims[1] * dims[2];
+  if (cells > 1L << 31) throw InputError("surface tagging: particles spread over too many cells");
+  const auto cellOf = [&](const Eigen::Vector3f& p) {
+    long c[3];
+    for (int a = 0; a < 3; ++a)
+      c[a] = std::clamp(static_cast<long>((p[a] - lo[a]) * inv), 0L, dims[a] - 1);
+    if (!is3d) c[2] = 0;
+    return (c[2] * dims[1] + c[1]) * dims[0] + c[0];
+  };
+  std::vector<std::uint32_t> start(static_cast<std::size_t>(cells) + 1, 0);
+  std::vector<std::uint32_t> cellIndex(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    cellIndex[i] = static_cast<std::uint32_t>(cellOf(positions[i]));
+    ++start[cellIndex[i] + 1];
+  }
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  std::vector<std::uint32_t> order(n);
+  std::vector<Eigen::Vector3f> sorted(n);
+  {
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint32_t slot = fill[cellIndex[i]]++;
+      order[slot] = static_cast<std::uint32_t>(i);
+      sorted[slot] = positions[i];
+    }
+  }
+  const float radius2 = static_cast<float>(radius * radius);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
+    for (std::size_t s = r.begin(); s < r.end(); ++s) {
+      const Eigen::Vector3f p = sorted[s];
+      long c[3];
+      for (int a = 0; a < 3; ++a)
+        c[a] = std::clamp(static_cast<long>((p[a] - lo[a]) * inv), 0L, dims[a] - 1);
+      const long z0 = is3d ? std::max(0L, c[2] - kReach) : 0,
+                 z1 = is3d ? std::min(dims[2] - 1, c[2] + kReach) : 0;
+      for (long z = z0; z <= z1; ++z) {
+        for (long y = std::max(0L, c[1] - kReach); y <= std::min(dims[1] - 1, c[1] + kReach); ++y) {
+          const long row = (z * dims[1] + y) * dims[0];
+          const long x0 = std::max(0L, c[0] - kReach), x1 = std::min(dims[0] - 1, c[0] + kReach);
+          // Cells x0..x1 of one row are contiguous in the sorted order.
+          for (std::uint32_t t = start[row + x0]; t < start[row + x1 + 1]; ++t) {
+            const float d2 = (sorted[t] - p).squaredNorm();
+            if (d2 < radius2) visit(order[s], order[t], d2);
+          }
+        }
+      }
+    }
+  });
+}
+
 }  // namespace
 
 std::vector<std::string> TaggingParams::validate() const {
@@ -67,73 +140,14 @@ std::vector<float> relativeDensity(const sim::ParticleFrame& frame, const Taggin
   const double support = params.supportRatio * frame.spacing;
   const double norm = 1.0 / latticeDensity(is3d ? 3 : 2, params.supportRatio);
 
-  // Uniform grid of cells half a support wide, particles sorted by cell (counting sort): the
-  // neighbours of a particle are within two cells of its own. Half-support cells scan 0.58x the
-  // candidates of support-wide ones (5^3 x 1/8 against 3^3 cells).
-  Eigen::Vector3f lo = frame.positions[0], hi = frame.positions[0];
-  for (const auto& p : frame.positions) {
-    if (!p.allFinite())
-      throw NumericalError("surface tagging: a particle has a non-finite position");
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
-  constexpr long kReach = 2;
-  const float inv = static_cast<float>(kReach / support);
-  std::array<long, 3> dims{};
-  for (int a = 0; a < 3; ++a)
-    dims[a] = static_cast<long>((hi[a] - lo[a]) * inv) + 1;
-  if (!is3d) dims[2] = 1;
-  const long cells = dims[0] * dims[1] * dims[2];
-  if (cells > 1L << 31) throw InputError("surface tagging: particles spread over too many cells");
-  const auto cellOf = [&](const Eigen::Vector3f& p) {
-    long c[3];
-    for (int a = 0; a < 3; ++a)
-      c[a] = std::clamp(static_cast<long>((p[a] - lo[a]) * inv), 0L, dims[a] - 1);
-    if (!is3d) c[2] = 0;
-    return (c[2] * dims[1] + c[1]) * dims[0] + c[0];
-  };
-  std::vector<std::uint32_t> start(static_cast<std::size_t>(cells) + 1, 0);
-  std::vector<std::uint32_t> cellIndex(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    cellIndex[i] = static_cast<std::uint32_t>(cellOf(frame.positions[i]));
-    ++start[cellIndex[i] + 1];
-  }
-  std::partial_sum(start.begin(), start.end(), start.begin());
-  std::vector<std::uint32_t> order(n);
-  std::vector<Eigen::Vector3f> sorted(n);
-  {
-    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-    for (std::size_t i = 0; i < n; ++i) {
-      const std::uint32_t slot = fill[cellIndex[i]]++;
-      order[slot] = static_cast<std::uint32_t>(i);
-      sorted[slot] = frame.positions[i];
-    }
-  }
-  const float support2 = static_cast<float>(support * support);
   const float invSupport2 = static_cast<float>(1.0 / (support * support));
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
-    for (std::size_t s = r.begin(); s < r.end(); ++s) {
-      const Eigen::Vector3f p = sorted[s];
-      long c[3];
-      for (int a = 0; a < 3; ++a)
-        c[a] = std::clamp(static_cast<long>((p[a] - lo[a]) * inv), 0L, dims[a] - 1);
-      double sum = 0.0;
-      const long z0 = is3d ? std::max(0L, c[2] - kReach) : 0,
-                 z1 = is3d ? std::min(dims[2] - 1, c[2] + kReach) : 0;
-      for (long z = z0; z <= z1; ++z) {
-        for (long y = std::max(0L, c[1] - kReach); y <= std::min(dims[1] - 1, c[1] + kReach); ++y) {
-          const long row = (z * dims[1] + y) * dims[0];
-          const long x0 = std::max(0L, c[0] - kReach), x1 = std::min(dims[0] - 1, c[0] + kReach);
-          // Cells x0..x1 of one row are contiguous in the sorted order.
-          for (std::uint32_t t = start[row + x0]; t < start[row + x1 + 1]; ++t) {
-            const float d2 = (sorted[t] - p).squaredNorm();
-            if (d2 < support2) sum += poly6(d2 * invSupport2);
-          }
-        }
-      }
-      out[order[s]] = static_cast<float>(sum * norm);
-    }
+  // Partial sums per particle, in the helper's fixed neighbour order: deterministic.
+  std::vector<double> sums(n, 0.0);
+  forEachNeighbour(frame.positions, is3d, support, [&](std::uint32_t i, std::uint32_t, float d2) {
+    sums[i] += poly6(d2 * invSupport2);
   });
+  for (std::size_t i = 0; i < n; ++i)
+    out[i] = static_cast<float>(sums[i] * norm);
   return out;
 }
 
@@ -147,6 +161,24 @@ std::vector<std::uint8_t> tagSurface(const std::vector<float>& relative, double 
 
 std::vector<std::uint8_t> tagSurface(const sim::ParticleFrame& frame, const TaggingParams& params) {
   return tagSurface(relativeDensity(frame, params), params.threshold);
+}
+
+}  // namespace sluice::surface
+
+namespace sluice::surface {
+
+std::vector<std::uint8_t> expandTags(const sim::ParticleFrame& frame,
+                                     const std::vector<std::uint8_t>& tags, double radius) {
+  if (tags.size() != frame.positions.size())
+    throw Error("expandTags: " + std::to_string(tags.size()) + " tags for " +
+                std::to_string(frame.positions.size()) + " particles");
+  std::vector<std::uint8_t> out = tags;
+  if (!(radius > 0.0)) return out;
+  forEachNeighbour(frame.positions, frame.dimension == 3, radius,
+                   [&](std::uint32_t i, std::uint32_t j, float) {
+                     if (tags[j]) out[i] = 1;
+                   });
+  return out;
 }
 
 }  // namespace sluice::surface

@@ -37,6 +37,11 @@ std::vector<std::uint8_t> tagSurface(const sim::ParticleFrame& frame, const Tagg
 /// Same, from densities relativeDensity() already computed.
 std::vector<std::uint8_t> tagSurface(const std::vector<float>& relative, double threshold);
 
+/// `tags` with every particle within `radius` (m) of a tagged one tagged too. Throws Error when
+/// the sizes differ.
+std::vector<std::uint8_t> expandTags(const sim::ParticleFrame& frame,
+                                     const std::vector<std::uint8_t>& tags, double radius);
+
 /// Relative density of a full cubic (3D) or square (2D) lattice: the normalisation of
 /// relativeDensity, the sum of the kernel over the lattice points within the support.
 double latticeDensity(int dimension, double supportRatio);

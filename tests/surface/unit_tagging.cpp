@@ -170,6 +170,15 @@ TEST(Tagging, JitteredBlockAndTwoDimensions) {
   EXPECT_EQ(t2[9 * 10 + 9], 1);
 }
 
+TEST(Tagging, ExpandTagsReachesTheGivenRadius) {
+  const sim::ParticleFrame f = block(10, 1, 1);  // a row of particles 1 dp apart
+  std::vector<std::uint8_t> tags(10, 0);
+  tags[0] = 1;
+  const auto out = expandTags(f, tags, 2.5 * kDp);
+  EXPECT_EQ(out, (std::vector<std::uint8_t>{1, 1, 1, 0, 0, 0, 0, 0, 0, 0}));
+  EXPECT_THROW(expandTags(f, std::vector<std::uint8_t>(3), kDp), Error);
+}
+
 TEST(Tagging, InvalidParamsAreRejected) {
   TaggingParams p;
   p.threshold = 1.5;
@@ -210,10 +219,9 @@ TEST(TaggedRaster, MatchesAllParticlesOnADamBreakFrame) {
 }
 
 TEST(TaggedRaster, MatchesAllParticlesWithAveragedPositions) {
-  // Not within one voxel (measured 1.17 voxels): the averaged position near the surface also
-  // weighs the layer below the tagged one, which the shell lacks (poly6 leaves that layer at
-  // 0.98-0.99, untagged). Known gap, see docs/surface.md.
-  expectTaggedMatchesAll(damBreakFrame(), SmoothMethod::AveragedPositions, 1.5);
+  // The shell is the tagged particles and those within one averaging support of them
+  // (expandTags): without them the surface lay 1.17 voxels off.
+  expectTaggedMatchesAll(damBreakFrame(), SmoothMethod::AveragedPositions);
 }
 
 TEST(TaggedRaster, StatsCarryTheTagsAndRunsAreIdentical) {
