@@ -486,7 +486,8 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   bool spacingOk = true;
   with(root, "", "solver", [&](const json& v, const std::string& p) {
     if (!r.object(v, p,
-                  {"spacing", "smoothing_ratio", "kernel", "cfl", "viscosity", "boundary_layers"}))
+                  {"spacing", "smoothing_ratio", "kernel", "cfl", "viscosity", "boundary_layers",
+                   "eos", "integrator", "verlet_euler_every", "density_diffusion"}))
       return;
     with(v, p, "spacing", [&](const json& x, const std::string& q) {
       auto s = r.number(x, q);
@@ -497,8 +498,38 @@ Scene parseScene(std::string_view text, const std::string& displayName,
       if (auto s = r.number(x, q); s && r.within(q, *s, 1.0, 3.0)) sp.smoothingRatio = *s;
     });
     with(v, p, "kernel", [&](const json& x, const std::string& q) {
-      if (auto s = r.choice(x, q, {"cubic_spline", "wendland"}))
-        sp.kernel = *s == "wendland" ? sim::KernelType::Wendland : sim::KernelType::CubicSpline;
+      if (auto s = r.choice(x, q, {"cubic_spline", "wendland", "gaussian", "quadratic"})) {
+        sp.kernel = *s == "wendland"    ? sim::KernelType::Wendland
+                    : *s == "gaussian"  ? sim::KernelType::Gaussian
+                    : *s == "quadratic" ? sim::KernelType::Quadratic
+                                        : sim::KernelType::CubicSpline;
+      }
+    });
+    with(v, p, "density_diffusion", [&](const json& x, const std::string& q) {
+      if (!r.object(x, q, {"delta"})) return;
+      with(x, q, "delta", [&](const json& c, const std::string& cp) {
+        if (auto s = r.number(c, cp); s && r.within(cp, *s, 0.0, 1.0)) sp.densityDiffusion = *s;
+      });
+    });
+    with(v, p, "eos", [&](const json& x, const std::string& q) {
+      if (auto s = r.choice(x, q, {"tait", "linear"}))
+        sp.eos = *s == "linear" ? sim::EquationOfState::Linear : sim::EquationOfState::Tait;
+    });
+    with(v, p, "integrator", [&](const json& x, const std::string& q) {
+      if (auto s = r.choice(x, q, {"symplectic", "predictor_corrector", "verlet", "beeman"})) {
+        sp.integrator = *s == "predictor_corrector" ? sim::Integrator::PredictorCorrector
+                        : *s == "verlet"            ? sim::Integrator::Verlet
+                        : *s == "beeman"            ? sim::Integrator::Beeman
+                                                    : sim::Integrator::Symplectic;
+      }
+    });
+    with(v, p, "verlet_euler_every", [&](const json& x, const std::string& q) {
+      if (sp.integrator != sim::Integrator::Verlet && v.contains("integrator")) {
+        r.error(q, "only applies with integrator 'verlet'");
+        return;
+      }
+      if (auto s = r.integer(x, q); s && r.within(q, static_cast<double>(*s), 1, 100000))
+        sp.verletEulerEvery = static_cast<int>(*s);
     });
     with(v, p, "cfl", [&](const json& x, const std::string& q) {
       if (auto s = r.number(x, q); s && r.openClosed(q, *s, 0.0, 1.0)) sp.cfl = *s;
@@ -508,15 +539,26 @@ Scene parseScene(std::string_view text, const std::string& displayName,
         sp.boundaryLayers = static_cast<int>(*s);
     });
     with(v, p, "viscosity", [&](const json& x, const std::string& q) {
-      if (!r.object(x, q, {"type", "alpha", "beta"})) return;
+      if (!r.object(x, q, {"type", "alpha", "beta", "nu"})) return;
       with(x, q, "type", [&](const json& t, const std::string& tp) {
-        if (auto s = r.choice(t, tp, {"artificial", "none"}))
-          sp.viscosity = *s == "none" ? sim::ViscosityType::None : sim::ViscosityType::Artificial;
+        if (auto s = r.choice(t, tp, {"artificial", "laminar", "none"})) {
+          sp.viscosity = *s == "none"      ? sim::ViscosityType::None
+                         : *s == "laminar" ? sim::ViscosityType::Laminar
+                                           : sim::ViscosityType::Artificial;
+        }
+      });
+      with(x, q, "nu", [&](const json& c, const std::string& cp) {
+        if (sp.viscosity != sim::ViscosityType::Laminar && x.contains("type")) {
+          r.error(cp, "only applies when the viscosity type is 'laminar'");
+          return;
+        }
+        if (auto s = r.number(c, cp); s && r.greater(cp, *s, 0.0)) sp.laminarViscosity = *s;
       });
       for (const char* key : {"alpha", "beta"}) {
         with(x, q, key, [&](const json& c, const std::string& cp) {
-          if (sp.viscosity == sim::ViscosityType::None && x.contains("type")) {
-            r.error(cp, "does not apply when the viscosity type is 'none'");
+          if (sp.viscosity != sim::ViscosityType::Artificial && x.contains("type")) {
+            r.error(cp, std::string("does not apply when the viscosity type is '") +
+                            (sp.viscosity == sim::ViscosityType::None ? "none" : "laminar") + "'");
             return;
           }
           if (auto s = r.number(c, cp); s && r.atLeast(cp, *s, 0.0))

@@ -233,6 +233,41 @@ TEST(SceneExamples, ViscosityNoneAndSoundSpeed) {
   EXPECT_DOUBLE_EQ(s.sim.soundSpeed, 25.0);
 }
 
+TEST(SceneExamples, SolverOptionsLandInSimParams) {
+  json j = minimalScene();
+  j["solver"]["kernel"] = "gaussian";
+  j["solver"]["eos"] = "linear";
+  j["solver"]["integrator"] = "verlet";
+  j["solver"]["verlet_euler_every"] = 25;
+  j["solver"]["viscosity"] = {{"type", "laminar"}, {"nu", 2e-6}};
+  j["solver"]["density_diffusion"] = {{"delta", 0.1}};
+  const Scene s = parseScene(j.dump(), "o.json", "o.json");
+  EXPECT_EQ(s.sim.kernel, sluice::sim::KernelType::Gaussian);
+  EXPECT_EQ(s.sim.eos, sluice::sim::EquationOfState::Linear);
+  EXPECT_EQ(s.sim.integrator, sluice::sim::Integrator::Verlet);
+  EXPECT_EQ(s.sim.verletEulerEvery, 25);
+  EXPECT_EQ(s.sim.viscosity, sluice::sim::ViscosityType::Laminar);
+  EXPECT_DOUBLE_EQ(s.sim.laminarViscosity, 2e-6);
+  EXPECT_DOUBLE_EQ(s.sim.densityDiffusion, 0.1);
+  for (const char* k : {"quadratic", "cubic_spline", "wendland"}) {
+    j["solver"]["kernel"] = k;
+    EXPECT_NO_THROW(parseScene(j.dump(), "o.json", "o.json")) << k;
+  }
+  for (const char* i : {"symplectic", "predictor_corrector", "beeman"}) {
+    json k = minimalScene();
+    k["solver"]["integrator"] = i;
+    EXPECT_EQ(errorsOf(k.dump(), "o.json").size(), 0u) << i;
+    // The Euler period only makes sense for Verlet.
+    k["solver"]["verlet_euler_every"] = 40;
+    EXPECT_EQ(errorsOf(k.dump(), "o.json").size(), 1u) << i;
+  }
+  json a = minimalScene();
+  a["solver"]["viscosity"] = {{"type", "laminar"}, {"alpha", 0.1}};
+  EXPECT_EQ(errorsOf(a.dump(), "a.json").size(), 1u);
+  a["solver"]["viscosity"] = {{"type", "artificial"}, {"nu", 1e-6}};
+  EXPECT_EQ(errorsOf(a.dump(), "a.json").size(), 1u);
+}
+
 TEST(SceneDoc, EveryKeyOfTheExampleScenesIsDocumented) {
   std::set<std::string> documented;
   for (const auto& k : documentedKeys())
