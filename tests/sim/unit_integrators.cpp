@@ -79,10 +79,10 @@ void expectOrder(Integrator scheme, double order, int eulerEvery = 1 << 30, doub
   if (densityOrder < 0) densityOrder = order;
   const Errors e1 = run(scheme, 200, eulerEvery), e2 = run(scheme, 400, eulerEvery),
                e3 = run(scheme, 800, eulerEvery);
-  auto check = [&](const char* what, double a, double b, double c, double order) {
+  auto check = [&](const char* what, double a, double b, double c, double expected) {
     const double p1 = std::log2(a / b), p2 = std::log2(b / c);
-    EXPECT_NEAR(p1, order, tol) << what << ": errors " << a << " " << b << " " << c;
-    EXPECT_NEAR(p2, order, tol) << what << ": errors " << a << " " << b << " " << c;
+    EXPECT_NEAR(p1, expected, tol) << what << ": errors " << a << " " << b << " " << c;
+    EXPECT_NEAR(p2, expected, tol) << what << ": errors " << a << " " << b << " " << c;
     // And small in absolute terms: a wrong formula of the right order would not be.
     EXPECT_LT(c, 1e-3) << what;
   };
