@@ -7,32 +7,21 @@
 #include <sstream>
 
 #include "common/errors.h"
+#include "render/surface/poly6.h"
 #include "render/surface/tagging.h"
 
 namespace sluice::surface {
-namespace {
-
-std::string fmt(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
-
-/// Poly6 shape (1 - q^2)^3 (Mueller, Charypar & Gross 2003), as in tagging.cpp.
-inline double poly6(double q2) {
-  if (q2 >= 1.0) return 0.0;
-  const double a = 1.0 - q2;
-  return a * a * a;
-}
-
-}  // namespace
+using detail::formatNumber;
+using detail::poly6;
 
 std::vector<std::string> ContourParams::validate() const {
   std::vector<std::string> errors;
   if (!(std::isfinite(cellRatio) && cellRatio >= 0.05 && cellRatio <= 1.0))
-    errors.push_back("/surface/contour_cell_ratio: must be in [0.05, 1], got " + fmt(cellRatio));
+    errors.push_back("/surface/contour_cell_ratio: must be in [0.05, 1], got " +
+                     formatNumber(cellRatio));
   if (!(std::isfinite(supportRatio) && supportRatio >= 1.0 && supportRatio <= 4.0))
-    errors.push_back("/surface/tag_support_ratio: must be in [1, 4], got " + fmt(supportRatio));
+    errors.push_back("/surface/tag_support_ratio: must be in [1, 4], got " +
+                     formatNumber(supportRatio));
   return errors;
 }
 
@@ -47,7 +36,8 @@ render::Mesh contourRegion2d(const sim::ParticleFrame& frame, const ContourParam
   if (frame.dimension != 2)
     throw Error("2D contour needs a 2D frame, got dimension " + std::to_string(frame.dimension));
   if (!(std::isfinite(frame.spacing) && frame.spacing > 0.0))
-    throw InputError("2D contour: particle spacing must be > 0, got " + fmt(frame.spacing));
+    throw InputError("2D contour: particle spacing must be > 0, got " +
+                     formatNumber(frame.spacing));
 
   const double dp = frame.spacing;
   const double cell = params.cellRatio * dp;

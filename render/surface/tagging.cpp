@@ -13,24 +13,13 @@
 #include <string>
 
 #include "common/errors.h"
+#include "render/surface/poly6.h"
 
 namespace sluice::surface {
 namespace {
 
-std::string fmt(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
-
-/// Poly6 kernel shape (1 - q^2)^3, q = r / support (Mueller, Charypar & Gross 2003), without its
-/// normalisation: the densities are divided by the lattice value, so the constant cancels. A
-/// function of q^2, so no square root per pair (Wendland C2 needed one: 1.6x slower here).
-inline double poly6(double q2) {
-  if (q2 >= 1.0) return 0.0;
-  const double a = 1.0 - q2;
-  return a * a * a;
-}
+using detail::formatNumber;
+using detail::poly6;
 
 /// Calls `visit(i, j, d2)` for every pair of particles i, j (including i == j) closer than
 /// `radius`, i in parallel chunks, the j of one i in a fixed order; `visit` may write slot i only.
@@ -110,9 +99,10 @@ void forEachNeighbour(const std::vector<Eigen::Vector3f>& positions, bool is3d, 
 std::vector<std::string> TaggingParams::validate() const {
   std::vector<std::string> errors;
   if (!(std::isfinite(supportRatio) && supportRatio >= 1.0 && supportRatio <= 4.0))
-    errors.push_back("/surface/tag_support_ratio: must be in [1, 4], got " + fmt(supportRatio));
+    errors.push_back("/surface/tag_support_ratio: must be in [1, 4], got " +
+                     formatNumber(supportRatio));
   if (!(std::isfinite(threshold) && threshold > 0.0 && threshold < 1.0))
-    errors.push_back("/surface/tag_threshold: must be in (0, 1), got " + fmt(threshold));
+    errors.push_back("/surface/tag_threshold: must be in (0, 1), got " + formatNumber(threshold));
   return errors;
 }
 
@@ -135,7 +125,8 @@ std::vector<float> relativeDensity(const sim::ParticleFrame& frame, const Taggin
   std::vector<float> out(n, 0.0f);
   if (n == 0) return out;
   if (!(std::isfinite(frame.spacing) && frame.spacing > 0.0))
-    throw InputError("surface tagging: particle spacing must be > 0, got " + fmt(frame.spacing));
+    throw InputError("surface tagging: particle spacing must be > 0, got " +
+                     formatNumber(frame.spacing));
   const bool is3d = frame.dimension == 3;
   const double support = params.supportRatio * frame.spacing;
   const double norm = 1.0 / latticeDensity(is3d ? 3 : 2, params.supportRatio);

@@ -1,0 +1,27 @@
+#pragma once
+/// @file
+/// Small helpers shared by the density-based stages of render/surface (tagging, 2D contour).
+/// Internal: not part of the module's public API.
+
+#include <sstream>
+#include <string>
+
+namespace sluice::surface::detail {
+
+/// Poly6 kernel shape (1 - q^2)^3, q = r / support (Mueller, Charypar & Gross 2003), without its
+/// normalisation: callers divide densities by the lattice value, so the constant cancels. A
+/// function of q^2, so no square root per pair (Wendland C2 needed one: 1.6x slower in tagging).
+inline double poly6(double q2) {
+  if (q2 >= 1.0) return 0.0;
+  const double a = 1.0 - q2;
+  return a * a * a;
+}
+
+/// A number as the validation messages print it.
+inline std::string formatNumber(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+}  // namespace sluice::surface::detail
