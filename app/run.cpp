@@ -241,6 +241,14 @@ void checkScene(const Scene& scene, const fs::path& outputDir, std::ostream& out
   out << "dimension: " << scene.sim.dimension << '\n';
   out << "fluid particles: " << stats.fluidParticles << '\n';
   out << "boundary particles: " << stats.boundaryParticles << '\n';
+  if (!scene.sim.obstacles.empty()) {
+    int moving = 0;
+    for (const auto& o : scene.sim.obstacles)
+      moving += o.motion.type != sim::MotionType::None;
+    out << "obstacles: " << scene.sim.obstacles.size() << " (" << moving << " moving)\n";
+  }
+  out << "boundary type: "
+      << (scene.sim.boundaryType == sim::BoundaryType::Repulsive ? "repulsive" : "dynamic") << '\n';
   std::snprintf(line, sizeof line, "spacing: %g m\n", scene.sim.spacing);
   out << line;
   std::snprintf(line, sizeof line, "smoothing length: %g m (%g x spacing)\n", frame.smoothingLength,
@@ -376,6 +384,9 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
       const sim::ParticleFrame frame = simulation->frame();
       render::View view = scene.view;
       view.camera = scene.cameraAnimation.at(t, scene.view.camera);
+      // Moving bodies at their pose of this frame.
+      if (!scene.sim.obstacles.empty())
+        view.shapes = obstacleShapes(scene.sim, scene.obstacleColors, frame.time);
 
       if (plan.particles) {
         t0 = Clock::now();

@@ -106,6 +106,8 @@ class Reader {
     }
     return false;
   }
+  /// Suppresses the modules' messages under `ptr` (its own messages are already given).
+  void markReported(const std::string& ptr) { mPaths.insert(ptr); }
   void addExternal(const std::vector<std::string>& messages) {
     for (const auto& m : messages) {
       const std::string path = m.substr(0, m.find(": "));
@@ -411,9 +413,10 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   scene.name = path.stem().string();
   sim::SimParams& sp = scene.sim;
 
-  if (!r.object(root, "",
-                {"name", "dimension", "gravity", "container", "fluid", "physics", "solver", "time",
-                 "output", "camera", "light", "material", "surface", "render", "particles"}))
+  if (!r.object(
+          root, "",
+          {"name", "dimension", "gravity", "container", "fluid", "physics", "solver", "time",
+           "output", "camera", "light", "material", "surface", "render", "particles", "obstacles"}))
     throw InputError(r.errors());
 
   with(root, "", "name", [&](const json& v, const std::string& p) {
@@ -487,8 +490,21 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   with(root, "", "solver", [&](const json& v, const std::string& p) {
     if (!r.object(v, p,
                   {"spacing", "smoothing_ratio", "kernel", "cfl", "viscosity", "boundary_layers",
-                   "eos", "integrator", "verlet_euler_every", "density_diffusion"}))
+                   "eos", "integrator", "verlet_euler_every", "density_diffusion", "boundary_type",
+                   "repulsive_strength"}))
       return;
+    with(v, p, "boundary_type", [&](const json& x, const std::string& q) {
+      if (auto s = r.choice(x, q, {"dynamic", "repulsive"}))
+        sp.boundaryType =
+            *s == "repulsive" ? sim::BoundaryType::Repulsive : sim::BoundaryType::Dynamic;
+    });
+    with(v, p, "repulsive_strength", [&](const json& x, const std::string& q) {
+      if (sp.boundaryType != sim::BoundaryType::Repulsive) {
+        r.error(q, "only applies with boundary_type 'repulsive'");
+        return;
+      }
+      if (auto s = r.number(x, q); s && r.greater(q, *s, 0.0)) sp.repulsiveStrength = *s;
+    });
     with(v, p, "spacing", [&](const json& x, const std::string& q) {
       auto s = r.number(x, q);
       spacingOk = s && r.greater(q, *s, 0.0);
@@ -643,6 +659,233 @@ Scene parseScene(std::string_view text, const std::string& displayName,
                                      formatNumber(kMaxFluidParticles) + "; use a larger spacing");
     }
   }
+
+  // Obstacles (read after the fluid: sim::validateObstacles() checks overlaps and reach).
+  with(root, "", "obstacles", [&](const json& list, const std::string& p) {
+    if (!list.is_array()) {
+      r.error(p, "expected a list of obstacles, got " + describe(list));
+      return;
+    }
+    constexpr double kDegrees = M_PI / 180.0;
+    for (std::size_t k = 0; k < list.size(); ++k) {
+      const json& o = list[k];
+      const std::string op = p + "/" + std::to_string(k);
+      if (!r.object(
+              o, op,
+              {"shape", "min", "max", "center", "radius", "length", "axis", "color", "motion"}))
+        continue;
+      sim::Obstacle ob;
+      std::string shape = "box";
+      bool ok = true;
+      with(o, op, "shape", [&](const json& x, const std::string& q) {
+        if (auto m = r.choice(x, q, {"box", "sphere", "cylinder"}))
+          shape = *m;
+        else
+          ok = false;
+      });
+      const bool shapeKnown = ok;
+      ob.shape = shape == "sphere"     ? sim::ObstacleShape::Sphere
+                 : shape == "cylinder" ? sim::ObstacleShape::Cylinder
+                                       : sim::ObstacleShape::Box;
+      // Which keys each shape takes; the others are errors, not silently ignored.
+      const std::vector<std::string> keys =
+          shape == "box"      ? std::vector<std::string>{"min", "max"}
+          : shape == "sphere" ? std::vector<std::string>{"center", "radius"}
+                              : std::vector<std::string>{"center", "radius", "length", "axis"};
+      for (const char* key : {"min", "max", "center", "radius", "length", "axis"}) {
+        if (!shapeKnown) break;
+        const bool wanted = std::find(keys.begin(), keys.end(), key) != keys.end();
+        if (!wanted && o.contains(key)) {
+          r.error(op + "/" + key,
+                  "does not apply to shape '" + shape + "' (it takes " + quotedList(keys) + ")");
+          ok = false;
+        }
+        if (wanted && !o.contains(key) && std::string(key) != "axis") {
+          r.error(op + "/" + key, std::string("missing (required for shape '") + shape + "')");
+          ok = false;
+        }
+      }
+      with(o, op, "min", [&](const json& x, const std::string& q) {
+        if (auto c = r.vector(x, q, n))
+          ob.box.min = *c;
+        else
+          ok = false;
+      });
+      with(o, op, "max", [&](const json& x, const std::string& q) {
+        if (auto c = r.vector(x, q, n))
+          ob.box.max = *c;
+        else
+          ok = false;
+      });
+      with(o, op, "center", [&](const json& x, const std::string& q) {
+        if (auto c = r.vector(x, q, n))
+          ob.centre = *c;
+        else
+          ok = false;
+      });
+      with(o, op, "radius", [&](const json& x, const std::string& q) {
+        if (auto d = r.number(x, q); d && r.greater(q, *d, 0.0))
+          ob.radius = *d;
+        else
+          ok = false;
+      });
+      with(o, op, "length", [&](const json& x, const std::string& q) {
+        if (auto d = r.number(x, q); d && r.greater(q, *d, 0.0))
+          ob.length = *d;
+        else
+          ok = false;
+      });
+      with(o, op, "axis", [&](const json& x, const std::string& q) {
+        if (auto m = r.choice(x, q, {"x", "y", "z"}))
+          ob.axis = (*m)[0] - 'x';
+        else
+          ok = false;
+      });
+      Eigen::Vector3f color(0.6f, 0.35f, 0.2f);
+      with(o, op, "color", [&](const json& x, const std::string& q) {
+        if (auto c = r.vector(x, q, 3)) {
+          if (c->minCoeff() < 0.0 || c->maxCoeff() > 1.0)
+            r.error(q, "components must be in [0, 1], got " + vectorText(*c, 3));
+          else
+            color = toFloat(*c);
+        }
+      });
+      with(o, op, "motion", [&](const json& m, const std::string& mp) {
+        if (!r.object(m, mp,
+                      {"type", "axis", "hinge", "amplitude", "period", "phase", "ramp", "times",
+                       "displacements"})) {
+          ok = false;
+          return;
+        }
+        sim::Motion& mo = ob.motion;
+        std::string type;
+        if (auto it = m.find("type"); it == m.end()) {
+          r.error(mp + "/type", "missing (required): 'piston' or 'flap'");
+          ok = false;
+        } else if (auto t = r.choice(*it, mp + "/type", {"piston", "flap"})) {
+          type = *t;
+          mo.type = type == "flap" ? sim::MotionType::Flap : sim::MotionType::Piston;
+        } else {
+          ok = false;
+        }
+        const bool flap = type == "flap";
+        // Defaults: a piston pushes along +x; a flap turns about +z (the only axis in 2D).
+        mo.axis = flap ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
+        with(m, mp, "axis", [&](const json& x, const std::string& q) {
+          if (flap && dim == 2) {
+            r.error(q, "a 2D flap turns about z; leave the axis out");
+            ok = false;
+            return;
+          }
+          auto a = r.vector(x, q, flap ? 3 : n);
+          if (!a || !(a->norm() > 0.0)) {
+            if (a) r.error(q, "must not be the zero vector");
+            ok = false;
+            return;
+          }
+          mo.axis = a->normalized();
+        });
+        with(m, mp, "hinge", [&](const json& x, const std::string& q) {
+          if (!flap) {
+            r.error(q, "only applies to a 'flap'");
+            ok = false;
+            return;
+          }
+          if (auto c = r.vector(x, q, n))
+            mo.hinge = *c;
+          else
+            ok = false;
+        });
+        if (flap && !m.contains("hinge")) {
+          r.error(mp + "/hinge", "missing (required for a flap): a point on the rotation axis");
+          ok = false;
+        }
+        const bool series = m.contains("times") || m.contains("displacements");
+        with(m, mp, "amplitude", [&](const json& x, const std::string& q) {
+          if (series) {
+            r.error(q, "not with a time series (times, displacements)");
+            ok = false;
+            return;
+          }
+          if (auto d = r.number(x, q))
+            mo.amplitude = flap ? *d * kDegrees : *d;
+          else
+            ok = false;
+        });
+        if (!series && !m.contains("amplitude") && !type.empty()) {
+          r.error(mp + "/amplitude", std::string("missing (required): the stroke amplitude, ") +
+                                         (flap ? "degrees" : "m") +
+                                         (flap ? "" : ", or times and displacements"));
+          ok = false;
+        }
+        with(m, mp, "period", [&](const json& x, const std::string& q) {
+          if (series) {
+            r.error(q, "not with a time series (times, displacements)");
+            ok = false;
+            return;
+          }
+          if (auto d = r.number(x, q); d && r.greater(q, *d, 0.0))
+            mo.period = *d;
+          else
+            ok = false;
+        });
+        for (const char* key : {"phase", "ramp"}) {
+          with(m, mp, key, [&](const json& x, const std::string& q) {
+            if (series) {
+              r.error(q, "not with a time series (times, displacements)");
+              ok = false;
+              return;
+            }
+            auto d = r.number(x, q);
+            if (!d || (key[0] == 'r' && !r.atLeast(q, *d, 0.0))) {
+              ok = false;
+              return;
+            }
+            (key[0] == 'p' ? mo.phase : mo.ramp) = key[0] == 'p' ? *d * kDegrees : *d;
+          });
+        }
+        for (const char* key : {"times", "displacements"}) {
+          with(m, mp, key, [&](const json& x, const std::string& q) {
+            if (flap) {
+              r.error(q, "a time series drives a 'piston' only");
+              ok = false;
+              return;
+            }
+            if (!x.is_array() || x.size() < 2) {
+              r.error(q, "expected a list of at least 2 numbers, got " + describe(x));
+              ok = false;
+              return;
+            }
+            std::vector<double>& out = key[0] == 't' ? mo.times : mo.displacements;
+            for (std::size_t i = 0; i < x.size(); ++i) {
+              if (auto d = r.number(x[i], q + "/" + std::to_string(i)))
+                out.push_back(*d);
+              else
+                ok = false;
+            }
+          });
+        }
+        if (series && (!m.contains("times") || !m.contains("displacements"))) {
+          r.error(mp, "a time series needs both times and displacements");
+          ok = false;
+        }
+        if (!mo.times.empty() && mo.times.size() == mo.displacements.size()) {
+          for (std::size_t i = 1; i < mo.times.size(); ++i) {
+            if (!(mo.times[i] > mo.times[i - 1])) {
+              r.error(mp + "/times", "must increase strictly");
+              ok = false;
+              break;
+            }
+          }
+        }
+      });
+      // A broken obstacle keeps its place in the list (so that later indices match the file)
+      // and its follow-up messages from sim::validateObstacles() are suppressed.
+      if (!ok) r.markReported(op);
+      sp.obstacles.push_back(ob);
+      scene.obstacleColors.push_back(color);
+    }
+  });
 
   // Physics.
   with(root, "", "physics", [&](const json& v, const std::string& p) {
@@ -1088,6 +1331,7 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   view.drawContainer = true;
   view.containerMin = toFloat(sp.container.min);
   view.containerMax = toFloat(sp.container.max);
+  view.shapes = obstacleShapes(sp, scene.obstacleColors, 0.0);
 
   // The modules' own checks are the second line of defence; skip what the loader already
   // reported so a bad value is not named twice.

@@ -44,6 +44,9 @@ struct Scene {
   OutputOptions output;
   ParticleViewSettings particles;           ///< /particles: the particle view
   render::CameraAnimation cameraAnimation;  ///< /camera/mode, orbit, path (view.camera = fixed)
+  /// /obstacles/*/color per obstacle of sim.obstacles (linear RGB); view.shapes holds them at
+  /// t = 0, obstacleShapes() at any time.
+  std::vector<Eigen::Vector3f> obstacleColors;
 
   double endTime() const { return sim.endTime; }
   /// Output frames: frame 0 at t = 0, then every 1/fps up to and including the end time.

@@ -11,6 +11,7 @@
 #include "render/common/particle_fields.h"
 #include "render/gl/renderer.h"
 #include "sim/frame.h"
+#include "sim/params.h"
 
 namespace sluice::app {
 
@@ -31,6 +32,13 @@ std::vector<float> particleValues(const sim::ParticleFrame& frame, render::Parti
 /// Renders the particle view of one frame: spheres in 3D, discs in 2D.
 render::Image renderParticleView(render::Renderer& renderer, const sim::ParticleFrame& frame,
                                  const ParticleViewSettings& settings, const render::View& view);
+
+/// The scene's obstacles as the renderer draws them, each at its pose at time t (moving bodies
+/// follow their prescribed motion), with its colour. 2D shapes get a thickness of one spacing
+/// in z, so that the flat-region view (a mesh frame) shows them too.
+std::vector<render::SolidShape> obstacleShapes(const sim::SimParams& params,
+                                               const std::vector<Eigen::Vector3f>& colors,
+                                               double t);
 
 /// Inclusive range of global frame indices, from `--frames A:B`.
 struct FrameRange {

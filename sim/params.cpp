@@ -88,6 +88,9 @@ std::vector<std::string> SimParams::validate() const {
   if (boundaryLayers < 1 || boundaryLayers > 16) {
     add("/solver/boundary_layers", "must be in [1, 16], got " + std::to_string(boundaryLayers));
   }
+  if (!(repulsiveStrength >= 0.0) || !std::isfinite(repulsiveStrength)) {
+    add("/solver/repulsive_strength", "must be >= 0, got " + fmt(repulsiveStrength));
+  }
   positive("/time/end", endTime);
   if (threads < 0) add("/threads", "must be >= 0 (0: all cores), got " + std::to_string(threads));
 
@@ -141,6 +144,12 @@ std::vector<std::string> SimParams::validate() const {
         overlap = overlap && b.min[d] < o.max[d] && o.min[d] < b.max[d];
       if (overlap) add(path, "overlaps /fluid/" + std::to_string(j));
     }
+  }
+  if (containerOk) {
+    std::vector<Box> blocks;
+    for (const auto& f : fluid)
+      blocks.push_back(f.box);
+    validateObstacles(obstacles, container, blocks, spacing, dim, errors);
   }
   // A guard against a typo in the spacing turning into an out-of-memory crash.
   constexpr double kMaxParticles = 5.0e7;

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "sim/boundary.h"
 #include "sim/frame.h"
 
 namespace sluice::sim {
@@ -48,9 +49,14 @@ struct SimParams {
   double beta = 0.0;                 ///< artificial viscosity beta
   double laminarViscosity = 1.0e-6;  ///< m^2/s, kinematic viscosity nu0 of the laminar model
   double densityDiffusion = 0.0;     ///< delta of delta-SPH (Molteni & Colagrossi 2009); 0: off
-  int boundaryLayers = 3;            ///< layers of dynamic boundary particles
-  double endTime = 1.0;              ///< s
-  int threads = 0;                   ///< 0: all cores
+  int boundaryLayers = 3;            ///< layers of boundary particles (walls and obstacles)
+  BoundaryType boundaryType = BoundaryType::Dynamic;  ///< /solver/boundary_type
+  /// m^2/s^2, D of the repulsive force (Monaghan 1994); 0: 5 g H (H = highest fluid top above
+  /// the floor), or c0^2 / 100 when that is larger (zero gravity)
+  double repulsiveStrength = 0.0;
+  std::vector<Obstacle> obstacles;  ///< solid bodies inside the container, /obstacles
+  double endTime = 1.0;             ///< s
+  int threads = 0;                  ///< 0: all cores
 
   /// Every problem found, as "<json path>: <what is wrong>". Empty when valid.
   std::vector<std::string> validate() const;

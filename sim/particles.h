@@ -59,6 +59,20 @@ struct ParticleSet {
     if (!previousDensityRate.empty()) permute(previousDensityRate, order, mScratchFloat);
   }
 
+  /// Reorders the boundary range (moving bodies re-sort it every step): new boundary particle k
+  /// is old boundary particle order[k]; order is a permutation of [0, boundaryCount).
+  void permuteBoundary(const std::vector<std::uint32_t>& order) {
+    permuteFront(position, order, mScratchPosition);
+    permuteFront(velocity, order, mScratchVelocity);
+    permuteFront(density, order, mScratchFloat);
+    permuteFront(mass, order, mScratchFloat);
+    permuteFront(id, order, mScratchId);
+    if (!previousVelocity.empty()) permuteFront(previousVelocity, order, mScratchVelocity);
+    if (!previousDensity.empty()) permuteFront(previousDensity, order, mScratchFloat);
+    if (!previousAcceleration.empty()) permuteFront(previousAcceleration, order, mScratchVelocity);
+    if (!previousDensityRate.empty()) permuteFront(previousDensityRate, order, mScratchFloat);
+  }
+
   /// Bytes held by the attribute arrays and their scratch copies.
   std::size_t memoryBytes() const {
     return position.capacity() * sizeof(VecD) + velocity.capacity() * sizeof(VecF) +
@@ -80,6 +94,15 @@ struct ParticleSet {
       scratch[k] = values[base + order[k]];
     values.resize(base + order.size());
     std::copy(scratch.begin(), scratch.end(), values.begin() + static_cast<std::ptrdiff_t>(base));
+  }
+
+  template <class T>
+  void permuteFront(std::vector<T>& values, const std::vector<std::uint32_t>& order,
+                    std::vector<T>& scratch) {
+    scratch.resize(order.size());
+    for (std::size_t k = 0; k < order.size(); ++k)
+      scratch[k] = values[order[k]];
+    std::copy(scratch.begin(), scratch.end(), values.begin());
   }
 
   // Reused between reorderings so that a step allocates nothing.

@@ -12,6 +12,12 @@
 /// - dynamic boundary particles (Crespo et al. 2007): fixed particles whose density follows the
 ///   continuity equation and whose pressure follows the EOS; their density is kept >= rho0 as
 ///   in DualSPHysics, so that walls never pull fluid in
+/// - obstacles and moving bodies (sim/boundary.h) are boundary particles like the walls; a moving
+///   body's particles follow its prescribed pose and carry its velocity into the continuity
+///   and viscosity terms; the boundary range is then re-sorted into cells every step
+/// - or repulsive boundary particles (Monaghan 1994): for r_ab < r0 = dp a central force
+///     f_a = D ((r0/r)^12 - (r0/r)^4) r_ab / r^2
+///   on the fluid particle only; walls then take no part in the continuity or momentum sums
 /// - symplectic position-Verlet time stepping (Leimkuhler 1996, as in DualSPHysics) with the
 ///   variable time step of Monaghan & Kos (1999):
 ///     dt = CFL min(min_a sqrt(h/|f_a|), h / (c0 + max_ab |h v_ab.r_ab/(r_ab^2+eta^2)|)).
@@ -126,10 +132,23 @@ class WcsphSolver final : public Simulation {
   Rates interactFluid() {
     const bool laminar = mParams.viscosity == ViscosityType::Laminar;
     const bool diffusion = mParams.densityDiffusion > 0.0;
+    Rates rates;
     if (diffusion)
-      return laminar ? interactFluidWith<true, true>() : interactFluidWith<false, true>();
-    return laminar ? interactFluidWith<true, false>() : interactFluidWith<false, false>();
+      rates = laminar ? interactFluidWith<true, true>() : interactFluidWith<false, true>();
+    else
+      rates = laminar ? interactFluidWith<true, false>() : interactFluidWith<false, false>();
+    if (mRepulsive) repelFromBoundary(rates);
+    return rates;
   }
+  /// Repulsive boundary: adds the Monaghan (1994) wall force to every fluid acceleration near a
+  /// boundary particle and raises rates.maxAcc2 to the new accelerations.
+  void repelFromBoundary(Rates& rates);
+  /// Moving bodies: boundary particles to their pose at time t, re-sorted into cells, records
+  /// and SoA positions repacked (at the start of a step).
+  void moveBoundary(double t);
+  /// Moving bodies: the pair records of moving boundary particles to their pose at time t,
+  /// keeping the cell order and neighbour lists (the stage evaluations within a step).
+  void poseBoundaryRecords(double t);
   template <bool Laminar, bool Diffusion>
   Rates interactFluidWith();
   void interactBoundary();
@@ -177,6 +196,15 @@ class WcsphSolver final : public Simulation {
   std::vector<float> mDrhoN;       ///< Beeman: drho^n per particle
   bool mHistoryValid = false;      ///< Beeman: the previous-rate arrays hold t^{n-1}
 
+  // Obstacles and moving bodies, indexed by boundary creation id (mSet.id of a boundary particle).
+  std::vector<int> mBoundaryBody;   ///< obstacle index, -1 for the container walls
+  std::vector<VecD> mBoundaryRest;  ///< position at the rest pose
+  bool mMoving = false;             ///< some obstacle has a prescribed motion
+  std::vector<std::uint32_t> mBoundaryKeys, mBoundaryOrder;
+  std::vector<RigidPose> mPoses;  ///< per obstacle, scratch of moveBoundary()
+  bool mRepulsive = false;
+  float mRepulseD = 0, mRepulseR0 = 0;  ///< m^2/s^2 and m
+
   SimStats mStats;
   double mDtEstimate = 0;
   double mDeviationSum = 0;  ///< sum over steps of the mean deviation
@@ -205,6 +233,22 @@ WcsphSolver<Dim, Kernel>::WcsphSolver(const SimParams& params)
     c0 = params.soundSpeedFactor * std::sqrt(2.0 * params.gravity.head(Dim).norm() * height);
   }
   mEos = Eos(params.restDensity, c0, params.taitGamma, params.eos);
+  mRepulsive = params.boundaryType == BoundaryType::Repulsive;
+  if (mRepulsive) {
+    // Monaghan (1994): D of the order of the largest squared speed, 5 g H for a dam break; with
+    // no gravity the acoustic scale c0^2 / 100 (the squared speed at Mach 0.1) instead.
+    double top = -std::numeric_limits<double>::infinity();
+    for (const auto& b : params.fluid)
+      top = std::max(top, b.box.max[1]);
+    const double height = std::max(0.0, top - params.container.min[1]);
+    double strength = params.repulsiveStrength;
+    if (!(strength > 0.0))
+      strength = std::max(5.0 * params.gravity.head(Dim).norm() * height, 0.01 * c0 * c0);
+    mRepulseD = static_cast<float>(strength);
+    mRepulseR0 = static_cast<float>(mDp);
+  }
+  for (const auto& o : params.obstacles)
+    mMoving = mMoving || o.motion.type != MotionType::None;
 
   // Domain: the container expanded by the boundary layers and one support radius; upward it
   // reaches four container heights above the top, since run-up jets rise far above the walls
@@ -299,13 +343,25 @@ void WcsphSolver<Dim, Kernel>::createParticles() {
       }
     }
   }
-  // Boundary particles never move: sort them by cell once.
+  // Obstacles (sim/boundary.h), after the walls.
+  std::vector<int> body(boundary.size(), -1);
+  {
+    const ObstacleParticles op = obstacleParticles(p.obstacles, c, mDp, layers, Dim);
+    for (std::size_t i = 0; i < op.positions.size(); ++i) {
+      boundary.push_back(op.positions[i].template head<Dim>());
+      body.push_back(op.body[i]);
+    }
+  }
+  // Boundary particles of the walls and static obstacles never move: sort them by cell once
+  // (moving bodies re-sort the range every step, moveBoundary()).
   {
     std::vector<std::uint32_t> keys(boundary.size()), order;
     for (std::size_t i = 0; i < boundary.size(); ++i)
       keys[i] = mGrid.cellOf(boundary[i].data());
     mGrid.countingSort(keys, order, mBoundaryStart);
     for (std::uint32_t i : order) {
+      mBoundaryBody.push_back(body[i]);
+      mBoundaryRest.push_back(boundary[i]);
       mSet.add(boundary[i], VecF::Zero(),
                std::max(static_cast<float>(p.restDensity), hydrostatic(boundary[i])),
                static_cast<float>(mMass), static_cast<std::uint32_t>(mSet.size()));
@@ -506,11 +562,15 @@ void WcsphSolver<Dim, Kernel>::buildNeighbourLists() {
       };
       // Fluid particles see fluid and boundary; boundary particles need only fluid (the
       // boundary-boundary terms of the continuity equation vanish: both velocities are zero).
+      // Repulsive walls act outside the pair loop (repelFromBoundary()): no boundary
+      // neighbours at all, and empty lists for the boundary particles.
+      const int fluidSees = mRepulsive ? fluidRanges : allRanges;
+      const int boundarySees = mRepulsive ? 0 : fluidRanges;
       for (std::uint32_t a = mFluidStart[cell]; a < mFluidStart[cell + 1]; ++a) {
-        collect(a, allRanges);
+        collect(a, fluidSees);
       }
       for (std::uint32_t a = mBoundaryStart[cell]; a < mBoundaryStart[cell + 1]; ++a) {
-        collect(a, fluidRanges);
+        collect(a, boundarySees);
       }
     }
   });
@@ -746,7 +806,7 @@ void WcsphSolver<Dim, Kernel>::interactBoundary() {
               for (int d = 0; d < Dim; ++d) {
                 const float dx = pa.x[d] - pb.x[d];
                 r2 += dx * dx;
-                vdotr -= pb.v[d] * dx;  // v_a = 0
+                vdotr += (pa.v[d] - pb.v[d]) * dx;  // v_a: zero, or a moving body's
               }
               drho += mass[b] * vdotr * kernel.gradientFactor(std::sqrt(r2));
             }
@@ -769,8 +829,118 @@ double WcsphSolver<Dim, Kernel>::timeStepFrom(const Rates& r) const {
 }
 
 template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::repelFromBoundary(Rates& rates) {
+  const std::size_t nb = mSet.boundaryCount;
+  const float d0 = mRepulseD, r0 = mRepulseR0, r02 = r0 * r0;
+  const PairData* pd = mPair.data();
+  const float maxAcc2 = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, mActiveCells.size(), 16), rates.maxAcc2,
+      [&](const auto& r, float best) {
+        for (std::size_t k = r.begin(); k < r.end(); ++k) {
+          const std::uint32_t cell = mActiveCells[k];
+          if (mFluidStart[cell + 1] == mFluidStart[cell]) continue;
+          for (std::uint32_t a = mFluidStart[cell]; a < mFluidStart[cell + 1]; ++a) {
+            const PairData& pa = pd[a];
+            VecF f = VecF::Zero();
+            bool touched = false;
+            mGrid.forEachNeighbourRow(cell, [&](std::uint32_t first, std::uint32_t end) {
+              for (std::uint32_t b = mBoundaryStart[first]; b < mBoundaryStart[end]; ++b) {
+                const PairData& pb = pd[b];
+                VecF dx;
+                for (int d = 0; d < Dim; ++d)
+                  dx[d] = pa.x[d] - pb.x[d];
+                const float r2 = dx.squaredNorm();
+                if (!(r2 < r02) || !(r2 > 0.0f)) continue;
+                // Monaghan (1994), p1 = 12, p2 = 4: repulsive for r < r0 only.
+                const float q2 = r02 / r2, q4 = q2 * q2;
+                f += (d0 * (q4 * q4 * q4 - q4) / r2) * dx;
+                touched = true;
+              }
+            });
+            if (!touched) continue;
+            VecF& acc = mAcc[a - nb];
+            acc += f;
+            best = std::max(best, acc.squaredNorm());
+          }
+        }
+        return best;
+      },
+      [](float x, float y) { return std::max(x, y); });
+  rates.maxAcc2 = maxAcc2;
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::moveBoundary(double t) {
+  const std::size_t nb = mSet.boundaryCount;
+  mPoses.resize(mParams.obstacles.size());
+  for (std::size_t k = 0; k < mParams.obstacles.size(); ++k)
+    mPoses[k] = poseAt(mParams.obstacles[k].motion, t);
+  mBoundaryKeys.resize(nb);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 2048), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      const std::uint32_t id = mSet.id[i];
+      const int body = mBoundaryBody[id];
+      if (body >= 0 && mParams.obstacles[body].motion.type != MotionType::None) {
+        Eigen::Vector3d x0 = Eigen::Vector3d::Zero();
+        x0.head<Dim>() = mBoundaryRest[id];
+        const RigidPose& pose = mPoses[body];
+        const Eigen::Vector3d x = pose.apply(x0);
+        mSet.position[i] = x.head<Dim>();
+        mSet.velocity[i] = pose.velocityAt(x).head<Dim>().template cast<float>();
+      }
+      mBoundaryKeys[i] = mGrid.cellOf(mSet.position[i].data());
+    }
+  });
+  mGrid.countingSort(mBoundaryKeys, mBoundaryOrder, mBoundaryStart);
+  if (mBoundaryOrder.size() != nb) {
+    Failure f;
+    f.quantity = "moving boundary position";
+    f.reason = "left the neighbour grid";
+    f.value[0] = static_cast<double>(nb - mBoundaryOrder.size());
+    fail(f, true);
+  }
+  mSet.permuteBoundary(mBoundaryOrder);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 2048), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      PairData& d = mPair[i];
+      for (int k = 0; k < Dim; ++k) {
+        d.x[k] = static_cast<float>(mSet.position[i][k]);
+        d.v[k] = mSet.velocity[i][k];
+        mSoA[k][i] = d.x[k];
+      }
+      if constexpr (Dim == 2) d.mass = mSet.mass[i];
+    }
+  });
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::poseBoundaryRecords(double t) {
+  const std::size_t nb = mSet.boundaryCount;
+  for (std::size_t k = 0; k < mParams.obstacles.size(); ++k)
+    mPoses[k] = poseAt(mParams.obstacles[k].motion, t);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nb, 2048), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      const std::uint32_t id = mSet.id[i];
+      const int body = mBoundaryBody[id];
+      if (body < 0 || mParams.obstacles[body].motion.type == MotionType::None) continue;
+      Eigen::Vector3d x0 = Eigen::Vector3d::Zero();
+      x0.head<Dim>() = mBoundaryRest[id];
+      const RigidPose& pose = mPoses[body];
+      const Eigen::Vector3d x = pose.apply(x0);
+      PairData& d = mPair[i];
+      const Eigen::Vector3d v = pose.velocityAt(x);
+      for (int k = 0; k < Dim; ++k) {
+        d.x[k] = static_cast<float>(x[k]);
+        d.v[k] = static_cast<float>(v[k]);
+      }
+    }
+  });
+}
+
+template <int Dim, class Kernel>
 typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::evaluateAtCurrentState() {
   auto t0 = Clock::now();
+  if (mMoving) moveBoundary(mStats.time);
   sortFluid();
   findActiveCells();
   packFluid(mSet.position, mSet.velocity, mSet.density);
@@ -988,6 +1158,7 @@ void WcsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
     case Integrator::PredictorCorrector: {
       // Predictor: half step from the rates at t^n; rates at the prediction on the lists of t^n
       // (particles move far less than the support radius in one step, as in DualSPHysics).
+      if (mMoving) poseBoundaryRecords(mStats.time + 0.5 * dt);
       evaluateStage(
           [&](std::size_t i) {
             return in::predictHalf(mSet.position[i], mSet.velocity[i], mSet.density[i],
@@ -1044,6 +1215,7 @@ void WcsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
                   mSet.previousAcceleration.begin() + static_cast<std::ptrdiff_t>(nb));
         std::copy(mDrho.begin(), mDrho.end(), mSet.previousDensityRate.begin());
       }
+      if (mMoving) poseBoundaryRecords(mStats.time + dt);
       evaluateStage(
           [&](std::size_t i) {
             return in::beemanPredict(mSet.position[i], mSet.velocity[i], mSet.density[i],

@@ -683,7 +683,109 @@ struct SolidGeometry {
   void end() {
     draws.back().count = static_cast<GLsizei>(vertices.size() / 6) - draws.back().first;
   }
+  void addVertex(const Eigen::Vector3f& p, const Eigen::Vector3f& n) {
+    vertices.insert(vertices.end(), {p.x(), p.y(), p.z(), n.x(), n.y(), n.z()});
+  }
 };
+
+/// Segments around a sphere or cylinder: a silhouette error under 0.2 % of the radius.
+constexpr int kRoundSegments = 48;
+
+/// A SolidShape as lit triangles at its pose: boxes with flat faces, spheres and cylinder
+/// sides with smooth per-vertex normals.
+void addShape(SolidGeometry& g, const SolidShape& s) {
+  const Eigen::Matrix3f& R = s.rotation;
+  const Eigen::Vector3f& c = s.centre;
+  const Eigen::Vector3f& h = s.halfExtents;
+  auto at = [&](float x, float y, float z) -> Eigen::Vector3f {
+    return c + R * Eigen::Vector3f(x, y, z);
+  };
+  g.begin(2, s.color, true);
+  switch (s.kind) {
+    case SolidShape::Kind::Box: {
+      const float x = h.x(), y = h.y(), z = h.z();
+      g.addQuad(at(-x, -y, z), at(x, -y, z), at(x, y, z), at(-x, y, z));      // +z
+      g.addQuad(at(x, -y, -z), at(-x, -y, -z), at(-x, y, -z), at(x, y, -z));  // -z
+      g.addQuad(at(x, -y, z), at(x, -y, -z), at(x, y, -z), at(x, y, z));      // +x
+      g.addQuad(at(-x, -y, -z), at(-x, -y, z), at(-x, y, z), at(-x, y, -z));  // -x
+      g.addQuad(at(-x, y, z), at(x, y, z), at(x, y, -z), at(-x, y, -z));      // +y
+      g.addQuad(at(-x, -y, -z), at(x, -y, -z), at(x, -y, z), at(-x, -y, z));  // -y
+      break;
+    }
+    case SolidShape::Kind::Sphere: {
+      const float r = h.x();
+      const int rings = kRoundSegments / 2;
+      auto unit = [&](int i, int j) -> Eigen::Vector3f {
+        const float theta = static_cast<float>(M_PI) * static_cast<float>(i) / rings;
+        const float phi = 2.0f * static_cast<float>(M_PI) * static_cast<float>(j) / kRoundSegments;
+        return R * Eigen::Vector3f(std::sin(theta) * std::cos(phi), std::cos(theta),
+                                   -std::sin(theta) * std::sin(phi));
+      };
+      for (int i = 0; i < rings; ++i) {
+        for (int j = 0; j < kRoundSegments; ++j) {
+          const Eigen::Vector3f a = unit(i, j), b = unit(i + 1, j), d = unit(i, j + 1),
+                                e = unit(i + 1, j + 1);
+          for (const Eigen::Vector3f* n : {&a, &b, &e, &a, &e, &d})
+            g.addVertex(c + r * *n, *n);
+        }
+      }
+      break;
+    }
+    case SolidShape::Kind::Cylinder: {
+      const float r = h.x(), l = h.z();
+      const Eigen::Vector3f top = R * Eigen::Vector3f::UnitZ();
+      for (int j = 0; j < kRoundSegments; ++j) {
+        const float p0 = 2.0f * static_cast<float>(M_PI) * static_cast<float>(j) / kRoundSegments;
+        const float p1 =
+            2.0f * static_cast<float>(M_PI) * static_cast<float>(j + 1) / kRoundSegments;
+        const Eigen::Vector3f n0 = R * Eigen::Vector3f(std::cos(p0), std::sin(p0), 0.0f);
+        const Eigen::Vector3f n1 = R * Eigen::Vector3f(std::cos(p1), std::sin(p1), 0.0f);
+        const Eigen::Vector3f a0 = c + r * n0 - l * top, a1 = c + r * n1 - l * top;
+        const Eigen::Vector3f b0 = c + r * n0 + l * top, b1 = c + r * n1 + l * top;
+        for (const auto& [p, n] : {std::pair{a0, n0}, std::pair{a1, n1}, std::pair{b1, n1},
+                                   std::pair{a0, n0}, std::pair{b1, n1}, std::pair{b0, n0}})
+          g.addVertex(p, n);
+        // Caps, wound outwards.
+        for (const Eigen::Vector3f& p : {Eigen::Vector3f(c + l * top), b0, b1})
+          g.addVertex(p, top);
+        for (const Eigen::Vector3f& p : {Eigen::Vector3f(c - l * top), a1, a0})
+          g.addVertex(p, -top);
+      }
+      break;
+    }
+  }
+  g.end();
+}
+
+/// Bounds of a shape (its bounding sphere).
+void addShapeBounds(Bounds& bounds, const SolidShape& s) {
+  const float r = s.halfExtents.norm();
+  bounds.add(s.centre - Eigen::Vector3f::Constant(r));
+  bounds.add(s.centre + Eigen::Vector3f::Constant(r));
+}
+
+/// 2D frames: a shape as filled triangles in the plane z (rotation about z taken from the
+/// body axes).
+std::vector<float> flatShape(const SolidShape& s, float z) {
+  std::vector<float> out;
+  const Eigen::Vector3f& c = s.centre;
+  if (s.kind == SolidShape::Kind::Box) {
+    const Eigen::Vector3f ex = s.rotation.col(0) * s.halfExtents.x();
+    const Eigen::Vector3f ey = s.rotation.col(1) * s.halfExtents.y();
+    const Eigen::Vector3f p[4] = {c - ex - ey, c + ex - ey, c + ex + ey, c - ex + ey};
+    for (int k : {0, 1, 2, 0, 2, 3})
+      out.insert(out.end(), {p[k].x(), p[k].y(), z});
+    return out;
+  }
+  const float r = s.halfExtents.x();
+  for (int j = 0; j < kRoundSegments; ++j) {
+    const float p0 = 2.0f * static_cast<float>(M_PI) * static_cast<float>(j) / kRoundSegments;
+    const float p1 = 2.0f * static_cast<float>(M_PI) * static_cast<float>(j + 1) / kRoundSegments;
+    out.insert(out.end(), {c.x(), c.y(), z, c.x() + r * std::cos(p0), c.y() + r * std::sin(p0), z,
+                           c.x() + r * std::cos(p1), c.y() + r * std::sin(p1), z});
+  }
+  return out;
+}
 
 /// The far walls of the container seen from `eye` (each wall whose inner face the camera sees).
 void addCutAwayWalls(SolidGeometry& g, const Eigen::Vector3f& lo, const Eigen::Vector3f& hi,
@@ -739,6 +841,11 @@ SolidGeometry solidsOf(const View& view) {
   for (const SolidBox& b : view.obstacles) {
     if ((b.min.array() < b.max.array()).all() && b.min.allFinite() && b.max.allFinite())
       addBox(g, b);
+  }
+  for (const SolidShape& s : view.shapes) {
+    if (s.centre.allFinite() && s.halfExtents.allFinite() && s.rotation.allFinite() &&
+        (s.halfExtents.array() >= 0.0f).all())
+      addShape(g, s);
   }
   return g;
 }
@@ -817,6 +924,8 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
     bounds.add(b.min);
     bounds.add(b.max);
   }
+  for (const SolidShape& s : view.shapes)
+    addShapeBounds(bounds, s);
   const Eigen::Matrix4f viewProj = viewProjection(view, bounds);
   const DepthRange range = depthRange(view, bounds);
   const Eigen::Matrix4f viewMatrix = lookAt(view.camera);
@@ -1044,6 +1153,10 @@ Image Renderer::renderDiscs(const std::vector<Eigen::Vector3f>& centres, float r
     glDrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, static_cast<GLsizei>(centres.size()));
     glDisable(GL_BLEND);
   }
+  // Obstacles over the water (the fluid's discs reach half a spacing past their surface).
+  for (const SolidShape& s : view.shapes)
+    r.drawFlat(flatShape(s, z), GL_TRIANGLES, viewProj,
+               Eigen::Vector4f(s.color.x(), s.color.y(), s.color.z(), 1.0f));
 
   if (view.drawContainer) {
     // Floor and side walls as solid bands outside the fluid domain, so they never hide a
@@ -1191,6 +1304,9 @@ Image Renderer::renderParticles(const std::vector<Eigen::Vector3f>& centres,
       }
     } else {
       const float z = 0.5f * (lo.z() + hi.z());
+      for (const SolidShape& s : view.shapes)
+        r.drawFlat(flatShape(s, z), GL_TRIANGLES, viewProj,
+                   Eigen::Vector4f(s.color.x(), s.color.y(), s.color.z(), 1.0f));
       const float wall =
           std::max(0.015f * std::max(hi.x() - lo.x(), hi.y() - lo.y()), style.radius);
       std::vector<float> walls;

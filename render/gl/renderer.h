@@ -40,6 +40,20 @@ struct SolidBox {
   Eigen::Vector3f color{0.6f, 0.35f, 0.2f};  ///< linear RGB albedo
 };
 
+/// An obstacle of any shape at its current pose, drawn with its own colour. In 3D frames it is
+/// lit and casts and receives shadows like a SolidBox; in 2D frames (renderDiscs, the disc
+/// particle view) it is a filled rectangle or disc in the plane z = 0, over the water.
+struct SolidShape {
+  enum class Kind { Box, Sphere, Cylinder };
+  Kind kind = Kind::Box;
+  Eigen::Vector3f centre{0.0f, 0.0f, 0.0f};                ///< m
+  Eigen::Matrix3f rotation = Eigen::Matrix3f::Identity();  ///< body axes in world coordinates
+  /// m. Box: half sizes along the body axes. Sphere: x is the radius. Cylinder: x is the radius,
+  /// z half the length along the body z axis.
+  Eigen::Vector3f halfExtents{0.1f, 0.1f, 0.1f};
+  Eigen::Vector3f color{0.6f, 0.35f, 0.2f};  ///< linear RGB albedo
+};
+
 /// Optical model of the water and the effects a 3D mesh frame uses (docs/rendering.md).
 struct WaterLook {
   /// Beer-Lambert absorption: the fraction of each channel that survives absorptionDistance of
@@ -75,6 +89,7 @@ struct View {
   Eigen::Vector3f containerMax{1.0f, 1.0f, 1.0f};  ///< m
   WallStyle walls = WallStyle::Glass;              ///< 3D frames
   std::vector<SolidBox> obstacles;                 ///< 3D frames
+  std::vector<SolidShape> shapes;                  ///< obstacles of any shape and pose, 2D and 3D
   WaterLook look;                                  ///< 3D mesh frames
   /// Multisample anti-aliasing samples per pixel: 1 (off), 2, 4 or 8 (clamped to what the GL
   /// offers). Every frame's edges are resolved in sRGB-encoded space.

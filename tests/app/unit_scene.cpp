@@ -144,6 +144,34 @@ json minimalScene() {
   })");
 }
 
+/// Keys inside /obstacles/*: a list the minimal scene does not have, whose keys depend on the
+/// shape and motion. The element each documented key is tried in (its own value replaces the
+/// base's).
+json obstacleBaseFor(const std::string& pointer) {
+  const auto has = [&](const char* key) { return pointer.find(key) != std::string::npos; };
+  json box = {{"shape", "box"}, {"min", {0.6, 0, 0.6}}, {"max", {0.65, 0.4, 0.9}}};
+  if (has("/motion/hinge")) {
+    box["motion"] = {{"type", "flap"},
+                     {"hinge", {0.625, 0, 0.75}},
+                     {"axis", {0, 0, 1}},
+                     {"amplitude", 10},
+                     {"period", 2}};
+  } else if (has("/motion/times") || has("/motion/displacements")) {
+    box["motion"] = {{"type", "piston"}, {"times", {0, 1}}, {"displacements", {0, 0.1}}};
+  } else if (has("/motion")) {
+    box["motion"] = {{"type", "piston"}, {"amplitude", 0.1}, {"period", 1}};
+  } else if (has("/length") || has("/axis")) {
+    return {{"shape", "cylinder"},
+            {"center", {0.75, 0.25, 0.75}},
+            {"radius", 0.1},
+            {"length", 0.3},
+            {"axis", "z"}};
+  } else if (has("/center") || has("/radius")) {
+    return {{"shape", "sphere"}, {"center", {0.75, 0.25, 0.75}}, {"radius", 0.1}};
+  }
+  return box;
+}
+
 std::string replaceStars(const std::string& ptr) {
   std::string out;
   for (char c : ptr)
@@ -286,6 +314,10 @@ TEST(SceneDoc, EveryDocumentedKeyIsAcceptedWithItsExampleValue) {
   for (const auto& key : documentedKeys()) {
     SCOPED_TRACE(key.pointer);
     json j = minimalScene();
+    if (key.pointer.rfind("/obstacles/*/", 0) == 0)
+      j["obstacles"] = json::array({obstacleBaseFor(key.pointer)});
+    // Only meaningful (and only accepted) with the boundary type it belongs to.
+    if (key.pointer == "/solver/repulsive_strength") j["solver"]["boundary_type"] = "repulsive";
     j[json::json_pointer(replaceStars(key.pointer))] = key.example;
     const auto errors = errorsOf(j.dump(), "doc.json");
     EXPECT_TRUE(errors.empty()) << "example value " << key.example.dump() << " rejected:\n"
@@ -480,4 +512,95 @@ TEST(SceneMisc, EditDistance) {
   EXPECT_EQ(editDistance("spaceing", "spacing"), 1u);
   EXPECT_EQ(editDistance("kitten", "sitting"), 3u);
   EXPECT_EQ(editDistance("", "abc"), 3u);
+}
+
+TEST(SceneObstacles, ShapesMotionAndColoursLandInTheStructs) {
+  json j = minimalScene();
+  j["obstacles"] = json::parse(R"([
+    {"shape": "box", "min": [0.6, 0, 0.6], "max": [0.8, 0.2, 0.8], "color": [0.1, 0.2, 0.3]},
+    {"shape": "sphere", "center": [0.75, 0.6, 0.25], "radius": 0.1},
+    {"shape": "cylinder", "center": [0.75, 0.25, 0.25], "radius": 0.05, "length": 0.3,
+     "axis": "x"},
+    {"min": [0.9, 0, 0.1], "max": [0.95, 0.4, 0.9],
+     "motion": {"type": "flap", "hinge": [0.925, 0, 0.5], "amplitude": 5, "period": 2,
+                "phase": 90, "ramp": 0.5}},
+    {"min": [0.55, 0, 0.1], "max": [0.6, 0.3, 0.3],
+     "motion": {"type": "piston", "times": [0, 1, 2], "displacements": [0, 0.1, 0]}}
+  ])");
+  j["solver"]["boundary_type"] = "repulsive";
+  j["solver"]["repulsive_strength"] = 12.5;
+  const Scene s = parseScene(j.dump(), "o.json", "o.json");
+  using sluice::sim::MotionType;
+  using sluice::sim::ObstacleShape;
+  ASSERT_EQ(s.sim.obstacles.size(), 5u);
+  EXPECT_EQ(s.sim.boundaryType, sluice::sim::BoundaryType::Repulsive);
+  EXPECT_DOUBLE_EQ(s.sim.repulsiveStrength, 12.5);
+  EXPECT_EQ(s.sim.obstacles[0].shape, ObstacleShape::Box);
+  EXPECT_DOUBLE_EQ(s.sim.obstacles[0].box.max.x(), 0.8);
+  EXPECT_FLOAT_EQ(s.obstacleColors[0].z(), 0.3f);
+  EXPECT_EQ(s.sim.obstacles[1].shape, ObstacleShape::Sphere);
+  EXPECT_DOUBLE_EQ(s.sim.obstacles[1].radius, 0.1);
+  EXPECT_EQ(s.sim.obstacles[2].shape, ObstacleShape::Cylinder);
+  EXPECT_EQ(s.sim.obstacles[2].axis, 0);
+  EXPECT_DOUBLE_EQ(s.sim.obstacles[2].length, 0.3);
+  const auto& flap = s.sim.obstacles[3].motion;
+  EXPECT_EQ(flap.type, MotionType::Flap);
+  EXPECT_NEAR(flap.amplitude, 5 * M_PI / 180, 1e-15);
+  EXPECT_NEAR(flap.phase, M_PI / 2, 1e-15);
+  EXPECT_DOUBLE_EQ(flap.ramp, 0.5);
+  EXPECT_DOUBLE_EQ(flap.axis.z(), 1.0);  // the default flap axis
+  const auto& piston = s.sim.obstacles[4].motion;
+  EXPECT_EQ(piston.type, MotionType::Piston);
+  EXPECT_EQ(piston.times.size(), 3u);
+  EXPECT_DOUBLE_EQ(piston.axis.x(), 1.0);  // the default piston axis
+  // The view holds every obstacle at t = 0, with its kind and colour.
+  ASSERT_EQ(s.view.shapes.size(), 5u);
+  EXPECT_EQ(s.view.shapes[1].kind, sluice::render::SolidShape::Kind::Sphere);
+  EXPECT_FLOAT_EQ(s.view.shapes[0].color.x(), 0.1f);
+  EXPECT_FLOAT_EQ(s.view.shapes[2].halfExtents.z(), 0.15f);
+  // The cylinder's body z axis is world x.
+  EXPECT_NEAR((s.view.shapes[2].rotation.col(2) - Eigen::Vector3f::UnitX()).norm(), 0.0f, 1e-6f);
+}
+
+TEST(SceneObstacles, BadObstaclesNameTheirPath) {
+  json j = minimalScene();
+  j["obstacles"] = json::parse(R"([
+    {"shape": "sphere", "center": [0.75, 0.6, 0.25], "radius": 0.1, "min": [0, 0, 0]},
+    {"shape": "box", "min": [0.4, 0, 0.6], "max": [0.8, 0.2, 0.8]},
+    {"shape": "box", "min": [0.4, 0, 0.1], "max": [0.8, 0.2, 0.3]},
+    {"shape": "box", "min": [0.9, 0, 0.1], "max": [1.2, 0.2, 0.3]},
+    {"shape": "box", "min": [0.55, 0, 0.6], "max": [0.6, 0.3, 0.7],
+     "motion": {"type": "piston", "amplitude": 0.1, "hinge": [0, 0, 0]}},
+    {"shape": "cone", "center": [0.75, 0.6, 0.25]}
+  ])");
+  j["solver"]["repulsive_strength"] = 3;
+  const auto errors = errorsOf(j.dump(), "o.json");
+  EXPECT_TRUE(contains(errors, "o.json: /obstacles/0/min: does not apply to shape 'sphere'"))
+      << joined(errors);
+  // Overlap and reach come from sim::validateObstacles(), with the indices of the file.
+  EXPECT_TRUE(contains(errors, "o.json: /obstacles/2: overlaps the fluid block /fluid/0"))
+      << joined(errors);
+  EXPECT_TRUE(contains(errors, "o.json: /obstacles/3: extends outside the container"))
+      << joined(errors);
+  EXPECT_TRUE(contains(errors, "o.json: /obstacles/4/motion/hinge: only applies to a 'flap'"))
+      << joined(errors);
+  EXPECT_TRUE(contains(errors, "o.json: /obstacles/5/shape: expected one of")) << joined(errors);
+  EXPECT_TRUE(contains(errors, "o.json: /solver/repulsive_strength: only applies with"))
+      << joined(errors);
+  EXPECT_FALSE(contains(errors, "o.json: /obstacles/1:")) << joined(errors);
+  EXPECT_EQ(errors.size(), 6u) << joined(errors);
+
+  json d = json::parse(R"({
+    "dimension": 2, "container": {"min": [0, 0], "max": [1, 1]},
+    "fluid": [{"min": [0, 0], "max": [0.5, 0.5]}], "solver": {"spacing": 0.05},
+    "obstacles": [{"shape": "cylinder", "center": [0.7, 0.2], "radius": 0.1, "length": 0.2},
+                  {"min": [0.8, 0], "max": [0.85, 0.3],
+                   "motion": {"type": "flap", "hinge": [0.825, 0], "axis": [0, 0, 1],
+                              "amplitude": 5}}]
+  })");
+  const auto errors2d = errorsOf(d.dump(), "d.json");
+  EXPECT_TRUE(contains(errors2d, "d.json: /obstacles/0/shape: a cylinder needs a 3D scene"))
+      << joined(errors2d);
+  EXPECT_TRUE(contains(errors2d, "d.json: /obstacles/1/motion/axis: a 2D flap turns about z"))
+      << joined(errors2d);
 }
