@@ -51,6 +51,10 @@ struct SimParams {
   int boundaryLayers = 3;            ///< layers of dynamic boundary particles
   double endTime = 1.0;              ///< s
   int threads = 0;                   ///< 0: all cores
+  /// Compute the accelerations of the boundary particles (the fluid's force on the walls) in
+  /// every force evaluation, for wall-force probes (probes.h). Off: the boundary loop computes
+  /// densities only, at no extra cost.
+  bool boundaryForces = false;
 
   /// Every problem found, as "<json path>: <what is wrong>". Empty when valid.
   std::vector<std::string> validate() const;

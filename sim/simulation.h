@@ -8,6 +8,7 @@
 #include <memory>
 #include <string>
 
+#include "common/errors.h"
 #include "sim/frame.h"
 #include "sim/params.h"
 
@@ -25,6 +26,12 @@ struct SimStats {
   double maxDensityDeviation = 0.0;   ///< max over steps and fluid particles of |rho/rho0-1|
   double meanDensityDeviation = 0.0;  ///< mean over fluid particles, averaged over steps
   std::map<std::string, double> stageSeconds;  ///< wall seconds per solver stage
+};
+
+/// The force of the fluid on the boundary particles inside a box (a wall-force probe).
+struct BoundaryForce {
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();  ///< N (2D: N/m); z = 0 in 2D
+  std::size_t particles = 0;                        ///< boundary particles inside the box
 };
 
 class Simulation {
@@ -57,6 +64,16 @@ class Simulation {
   /// The state is only committed when a step passes them, so after a NumericalError this is the
   /// state just before the failing step (for app/ to write to disk).
   virtual ParticleFrame lastGoodFrame() const = 0;
+
+  /// Sum over the boundary particles inside `region` of mass times acceleration, the
+  /// acceleration being the pressure and viscous terms of the momentum equation from the fluid
+  /// neighbours (no gravity) at the last force evaluation of the last step. Needs
+  /// SimParams::boundaryForces; throws Error when the solver was created without it or does not
+  /// compute boundary accelerations.
+  virtual BoundaryForce boundaryForce(const Box& region) const {
+    (void)region;
+    throw Error("this solver does not compute boundary-particle accelerations");
+  }
 
   /// Smoothing length h, m (support radius 2h).
   virtual double smoothingLength() const = 0;

@@ -86,6 +86,7 @@ class WcsphSolver final : public Simulation {
   double smoothingLength() const override { return mH; }
   std::size_t memoryBytes() const override;
   void setFluidVelocity(std::size_t index, const Eigen::Vector3d& velocity) override;
+  BoundaryForce boundaryForce(const Box& region) const override;
 
  private:
   /// One 32-byte record per particle (see PairRecord).
@@ -132,7 +133,15 @@ class WcsphSolver final : public Simulation {
   }
   template <bool Laminar, bool Diffusion>
   Rates interactFluidWith();
-  void interactBoundary();
+  /// The boundary pair loop (densities), dispatched once per call: with
+  /// SimParams::boundaryForces it also sums the boundary particles' accelerations.
+  void interactBoundary() {
+    if (!mParams.boundaryForces) return interactBoundaryWith<false, false>();
+    if (mParams.viscosity == ViscosityType::Laminar) return interactBoundaryWith<true, true>();
+    return interactBoundaryWith<true, false>();
+  }
+  template <bool Forces, bool Laminar>
+  void interactBoundaryWith();
   /// Sort, neighbour lists and rates (accelerations, density rates) at the current state; sets
   /// the time step estimate.
   Rates evaluateAtCurrentState();
@@ -175,6 +184,7 @@ class WcsphSolver final : public Simulation {
   std::vector<float> mNewDensity;  ///< per fluid particle
   std::vector<VecF> mAccN;         ///< Beeman: a^n per fluid particle
   std::vector<float> mDrhoN;       ///< Beeman: drho^n per particle
+  std::vector<VecF> mBoundaryAcc;  ///< per boundary particle, only with boundaryForces
   bool mHistoryValid = false;      ///< Beeman: the previous-rate arrays hold t^{n-1}
 
   SimStats mStats;
@@ -727,10 +737,25 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
 }
 
 template <int Dim, class Kernel>
-void WcsphSolver<Dim, Kernel>::interactBoundary() {
+template <bool Forces, bool Laminar>
+void WcsphSolver<Dim, Kernel>::interactBoundaryWith() {
   const Kernel kernel = mKernel;
   const float* mass = mSet.mass.data();
   const PairData* pd = mPair.data();
+  // The force terms are those of the fluid loop with a and b swapped (the same pair sums, so
+  // the walls receive exactly the opposite of what they exert on the fluid): for boundary a,
+  // dv_a/dt = -sum_b m_b (p_a/rho_a^2 + p_b/rho_b^2 + Pi_ab) grad_a W_ab (+ the laminar term).
+  const float h = static_cast<float>(mH);
+  const float eta2 = mEta2;
+  const float alphaC0 = static_cast<float>(
+      mParams.viscosity == ViscosityType::Artificial ? mParams.alpha * mEos.c0 : 0.0);
+  const float beta =
+      static_cast<float>(mParams.viscosity == ViscosityType::Artificial ? mParams.beta : 0.0);
+  const float nu4 = static_cast<float>(4.0 * mParams.laminarViscosity);
+  if constexpr (Forces) {
+    // Boundary particles far from the fluid are skipped below: their force is zero.
+    mBoundaryAcc.assign(mSet.boundaryCount, VecF::Zero());
+  }
   tbb::parallel_for(
       tbb::blocked_range<std::size_t>(0, mActiveCells.size(), 16), [&](const auto& r) {
         for (std::size_t k = r.begin(); k < r.end(); ++k) {
@@ -739,18 +764,36 @@ void WcsphSolver<Dim, Kernel>::interactBoundary() {
           for (std::uint32_t a = mBoundaryStart[cell]; a < mBoundaryStart[cell + 1]; ++a) {
             const PairData pa = pd[a];
             float drho = 0.0f;
+            VecF acc = VecF::Zero();
             for (std::uint32_t n = mListBegin[a]; n < mListEnd[a]; ++n) {
               const std::uint32_t b = list[n];
               const PairData& pb = pd[b];
               float r2 = 0.0f, vdotr = 0.0f;
+              float dx[Dim];
               for (int d = 0; d < Dim; ++d) {
-                const float dx = pa.x[d] - pb.x[d];
-                r2 += dx * dx;
-                vdotr -= pb.v[d] * dx;  // v_a = 0
+                dx[d] = pa.x[d] - pb.x[d];
+                r2 += dx[d] * dx[d];
+                vdotr -= pb.v[d] * dx[d];  // v_a = 0
               }
-              drho += mass[b] * vdotr * kernel.gradientFactor(std::sqrt(r2));
+              const float f = kernel.gradientFactor(std::sqrt(r2));
+              drho += mass[b] * vdotr * f;
+              if constexpr (Forces) {
+                const float mu = h * vdotr / (r2 + eta2);
+                const float muNeg = std::min(mu, 0.0f);
+                const float pi =
+                    (-alphaC0 * muNeg + beta * muNeg * muNeg) * 2.0f / (pa.rho + pb.rho);
+                const float sc = mass[b] * (pa.pTerm + pb.pTerm + pi) * f;
+                for (int d = 0; d < Dim; ++d)
+                  acc[d] -= sc * dx[d];
+                if constexpr (Laminar) {
+                  const float lam = nu4 * mass[b] * f * r2 / ((pa.rho + pb.rho) * (r2 + eta2));
+                  for (int d = 0; d < Dim; ++d)
+                    acc[d] -= lam * pb.v[d];  // v_ab = -v_b
+                }
+              }
             }
             mDrho[a] = drho;
+            if constexpr (Forces) mBoundaryAcc[a] = acc;
           }
         }
       });
@@ -1153,6 +1196,24 @@ void WcsphSolver<Dim, Kernel>::setFluidVelocity(std::size_t index, const Eigen::
 }
 
 template <int Dim, class Kernel>
+BoundaryForce WcsphSolver<Dim, Kernel>::boundaryForce(const Box& region) const {
+  if (!mParams.boundaryForces)
+    throw Error("boundaryForce: the simulation was created without SimParams::boundaryForces");
+  BoundaryForce out;
+  for (std::size_t i = 0; i < mSet.boundaryCount; ++i) {
+    const VecD& x = mSet.position[i];
+    bool inside = true;
+    for (int d = 0; d < Dim; ++d)
+      inside = inside && x[d] >= region.min[d] && x[d] <= region.max[d];
+    if (!inside) continue;
+    ++out.particles;
+    for (int d = 0; d < Dim; ++d)
+      out.force[d] += static_cast<double>(mSet.mass[i]) * static_cast<double>(mBoundaryAcc[i][d]);
+  }
+  return out;
+}
+
+template <int Dim, class Kernel>
 std::size_t WcsphSolver<Dim, Kernel>::memoryBytes() const {
   std::size_t bytes = mSet.memoryBytes();
   auto add = [&](const auto& v) { bytes += v.capacity() * sizeof(v[0]); };
@@ -1175,6 +1236,7 @@ std::size_t WcsphSolver<Dim, Kernel>::memoryBytes() const {
   add(mNewDensity);
   add(mAccN);
   add(mDrhoN);
+  add(mBoundaryAcc);
   bytes += mCellLists.capacity() * sizeof(mCellLists[0]);
   for (const auto& l : mCellLists)
     bytes += l.capacity() * sizeof(std::uint32_t);
