@@ -242,8 +242,7 @@ std::size_t ProbeRecorder::sampleDue(const Simulation& simulation) {
   std::vector<std::size_t> due;
   for (std::size_t i = 0; i < mSeries.size(); ++i) {
     // A sample is due when the simulation reached its time (to round-off of one period).
-    if (mNext[i] <= mLast[i] && sampleTime(i) <= now + 1e-9 / mSeries[i].def.rate)
-      due.push_back(i);
+    if (mNext[i] <= mLast[i] && sampleTime(i) <= now + 1e-9 / mSeries[i].def.rate) due.push_back(i);
   }
   if (due.empty()) return 0;
   bool needFrame = false, needSampler = false;

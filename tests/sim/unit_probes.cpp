@@ -23,7 +23,8 @@ ParticleFrame block(int dim, double dp, double w, double hgt, double d = 0.0) {
   f.restDensity = 1000.0;
   f.particleMass = 1000.0 * std::pow(dp, dim);
   f.container = Box{{0, 0, 0}, {w, 2 * hgt, dim == 3 ? d : 0.0}};
-  const int nx = static_cast<int>(std::lround(w / dp)), ny = static_cast<int>(std::lround(hgt / dp));
+  const int nx = static_cast<int>(std::lround(w / dp)),
+            ny = static_cast<int>(std::lround(hgt / dp));
   const int nz = dim == 3 ? static_cast<int>(std::lround(d / dp)) : 1;
   for (int k = 0; k < nz; ++k) {
     for (int j = 0; j < ny; ++j) {

@@ -90,8 +90,8 @@ TankResult hydrostaticTank(int dim) {
     for (std::size_t q = 1; q <= 4; ++q) {
       const double y = s[q].def.position.y();
       const double pressure = s[q].rows[k][1 + dim];
-      r.pressureError =
-          std::max(r.pressureError, std::abs(pressure - rho0 * g * (height - y)) / (rho0 * g * height));
+      r.pressureError = std::max(
+          r.pressureError, std::abs(pressure - rho0 * g * (height - y)) / (rho0 * g * height));
     }
     for (int d = 0; d < dim; ++d) {
       floorMean[d] += s[5].rows[k][1 + d];
