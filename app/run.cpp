@@ -151,6 +151,13 @@ json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan&
     j["particles"] = {{"fluid", s.fluidParticles},
                       {"boundary", s.boundaryParticles},
                       {"removed", s.removedParticles}};
+    int moving = 0;
+    for (const auto& o : scene.sim.obstacles)
+      moving += o.motion.type != sim::MotionType::None;
+    j["boundary"] = {
+        {"type", scene.sim.boundaryType == sim::BoundaryType::Repulsive ? "repulsive" : "dynamic"},
+        {"obstacles", scene.sim.obstacles.size()},
+        {"moving", moving}};
     j["steps"] = s.steps;
     j["simulated_time"] = finiteOrNull(s.time);
     j["time_step"] = {{"min", finiteOrNull(s.minTimeStep)}, {"last", finiteOrNull(s.lastTimeStep)}};
