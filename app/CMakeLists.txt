@@ -3,6 +3,11 @@ file(GLOB SLUICE_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp
 list(REMOVE_ITEM SLUICE_APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 add_library(sluice_app STATIC ${SLUICE_APP_SOURCES})
 add_library(sluice::app ALIAS sluice_app)
+# The probe plotter is compiled in: a run plots without the source tree.
+set(SLUICE_PLOT_SCRIPT_FILE ${PROJECT_SOURCE_DIR}/scripts/plot_probes.py)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SLUICE_PLOT_SCRIPT_FILE})
+file(READ ${SLUICE_PLOT_SCRIPT_FILE} SLUICE_PLOT_SCRIPT)
+configure_file(plot_script.h.in ${PROJECT_BINARY_DIR}/generated/app/plot_script.h @ONLY)
 target_link_libraries(sluice_app PUBLIC sluice::common sluice::sim sluice::surface sluice::render
                                         nlohmann_json::nlohmann_json CLI11::CLI11
                                  PRIVATE TBB::tbb sluice::warnings)

@@ -17,7 +17,8 @@ namespace {
 // user may keep beside them.
 constexpr const char* kOutputFiles[] = {"run.json", "last_good_state.csv", "video.mp4",
                                         "video_particles.mp4"};
-constexpr const char* kOutputFolders[] = {"frames", "frames_particles", "surface"};
+constexpr const char* kOutputFolders[] = {"frames", "frames_particles", "surface", "probes",
+                                          "particles"};
 
 std::string quoted(const fs::path& p) {
   return "'" + p.string() + "'";

@@ -13,6 +13,8 @@
 #include <sstream>
 
 #include "app/output.h"
+#include "app/particle_export.h"
+#include "app/probe_output.h"
 #include "app/progress.h"
 #include "app/video.h"
 #include "common/errors.h"
@@ -21,6 +23,8 @@
 #include "render/gl/renderer.h"
 #include "render/surface/contour2d.h"
 #include "render/surface/surface.h"
+#include "render/surface/tagging.h"
+#include "sim/probes.h"
 #include "sim/simulation.h"
 
 namespace sluice::app {
@@ -112,6 +116,13 @@ struct Report {
   std::vector<std::string> videos;
   std::optional<double> lastGoodTime;
   std::string lastGoodFile;
+  double probeSeconds = 0.0;
+  std::size_t probeSamples = 0;
+  std::vector<std::string> probeFiles;
+  std::string plots;  // "written", "off", or why they were skipped
+  double exportSeconds = 0.0;
+  std::size_t exportFrames = 0;
+  std::vector<std::string> exportKinds;  // "vtu", "csv"
 };
 
 json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan& plan,
@@ -189,6 +200,24 @@ json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan&
   } else {
     j["surface"] = nullptr;
   }
+  if (plan.probes) {
+    j["probes"] = {{"count", scene.probes.list.size()},
+                   {"samples", report.probeSamples},
+                   {"files", report.probeFiles},
+                   {"plots", report.plots},
+                   {"wall_seconds", report.probeSeconds}};
+  } else {
+    j["probes"] = nullptr;
+  }
+  if (plan.exports) {
+    j["particle_exports"] = {
+        {"kinds", report.exportKinds},
+        {"frames", report.exportFrames},
+        {"pvd", scene.output.particlesVtu ? json("particles/particles.pvd") : json(nullptr)},
+        {"wall_seconds", report.exportSeconds}};
+  } else {
+    j["particle_exports"] = nullptr;
+  }
   if (report.lastGoodTime) {
     j["last_good_state"] = {{"file", report.lastGoodFile}, {"time", *report.lastGoodTime}};
   }
@@ -205,6 +234,8 @@ std::vector<std::string> StagePlan::names() const {
   if (particles) out.push_back("particles");
   if (write) out.push_back("write");
   if (video) out.push_back("video");
+  if (probes) out.push_back("probes");
+  if (exports) out.push_back("exports");
   return out;
 }
 
@@ -217,6 +248,8 @@ StagePlan planStages(const Scene& scene, bool video) {
   plan.surface = (scene.output.frames || scene.output.surfaceVdb || scene.output.surfacePly) &&
                  scene.sim.dimension == 3;
   plan.video = plan.render && (video || scene.output.video);
+  plan.probes = !scene.probes.list.empty();
+  plan.exports = scene.output.particlesVtu || scene.output.particlesCsv;
   return plan;
 }
 
@@ -297,6 +330,23 @@ void checkScene(const Scene& scene, const fs::path& outputDir, std::ostream& out
     out << line;
     if (scene.output.video) out << "video: DIR/video.mp4 (needs ffmpeg)\n";
   }
+  if (plan.probes) {
+    checkProbeReferences(scene);
+    out << "probes: " << scene.probes.list.size() << " in DIR/probes/ (";
+    for (std::size_t k = 0; k < scene.probes.list.size(); ++k) {
+      const auto& ps = scene.probes.list[k];
+      std::snprintf(line, sizeof line, "%s%s %g/s", k ? ", " : "", ps.def.name.c_str(),
+                    ps.def.rate);
+      out << line;
+    }
+    out << (scene.probes.plots ? "), with plots" : "), no plots") << "\n";
+  }
+  if (plan.exports) {
+    out << "particle exports: DIR/particles/ ("
+        << (scene.output.particlesVtu ? (scene.output.particlesCsv ? "vtu + pvd, csv" : "vtu + pvd")
+                                      : "csv")
+        << " per frame)\n";
+  }
   out << "stages: " << stages << '\n';
   out << "output: " << outputDir.string() << '\n';
 }
@@ -314,6 +364,7 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
   }
   // Before anything is written or simulated: a missing ffmpeg must not cost a run.
   const fs::path ffmpeg = plan.video ? requireFfmpeg() : fs::path();
+  if (plan.probes) checkProbeReferences(scene);
   // Throws before anything is written: an earlier run stays untouched.
   prepareOutputFolder(dir, options.overwrite, plan.write && scene.output.frames,
                       plan.write && plan.particles);
@@ -337,6 +388,16 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
     fs::create_directories(dir / "surface", ec);
     if (ec) throw InputError("cannot create " + (dir / "surface").string() + ": " + ec.message());
   }
+  for (const auto& [wanted, name] :
+       {std::pair{plan.probes, "probes"}, {plan.exports, "particles"}}) {
+    if (!wanted) continue;
+    std::error_code ec;
+    fs::create_directories(dir / name, ec);
+    if (ec) throw InputError("cannot create " + (dir / name).string() + ": " + ec.message());
+  }
+  if (scene.output.particlesVtu) report.exportKinds.push_back("vtu");
+  if (scene.output.particlesCsv) report.exportKinds.push_back("csv");
+  report.plots = !plan.probes ? "" : scene.probes.plots ? "pending" : "off";
   report.firstFrame = options.frames.first;
   report.lastFrame = options.frames.last >= 0 ? options.frames.last : sceneFrames - 1;
   report.framesPlanned = report.lastFrame - report.firstFrame + 1;
@@ -358,8 +419,45 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
 
   Progress progress(Progress::modeForStderr(options.quiet), log, report.framesPlanned,
                     scene.endTime());
+  std::optional<sim::ProbeRecorder> probes;
+  auto lastProbeFlush = Clock::now();
+  auto flushProbes = [&] {
+    if (!probes) return;
+    const auto t0 = Clock::now();
+    writeProbeFiles(dir / "probes", scene, probes->series());
+    report.probeSamples = probes->sampleCount();
+    report.probeSeconds += secondsSince(t0);
+    lastProbeFlush = Clock::now();
+  };
+  // Steps to t, stopping at every probe sample time on the way (each probe at its own rate,
+  // not only at frames).
+  auto advance = [&](double t) {
+    while (probes) {
+      const double next = probes->nextSampleTime();
+      if (!(next <= t)) break;
+      auto t0 = Clock::now();
+      if (next > simulation->stats().time) simulation->advanceTo(next);
+      report.simulationSeconds += secondsSince(t0);
+      t0 = Clock::now();
+      if (probes->sampleDue(*simulation) == 0)
+        throw Error("probes: no sample due at t = " + std::to_string(next));
+      report.probeSeconds += secondsSince(t0);
+    }
+    const auto t0 = Clock::now();
+    if (t > simulation->stats().time) simulation->advanceTo(t);
+    report.simulationSeconds += secondsSince(t0);
+  };
+  std::vector<std::pair<double, std::string>> pvd;
   try {
     simulation = sim::Simulation::create(params);
+    if (plan.probes) {
+      std::vector<sim::ProbeDef> defs;
+      for (const auto& ps : scene.probes.list)
+        defs.push_back(ps.def);
+      probes.emplace(std::move(defs), scene.sim.dimension, scene.sim.kernel, scene.endTime());
+      for (const auto& ps : scene.probes.list)
+        report.probeFiles.push_back("probes/" + ps.def.name + ".csv");
+    }
     std::unique_ptr<render::Renderer> renderer;
     if (plan.render) {
       renderer = std::make_unique<render::Renderer>(scene.view.width, scene.view.height);
@@ -368,12 +466,26 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
     const float discRadius = kDiscRadiusRatio * static_cast<float>(scene.sim.spacing);
 
     for (int i = 0; i <= report.lastFrame; ++i) {
-      auto t0 = Clock::now();
       const double t = scene.frameTime(i);
-      if (t > simulation->stats().time) simulation->advanceTo(t);
-      report.simulationSeconds += secondsSince(t0);
-      if (i < report.firstFrame) continue;  // simulated, not rendered
+      advance(t);
+      if (probes && secondsSince(lastProbeFlush) > 5.0) flushProbes();  // keep partial results
+      if (i < report.firstFrame) continue;                              // simulated, not rendered
+      auto t0 = Clock::now();
       const sim::ParticleFrame frame = simulation->frame();
+      if (plan.exports) {
+        t0 = Clock::now();
+        const std::vector<std::uint8_t> tags = surface::tagSurface(frame, scene.surface.tagging);
+        const std::string stem = "particles_" + frameStem(i);
+        if (scene.output.particlesVtu) {
+          writeFileAtomic(dir / "particles" / (stem + ".vtu"), vtuOf(frame, tags));
+          pvd.emplace_back(frame.time, stem + ".vtu");
+          writeFileAtomic(dir / "particles" / "particles.pvd", pvdOf(pvd));
+        }
+        if (scene.output.particlesCsv)
+          writeFileAtomic(dir / "particles" / (stem + ".csv"), particleCsvOf(frame, tags));
+        ++report.exportFrames;
+        report.exportSeconds += secondsSince(t0);
+      }
       render::View view = scene.view;
       view.camera = scene.cameraAnimation.at(t, scene.view.camera);
 
@@ -465,13 +577,26 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
     // end need not be a whole number of frame intervals; the run still simulates to it (not
     // with --frames ending early: the frames after B are not wanted).
     if (options.frames.last < 0 && scene.endTime() > simulation->stats().time) {
-      const auto t0 = Clock::now();
-      simulation->advanceTo(scene.endTime());
-      report.simulationSeconds += secondsSince(t0);
+      advance(scene.endTime());
     }
     progress.finish();
+    if (probes) {
+      flushProbes();
+      if (scene.probes.plots) {
+        const auto t0 = Clock::now();
+        const PlotResult plots = plotProbes(dir / "probes");
+        report.probeSeconds += secondsSince(t0);
+        report.plots = plots.written ? "written" : plots.note;
+        if (!plots.written) log << "sluice: note: " << plots.note << '\n';
+      }
+    }
   } catch (const NumericalError& e) {
     progress.finish();
+    try {
+      flushProbes();  // the samples up to the failure are results too
+    } catch (const std::exception& inner) {
+      log << "sluice: error: could not write the probe files: " << inner.what() << '\n';
+    }
     report.status = "numerical_failure";
     report.error = e.what();
     if (simulation) {
@@ -509,7 +634,8 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
                   report.framesWritten, static_cast<unsigned long long>(s.steps), s.time,
                   secondsSince(wallStart));
     out << "sluice: done: " << line << "; results in " << dir.string() << "/ (run.json"
-        << (plan.write ? ", frames/" : "") << ")\n";
+        << (plan.write ? ", frames/" : "") << (plan.probes ? ", probes/" : "")
+        << (plan.exports ? ", particles/" : "") << ")\n";
   }
 }
 

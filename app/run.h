@@ -22,6 +22,8 @@ struct StagePlan {
   bool write = false;      ///< PNG frames
   bool particles = false;  ///< the particle view (DIR/frames_particles/)
   bool video = false;      ///< MP4 encoding with ffmpeg
+  bool probes = false;     ///< probe samples (DIR/probes/)
+  bool exports = false;    ///< particle exports per frame (DIR/particles/)
 
   /// "simulate", "surface", "render", "write" for the stages that run.
   std::vector<std::string> names() const;

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <initializer_list>
 #include <iterator>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <set>
@@ -117,11 +118,13 @@ class Reader {
 
   /// Checks that v is an object and that all its keys are allowed; unknown keys get a hint.
   bool object(const json& v, const std::string& ptr, Keys allowed) {
+    return object(v, ptr, std::vector<std::string>(allowed.begin(), allowed.end()));
+  }
+  bool object(const json& v, const std::string& ptr, const std::vector<std::string>& names) {
     if (!v.is_object()) {
       error(ptr, "expected an object, got " + describe(v));
       return false;
     }
-    std::vector<std::string> names(allowed.begin(), allowed.end());
     for (const auto& item : v.items()) {
       if (std::find(names.begin(), names.end(), item.key()) != names.end()) continue;
       const std::string hint = didYouMean(item.key(), names);
@@ -329,6 +332,213 @@ bool isSafeName(const std::string& s) {
   });
 }
 
+/// /probes (docs/scene-format.md, docs/probes.md). `n` is the dimension (0 while unknown).
+void readProbes(Reader& r, const json& root, Scene& scene, int n) {
+  auto it = root.find("probes");
+  if (it == root.end()) return;
+  const std::string p = "/probes";
+  if (!r.object(*it, p, {"plots", "gauges", "points", "forces", "fronts", "highest"})) return;
+  const int dim = n == 0 ? 3 : n;
+  const sim::SimParams& sp = scene.sim;
+  with(*it, p, "plots", [&](const json& x, const std::string& q) {
+    if (auto b = r.boolean(x, q)) scene.probes.plots = *b;
+  });
+  std::set<std::string> names;
+
+  struct Kind {
+    const char* key;
+    const char* prefix;  // default name prefix
+    sim::ProbeKind kind;
+    std::vector<std::string> keys;  // besides name, rate, reference
+  };
+  const Kind kinds[] = {
+      {"gauges", "gauge", sim::ProbeKind::Gauge, {"position", "step"}},
+      {"points", "point", sim::ProbeKind::Point, {"position"}},
+      {"forces", "force", sim::ProbeKind::Force, {"wall", "min", "max"}},
+      {"fronts", "front", sim::ProbeKind::Front, {"axis", "direction", "band"}},
+      {"highest", "highest", sim::ProbeKind::Highest, {}},
+  };
+  for (const Kind& kind : kinds) {
+    auto list = it->find(kind.key);
+    if (list == it->end()) continue;
+    const std::string lp = p + "/" + kind.key;
+    if (!list->is_array()) {
+      r.error(lp, "expected a list of probes, got " + describe(*list));
+      continue;
+    }
+    for (std::size_t i = 0; i < list->size(); ++i) {
+      const json& v = (*list)[i];
+      const std::string q = lp + "/" + std::to_string(i);
+      std::vector<std::string> allowed{"name", "rate", "reference"};
+      allowed.insert(allowed.end(), kind.keys.begin(), kind.keys.end());
+      if (!r.object(v, q, allowed)) continue;
+      ProbeSettings ps;
+      ps.pointer = q;
+      sim::ProbeDef& d = ps.def;
+      d.kind = kind.kind;
+      d.name = std::string(kind.prefix) + "_" + std::to_string(i);
+      d.rate = scene.fps;
+      bool ok = true;
+      with(v, q, "name", [&](const json& x, const std::string& k) {
+        auto s = r.string(x, k);
+        if (!s) {
+          ok = false;
+        } else if (!isSafeName(*s)) {
+          r.error(k,
+                  "expected a name of letters, digits, '_', '-' and '.' (it names the CSV file), "
+                  "got '" +
+                      *s + "'");
+          ok = false;
+        } else {
+          d.name = *s;
+        }
+      });
+      if (ok && !names.insert(d.name).second) {
+        r.error(q + "/name", "probe name '" + d.name + "' is used twice (it names DIR/probes/" +
+                                 d.name + ".csv)");
+      }
+      with(v, q, "rate", [&](const json& x, const std::string& k) {
+        if (auto s = r.number(x, k); s && r.openClosed(k, *s, 0.0, 1.0e6)) d.rate = *s;
+      });
+      if (d.rate * sp.endTime > 1.0e7) {
+        r.error(q + "/rate", "rate * end asks for " +
+                                 formatNumber(std::floor(d.rate * sp.endTime)) +
+                                 " samples, more than the limit of 1e7");
+      }
+      switch (kind.kind) {
+        case sim::ProbeKind::Gauge: {
+          auto pos = v.find("position");
+          if (pos == v.end()) {
+            r.error(q + "/position",
+                    n == 2 ? "missing (required): x, m" : "missing (required): [x, z], m");
+          } else if (n == 2) {
+            if (auto x = r.number(*pos, q + "/position")) d.position = Eigen::Vector3d(*x, 0, 0);
+          } else if (auto xz = r.vector(*pos, q + "/position", 2)) {
+            d.position = Eigen::Vector3d(xz->x(), 0.0, xz->y());
+          }
+          with(v, q, "step", [&](const json& x, const std::string& k) {
+            if (auto s = r.number(x, k); s && r.greater(k, *s, 0.0)) d.step = *s;
+          });
+          break;
+        }
+        case sim::ProbeKind::Point: {
+          auto pos = v.find("position");
+          if (pos == v.end()) {
+            r.error(q + "/position", "missing (required): " + std::to_string(dim) + " numbers, m");
+          } else if (auto x = r.vector(*pos, q + "/position", n)) {
+            d.position = *x;
+          }
+          break;
+        }
+        case sim::ProbeKind::Force: {
+          const double inf = std::numeric_limits<double>::infinity();
+          d.region = sim::Box{Eigen::Vector3d::Constant(-inf), Eigen::Vector3d::Constant(inf)};
+          const bool box = v.contains("min") || v.contains("max");
+          std::string wall = box ? "" : "floor";
+          with(v, q, "wall", [&](const json& x, const std::string& k) {
+            if (box) {
+              r.error(k, "not together with min/max (a wall or a box, not both)");
+              return;
+            }
+            std::vector<std::string> walls{"floor", "left", "right"};
+            if (dim == 3) walls.insert(walls.end(), {"back", "front"});
+            if (auto w = r.choice(x, k, walls)) wall = *w;
+          });
+          for (const char* key : {"min", "max"}) {
+            with(v, q, key, [&](const json& x, const std::string& k) {
+              if (auto b = r.vector(x, k, n)) (key[1] == 'i' ? d.region.min : d.region.max) = *b;
+            });
+          }
+          // Named walls: the boundary layers behind each face of the container (docs/probes.md).
+          const sim::Box& c = sp.container;
+          if (wall == "floor") d.region.max.y() = c.min.y();
+          if (wall == "left") d.region.max.x() = c.min.x();
+          if (wall == "right") d.region.min.x() = c.max.x();
+          if (wall == "back") d.region.max.z() = c.min.z();
+          if (wall == "front") d.region.min.z() = c.max.z();
+          if (!wall.empty() && wall != "floor") d.region.min.y() = c.min.y();
+          if (box) {
+            for (int a = 0; a < dim; ++a) {
+              if (!(d.region.min[a] <= d.region.max[a])) {
+                r.error(q, "min must not be above max in any axis");
+                break;
+              }
+            }
+          }
+          break;
+        }
+        case sim::ProbeKind::Front: {
+          with(v, q, "axis", [&](const json& x, const std::string& k) {
+            std::vector<std::string> axes{"x", "y"};
+            if (dim == 3) axes.push_back("z");
+            if (auto a = r.choice(x, k, axes)) d.axis = (*a)[0] - 'x';
+          });
+          with(v, q, "direction", [&](const json& x, const std::string& k) {
+            if (auto a = r.choice(x, k, {"positive", "negative"}))
+              d.direction = *a == "positive" ? 1 : -1;
+          });
+          with(v, q, "band", [&](const json& x, const std::string& k) {
+            if (auto s = r.number(x, k); s && r.atLeast(k, *s, 0.0)) d.band = *s;
+          });
+          break;
+        }
+        case sim::ProbeKind::Highest:
+          break;
+      }
+      with(v, q, "reference", [&](const json& x, const std::string& k) {
+        if (!r.object(x, k,
+                      {"file", "columns", "time_scale", "time_offset", "value_scale",
+                       "value_offset", "label", "column"}))
+          return;
+        ProbeReference ref;
+        auto file = x.find("file");
+        if (file == x.end()) {
+          r.error(k + "/file", "missing (required): a CSV path relative to the scene file");
+        } else if (auto s = r.string(*file, k + "/file")) {
+          if (s->empty() || std::filesystem::path(*s).is_absolute()) {
+            r.error(k + "/file", "expected a path relative to the scene file, got '" + *s + "'");
+          } else {
+            ref.fileText = *s;
+            ref.file = scene.path.parent_path() / *s;
+          }
+        }
+        with(x, k, "columns", [&](const json& c, const std::string& kk) {
+          if (!c.is_array() || c.size() != 2 || !c[0].is_string() || !c[1].is_string()) {
+            r.error(kk, "expected 2 column names [time, value], got " + describe(c));
+            return;
+          }
+          ref.timeColumn = c[0].get<std::string>();
+          ref.valueColumn = c[1].get<std::string>();
+        });
+        for (const char* key : {"time_scale", "time_offset", "value_scale", "value_offset"}) {
+          with(x, k, key, [&](const json& c, const std::string& kk) {
+            auto s = r.number(c, kk);
+            if (!s) return;
+            if (std::string(key).ends_with("scale") && *s == 0.0) {
+              r.error(kk, "must not be 0");
+              return;
+            }
+            double& target = key[0] == 't' ? (key[5] == 's' ? ref.timeScale : ref.timeOffset)
+                                           : (key[6] == 's' ? ref.valueScale : ref.valueOffset);
+            target = *s;
+          });
+        }
+        with(x, k, "label", [&](const json& c, const std::string& kk) {
+          if (auto s = r.string(c, kk)) ref.label = *s;
+        });
+        const std::vector<std::string> columns = sim::probeColumns(d, dim);
+        with(x, k, "column", [&](const json& c, const std::string& kk) {
+          std::vector<std::string> values(columns.begin() + 1, columns.end());
+          if (auto s = r.choice(c, kk, values)) ref.column = *s;
+        });
+        if (ref.column.empty()) ref.column = columns[1];
+        ps.reference = ref;
+      });
+      scene.probes.list.push_back(std::move(ps));
+    }
+  }
+}
+
 }  // namespace
 
 std::size_t editDistance(std::string_view a, std::string_view b) {
@@ -411,9 +621,10 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   scene.name = path.stem().string();
   sim::SimParams& sp = scene.sim;
 
-  if (!r.object(root, "",
-                {"name", "dimension", "gravity", "container", "fluid", "physics", "solver", "time",
-                 "output", "camera", "light", "material", "surface", "render", "particles"}))
+  if (!r.object(
+          root, "",
+          {"name", "dimension", "gravity", "container", "fluid", "physics", "solver", "time",
+           "output", "camera", "light", "material", "surface", "render", "particles", "probes"}))
     throw InputError(r.errors());
 
   with(root, "", "name", [&](const json& v, const std::string& p) {
@@ -681,7 +892,15 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   // Output.
   render::View& view = scene.view;
   with(root, "", "output", [&](const json& v, const std::string& p) {
-    if (!r.object(v, p, {"frames", "width", "height", "particles", "video"})) return;
+    if (!r.object(v, p,
+                  {"frames", "width", "height", "particles", "video", "export_vtu", "export_csv"}))
+      return;
+    with(v, p, "export_vtu", [&](const json& x, const std::string& q) {
+      if (auto b = r.boolean(x, q)) scene.output.particlesVtu = *b;
+    });
+    with(v, p, "export_csv", [&](const json& x, const std::string& q) {
+      if (auto b = r.boolean(x, q)) scene.output.particlesCsv = *b;
+    });
     with(v, p, "frames", [&](const json& x, const std::string& q) {
       if (auto b = r.boolean(x, q)) scene.output.frames = *b;
     });
@@ -1088,6 +1307,12 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   view.drawContainer = true;
   view.containerMin = toFloat(sp.container.min);
   view.containerMax = toFloat(sp.container.max);
+
+  readProbes(r, root, scene, n);
+  // Wall-force probes need the boundary accelerations; nothing else pays for them.
+  scene.sim.boundaryForces =
+      std::any_of(scene.probes.list.begin(), scene.probes.list.end(),
+                  [](const ProbeSettings& ps) { return ps.def.kind == sim::ProbeKind::Force; });
 
   // The modules' own checks are the second line of defence; skip what the loader already
   // reported so a bad value is not named twice.

@@ -8,6 +8,7 @@
 /// `dam.json: /fluid/0/max: expected 3 numbers, got 2`.
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -17,17 +18,47 @@
 #include "render/surface/contour2d.h"
 #include "render/surface/surface.h"
 #include "sim/params.h"
+#include "sim/probes.h"
 
 namespace sluice::app {
 
 /// Which outputs a scene asks for. A stage no output needs is never run.
 struct OutputOptions {
-  bool frames = true;       ///< rendered PNG frames in DIR/frames/
-  bool particles = false;   ///< the colour-mapped particle view in DIR/frames_particles/
-  bool video = false;       ///< encode the frame folders to DIR/video*.mp4 with ffmpeg
-  bool surfaceVdb = false;  ///< /surface/export_vdb: DIR/surface/surface_NNNNN.vdb per frame
-  bool surfacePly = false;  ///< /surface/export_ply: DIR/surface/surface_NNNNN.ply per frame
-  bool region2d = false;    ///< /surface/view_2d = "region": 2D frames as a filled water region
+  bool frames = true;         ///< rendered PNG frames in DIR/frames/
+  bool particles = false;     ///< the colour-mapped particle view in DIR/frames_particles/
+  bool video = false;         ///< encode the frame folders to DIR/video*.mp4 with ffmpeg
+  bool surfaceVdb = false;    ///< /surface/export_vdb: DIR/surface/surface_NNNNN.vdb per frame
+  bool surfacePly = false;    ///< /surface/export_ply: DIR/surface/surface_NNNNN.ply per frame
+  bool region2d = false;      ///< /surface/view_2d = "region": 2D frames as a filled water region
+  bool particlesVtu = false;  ///< /output/export_vtu: DIR/particles/particles_NNNNN.vtu + .pvd
+  bool particlesCsv = false;  ///< /output/export_csv: DIR/particles/particles_NNNNN.csv
+};
+
+/// A reference time series drawn over a probe's plot (e.g. Martin & Moyce 1952): its columns
+/// are mapped to the probe's units as time = time_scale * T + time_offset, value = value_scale *
+/// V + value_offset.
+struct ProbeReference {
+  std::filesystem::path file;  ///< resolved against the scene file's folder
+  std::string fileText;        ///< the path as the scene wrote it (for messages and run.json)
+  std::string timeColumn;      ///< empty: the file's first column
+  std::string valueColumn;     ///< empty: the file's second column
+  double timeScale = 1.0, timeOffset = 0.0;
+  double valueScale = 1.0, valueOffset = 0.0;
+  std::string label;   ///< legend entry; empty: the file name
+  std::string column;  ///< the probe column it compares with; empty: the first value column
+};
+
+/// One probe of /probes, with what its plot overlays.
+struct ProbeSettings {
+  sim::ProbeDef def;
+  std::optional<ProbeReference> reference;
+  std::string pointer;  ///< its JSON path, for messages
+};
+
+/// /probes: measurements written to DIR/probes/ (docs/probes.md).
+struct ProbesOptions {
+  std::vector<ProbeSettings> list;
+  bool plots = true;  ///< a PNG per CSV (python3 with matplotlib; skipped with a note without)
 };
 
 /// A loaded, validated scene: plain structs in SI units, ready for the stages.
@@ -44,6 +75,7 @@ struct Scene {
   OutputOptions output;
   ParticleViewSettings particles;           ///< /particles: the particle view
   render::CameraAnimation cameraAnimation;  ///< /camera/mode, orbit, path (view.camera = fixed)
+  ProbesOptions probes;                     ///< /probes
 
   double endTime() const { return sim.endTime; }
   /// Output frames: frame 0 at t = 0, then every 1/fps up to and including the end time.

@@ -6,10 +6,27 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Debian's VTK (python3-vtk9) reads the particle exports back in cli_probes. python3 on PATH
+# may be another installation without it, so Debian's own interpreter is tried too.
+set(SLUICE_VTK_PYTHON "")
+foreach(candidate python3 /usr/bin/python3)
+  execute_process(COMMAND ${candidate} -c "import vtkmodules.vtkIOXML" RESULT_VARIABLE status
+                  OUTPUT_QUIET ERROR_QUIET)
+  if(status EQUAL 0)
+    set(SLUICE_VTK_PYTHON ${candidate})
+    break()
+  endif()
+endforeach()
+if(NOT SLUICE_VTK_PYTHON)
+  message(WARNING "no python3 with VTK (python3-vtk9): cli_probes' VTK readback will fail; "
+                  "run scripts/install-deps")
+endif()
+
 set(SLUICE_TEST_DEFINITIONS
     SLUICE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     SLUICE_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
-    SLUICE_EXE="$<TARGET_FILE:sluice>")
+    SLUICE_EXE="$<TARGET_FILE:sluice>"
+    SLUICE_VTK_PYTHON="${SLUICE_VTK_PYTHON}")
 
 function(sluice_add_tests folder library)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cpp)

@@ -74,6 +74,7 @@ std::string joined(const std::vector<std::string>& messages) {
 struct DocKey {
   std::string pointer;  ///< e.g. /fluid/*/max
   std::string type;
+  std::string defaultValue;
   json example;
 };
 
@@ -108,6 +109,7 @@ std::vector<DocKey> documentedKeys() {
     DocKey key;
     key.pointer = stripBackticks(cells[0]);
     key.type = cells[1];
+    key.defaultValue = cells[3];
     try {
       key.example = json::parse(stripBackticks(cells[5]));
     } catch (const json::exception& e) {
@@ -283,10 +285,23 @@ TEST(SceneDoc, EveryKeyOfTheExampleScenesIsDocumented) {
 }
 
 TEST(SceneDoc, EveryDocumentedKeyIsAcceptedWithItsExampleValue) {
-  for (const auto& key : documentedKeys()) {
+  const auto keys = documentedKeys();
+  auto parentOf = [](const std::string& ptr) { return ptr.substr(0, ptr.rfind('/')); };
+  for (const auto& key : keys) {
     SCOPED_TRACE(key.pointer);
     json j = minimalScene();
     j[json::json_pointer(replaceStars(key.pointer))] = key.example;
+    // Keys the documentation marks "required" in the objects around this one come with their
+    // own examples (a probe needs its position whatever other key of it is tried).
+    const std::string parent = parentOf(key.pointer);
+    for (const auto& sibling : keys) {
+      const std::string around = parentOf(sibling.pointer);
+      if (sibling.pointer == key.pointer || sibling.defaultValue != "required" ||
+          !(parent == around || parent.rfind(around + "/", 0) == 0))
+        continue;
+      const json::json_pointer sp(replaceStars(sibling.pointer));
+      if (!j.contains(sp)) j[sp] = sibling.example;
+    }
     const auto errors = errorsOf(j.dump(), "doc.json");
     EXPECT_TRUE(errors.empty()) << "example value " << key.example.dump() << " rejected:\n"
                                 << joined(errors);
