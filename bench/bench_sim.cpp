@@ -3,7 +3,8 @@
 // the process, which stays meaningful on a shared machine), time per step, memory per particle
 // (all particles, boundary included) and the per-stage split. Median of --repeats runs per row.
 //
-//   bench_sim [--steps N] [--repeats R] [--quick]
+//   bench_sim [--steps N] [--repeats R] [--quick] [--boundary-forces]
+//   (--boundary-forces: the boundary loop also sums wall accelerations, as with a force probe)
 //   bench_sim --scenes [--threads T]   (the default scenes end to end, simulation only)
 #include <algorithm>
 #include <chrono>
@@ -104,7 +105,7 @@ int runScenes(int threads) {
 
 int main(int argc, char** argv) {
   int steps = 100, repeats = 3;
-  bool quick = false, scenes = false;
+  bool quick = false, scenes = false, boundaryForces = false;
   int threads = 0;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--steps") && i + 1 < argc) {
@@ -113,6 +114,8 @@ int main(int argc, char** argv) {
       repeats = std::atoi(argv[++i]);
     } else if (!std::strcmp(argv[i], "--quick")) {
       quick = true;
+    } else if (!std::strcmp(argv[i], "--boundary-forces")) {
+      boundaryForces = true;
     } else if (!std::strcmp(argv[i], "--scenes")) {
       scenes = true;
     } else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) {
@@ -120,7 +123,8 @@ int main(int argc, char** argv) {
     } else {
       std::fprintf(
           stderr,
-          "usage: bench_sim [--steps N] [--repeats R] [--quick] | --scenes [--threads T]\n");
+          "usage: bench_sim [--steps N] [--repeats R] [--quick] [--boundary-forces] | --scenes "
+          "[--threads T]\n");
       return 1;
     }
   }
@@ -141,7 +145,9 @@ int main(int argc, char** argv) {
     for (int t : {1, 2}) {
       std::vector<Row> rows;
       for (int r = 0; r < repeats; ++r) {
-        rows.push_back(runOnce(damBreak(c.dim, c.spacing, t), steps, 20));
+        SimParams p = damBreak(c.dim, c.spacing, t);
+        p.boundaryForces = boundaryForces;
+        rows.push_back(runOnce(p, steps, 20));
       }
       std::sort(rows.begin(), rows.end(),
                 [](const Row& a, const Row& b) { return a.seconds < b.seconds; });
