@@ -88,6 +88,9 @@ std::vector<std::string> SimParams::validate() const {
   if (boundaryLayers < 1 || boundaryLayers > 16) {
     add("/solver/boundary_layers", "must be in [1, 16], got " + std::to_string(boundaryLayers));
   }
+  if (!(positionJitter >= 0.0 && positionJitter <= 0.25)) {
+    add("positionJitter", "must be in [0, 0.25] spacings, got " + fmt(positionJitter));
+  }
   positive("/time/end", endTime);
   if (threads < 0) add("/threads", "must be >= 0 (0: all cores), got " + std::to_string(threads));
 

@@ -5,6 +5,7 @@
 /// returns every problem at once, each prefixed with the scene-format JSON path of the field.
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -51,6 +52,11 @@ struct SimParams {
   int boundaryLayers = 3;            ///< layers of dynamic boundary particles
   double endTime = 1.0;              ///< s
   int threads = 0;                   ///< 0: all cores
+
+  /// Perturbed start (stress tests, not a scene key): each fluid particle starts displaced by a
+  /// uniform random offset in [-j dp, j dp] per axis, j = positionJitter (dimensionless).
+  double positionJitter = 0.0;
+  std::uint64_t jitterSeed = 1;  ///< seed of the jitter (std::mt19937_64): runs are reproducible
 
   /// Every problem found, as "<json path>: <what is wrong>". Empty when valid.
   std::vector<std::string> validate() const;

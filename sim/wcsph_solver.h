@@ -29,6 +29,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <random>
 #include <sstream>
 
 #include "common/errors.h"
@@ -113,6 +114,8 @@ class WcsphSolver final : public Simulation {
   }
 
   void createParticles();
+  /// Perturbed start: random offsets of the fluid positions (SimParams::positionJitter).
+  void jitterFluid();
   void stepImpl(double maxDt);
   void sortFluid();
   void findActiveCells();
@@ -223,6 +226,7 @@ WcsphSolver<Dim, Kernel>::WcsphSolver(const SimParams& params)
 
   mArena.execute([&] {
     createParticles();
+    if (params.positionJitter > 0.0) jitterFluid();
     if (params.integrator == Integrator::Verlet) {
       mSet.previousVelocity = mSet.velocity;
       mSet.previousDensity = mSet.density;
@@ -232,6 +236,19 @@ WcsphSolver<Dim, Kernel>::WcsphSolver(const SimParams& params)
     }
     evaluateAtCurrentState();
   });
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::jitterFluid() {
+  // Offsets up to a quarter spacing keep every particle inside its lattice cell, so none starts
+  // in a wall; the density keeps its hydrostatic lattice value.
+  std::mt19937_64 rng(mParams.jitterSeed);
+  std::uniform_real_distribution<double> offset(-mParams.positionJitter * mDp,
+                                                mParams.positionJitter * mDp);
+  for (std::size_t i = mSet.boundaryCount; i < mSet.size(); ++i) {
+    for (int d = 0; d < Dim; ++d)
+      mSet.position[i][d] += offset(rng);
+  }
 }
 
 template <int Dim, class Kernel>

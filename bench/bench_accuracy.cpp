@@ -1,0 +1,398 @@
+// Run time against error (issue 6): each validation case at several resolutions and option sets,
+// and the full versions of the stress tests. One CSV per case into --out; plots and the tables of
+// docs/validation.md come from bench/accuracy/plot_accuracy.py. The measures are in
+// bench/accuracy/cases.h (shared with tests/sim/stress_*.cpp).
+//
+//   bench_accuracy [--case NAME]... [--options NAME]... [--quick] [--threads N]
+//                  [--out DIR] [--data DIR]
+//
+// Cases: dam_break_2d, hydrostatic_2d, dam_break_3d (accuracy); cfl_sweep, still_tank, impact,
+// perturbed (stress). Default: all. Runs use one thread (--threads), so that cpu_s is the cost
+// of the run whatever else the machine does; wall_s is reported beside it.
+// bench/accuracy/run.sh runs everything at low priority and makes the plots.
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "bench/accuracy/cases.h"
+
+namespace {
+
+using namespace sluice::accuracy;
+using sluice::sim::Integrator;
+
+struct Config {
+  bool quick = false;
+  int threads = 1;
+  std::string out = "bench/accuracy/results";
+  std::string data = "../shared/data";
+  std::set<std::string> cases, options;
+};
+
+/// One CSV file, written row by row (flushed, so a long bench shows progress and a killed bench
+/// keeps its rows), each row echoed to stdout.
+class Csv {
+ public:
+  Csv(const Config& c, const std::string& name, const std::string& header)
+      : mOut(c.out + "/" + name + ".csv") {
+    if (!mOut) throw sluice::InputError(c.out + "/" + name + ".csv: cannot write");
+    mOut << header << "\n";
+    std::printf("== %s\n%s\n", name.c_str(), header.c_str());
+  }
+  void row(const std::string& line) {
+    mOut << line << "\n";
+    mOut.flush();
+    std::printf("%s\n", line.c_str());
+    std::fflush(stdout);
+  }
+
+ private:
+  std::ofstream mOut;
+};
+
+std::string num(double v) {
+  if (std::isnan(v)) return "nan";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", v);
+  return b;
+}
+
+/// Status without commas or newlines, so the CSV stays one field per column.
+std::string field(std::string s) {
+  for (char& c : s) {
+    if (c == ',' || c == '\n' || c == '"') c = ';';
+  }
+  return s.size() > 160 ? s.substr(0, 160) : s;
+}
+
+std::string runColumns(const RunInfo& i) {
+  return std::to_string(i.particles) + "," + std::to_string(i.steps) + "," + num(i.wallSeconds) +
+         "," + num(i.cpuSeconds);
+}
+
+std::vector<OptionSet> selected(const Config& c) {
+  std::vector<OptionSet> out;
+  for (auto& o : standardOptionSets()) {
+    if (c.options.empty() || c.options.count(o.name)) out.push_back(o);
+  }
+  return out;
+}
+
+// ------------------------------------------------------------------------------------------------
+
+/// Runs every option set at every resolution, then fits the one time shift of the experiment
+/// on the defaults at the finest resolution and reports the errors with and without it.
+void damBreak2d(const Config& c) {
+  const MartinMoyce ref(c.data);
+  const std::vector<double> resolutions =
+      c.quick ? std::vector<double>{10, 20} : std::vector<double>{10, 20, 40};
+  struct Done {
+    std::string options;
+    double resolution, spacing;
+    DamBreakResult r;
+  };
+  std::vector<Done> done;
+  for (const auto& o : selected(c)) {
+    for (double res : resolutions) {
+      DamBreakSetup s;
+      s.resolution = res;
+      SimParams p = damBreakParams(s);
+      p.threads = c.threads;
+      o.apply(p);
+      done.push_back({o.name, res, p.spacing, runDamBreak(p, s, ref)});
+      const auto& e = done.back().r.errors;
+      std::printf("  %s a/dp=%g: front rms %.3f height rms %.3f (%.1f s cpu) %s\n", o.name.c_str(),
+                  res, e.frontRms, e.heightRms, done.back().r.info.cpuSeconds,
+                  done.back().r.info.status.c_str());
+      std::fflush(stdout);
+    }
+  }
+  double shift = 0;
+  for (const auto& d : done) {
+    if (d.options == done.front().options && d.resolution == resolutions.back()) {
+      shift = fitTimeShift(d.r, ref, 1.0);
+    }
+  }
+  std::printf("  time shift of the experiment, fitted on %s at a/dp = %g: tau = %.2f\n",
+              done.front().options.c_str(), resolutions.back(), shift);
+  Csv csv(c, "dam_break_2d",
+          "options,resolution,spacing,particles,steps,wall_s,cpu_s,err_front_rms,err_height_rms,"
+          "front_max,height_max,time_shift_tau,front_rms_unshifted,height_rms_unshifted,"
+          "front_max_unshifted,height_max_unshifted,removed,max_density_dev,status");
+  for (const auto& d : done) {
+    const DamBreakErrors e = d.r.compare(ref, shift), u = d.r.errors;
+    csv.row(d.options + "," + num(d.resolution) + "," + num(d.spacing) + "," +
+            runColumns(d.r.info) + "," + num(e.frontRms) + "," + num(e.heightRms) + "," +
+            num(e.frontMax) + "," + num(e.heightMax) + "," + num(shift) + "," + num(u.frontRms) +
+            "," + num(u.heightRms) + "," + num(u.frontMax) + "," + num(u.heightMax) + "," +
+            std::to_string(d.r.info.removed) + "," + num(d.r.info.maxDensityDeviation) + "," +
+            field(d.r.info.status));
+  }
+  // The sampled curves, for the plot of front and height against time.
+  Csv curves(c, "dam_break_2d_curves", "options,resolution,t_s,tau,Z,H");
+  for (const auto& d : done) {
+    if (d.options != "default") continue;
+    for (std::size_t i = 0; i < d.r.t.size(); i += 4) {
+      curves.row(d.options + "," + num(d.resolution) + "," + num(d.r.t[i]) + "," +
+                 num(d.r.t[i] * std::sqrt(d.r.g / d.r.a)) + "," + num(d.r.front[i]) + "," +
+                 num(d.r.height[i]));
+    }
+  }
+}
+
+void hydrostatic2d(const Config& c) {
+  Csv csv(c, "hydrostatic_2d",
+          "options,resolution,spacing,particles,steps,wall_s,cpu_s,err_pressure_max,"
+          "err_pressure_rms,settle_s,simulated_s,final_max_speed,crossed,removed,status");
+  const std::vector<double> resolutions =
+      c.quick ? std::vector<double>{10, 20} : std::vector<double>{10, 20, 40};
+  for (const auto& o : selected(c)) {
+    for (double res : resolutions) {
+      TankSetup s;
+      s.resolution = res;
+      SimParams p = tankParams(s);
+      p.threads = c.threads;
+      o.apply(p);
+      const TankResult r = runTank(p, s);
+      csv.row(o.name + "," + num(res) + "," + num(p.spacing) + "," + runColumns(r.info) + "," +
+              num(r.pressure.max) + "," + num(r.pressure.rms) + "," + num(r.settleTime) + "," +
+              num(r.simulatedTime) + "," + num(r.finalMaxSpeed) + "," + std::to_string(r.crossed) +
+              "," + std::to_string(r.info.removed) + "," + field(r.info.status));
+    }
+  }
+}
+
+void damBreak3d(const Config& c) {
+  const MartinMoyce ref(c.data);
+  Csv csv(c, "dam_break_3d",
+          "options,resolution,spacing,particles,steps,wall_s,cpu_s,particle_steps_per_s,"
+          "particle_steps_per_cpu_s,err_front_rms,err_front_max,err_height_rms,mass_change,"
+          "removed,max_density_dev,status");
+  const std::vector<double> resolutions =
+      c.quick ? std::vector<double>{8} : std::vector<double>{8, 10, 13};
+  std::vector<OptionSet> options;
+  for (auto& o : selected(c)) {
+    // 3D costs ~30x a 2D run: the defaults and one option per axis.
+    if (!c.options.empty() || o.name == "default" || o.name == "wendland" || o.name == "verlet" ||
+        o.name == "delta_0.1") {
+      options.push_back(o);
+    }
+  }
+  for (const auto& o : options) {
+    for (double res : resolutions) {
+      SimParams p = damBreak3dParams(res);
+      p.threads = c.threads;
+      o.apply(p);
+      DamBreakSetup s;
+      s.a = 0.2;
+      s.resolution = res;
+      s.endTau = 3.0;      // before the bore reflected at x = 4a comes back to the wall
+      s.maxFrontZ = 3.7;   // before the front reaches the far wall at Z = 4
+      s.continueTo = 1.0;  // through the impact and the run-up
+      const DamBreakResult r = runDamBreak(p, s, ref);
+      const double work = static_cast<double>(r.info.particles) * r.info.steps;
+      const double massChange = r.info.particles == 0
+                                    ? kNaN
+                                    : std::abs(static_cast<double>(r.finalFluid) -
+                                               static_cast<double>(r.info.particles)) /
+                                          static_cast<double>(r.info.particles);
+      csv.row(o.name + "," + num(res) + "," + num(p.spacing) + "," + runColumns(r.info) + "," +
+              num(work / r.info.wallSeconds) + "," + num(work / r.info.cpuSeconds) + "," +
+              num(r.errors.frontRms) + "," + num(r.errors.frontMax) + "," +
+              num(r.errors.heightRms) + "," + num(massChange) + "," +
+              std::to_string(r.info.removed) + "," + num(r.info.maxDensityDeviation) + "," +
+              field(r.info.status));
+    }
+  }
+}
+
+// ------------------------------------------------------------------------------------------------
+// Stress: the full versions of tests/sim/stress_*.cpp
+
+/// Largest stable Courant number per integrator on the dam break of scenes/dam_break_2d.json
+/// (1 m tank: the wall impact and the run-up jet are the hard part), a / dp = 20, to t = 1 s.
+/// Stable: no NumericalError, no particle through a wall, density deviation below 30 %.
+void cflSweep(const Config& c) {
+  Csv csv(c, "cfl_sweep",
+          "integrator,cfl,particles,steps,wall_s,cpu_s,crossed,removed,max_density_dev,stable,"
+          "status");
+  const std::vector<std::pair<std::string, Integrator>> integrators = {
+      {"symplectic", Integrator::Symplectic},
+      {"predictor_corrector", Integrator::PredictorCorrector},
+      {"verlet", Integrator::Verlet},
+      {"beeman", Integrator::Beeman}};
+  const std::vector<double> cfls =
+      c.quick ? std::vector<double>{0.2, 0.6}
+              : std::vector<double>{0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0};
+  for (const auto& [name, integrator] : integrators) {
+    for (double cfl : cfls) {
+      DamBreakSetup s;
+      s.resolution = 20;
+      s.tankLength = 4;
+      SimParams p = damBreakParams(s);
+      p.threads = c.threads;
+      p.container.max.y() = 0.6;
+      p.integrator = integrator;
+      p.cfl = cfl;
+      ImpactSetup is;
+      is.endTime = 1.0;
+      const ImpactResult r = runImpact(p, is, 0.02);
+      const bool stable =
+          r.info.status == "ok" && r.crossed == 0 && r.info.maxDensityDeviation < 0.3;
+      csv.row(name + "," + num(cfl) + "," + runColumns(r.info) + "," + std::to_string(r.crossed) +
+              "," + std::to_string(r.info.removed) + "," + num(r.info.maxDensityDeviation) + "," +
+              (stable ? "1" : "0") + "," + field(r.info.status));
+    }
+  }
+}
+
+/// A still tank stepped 100k times (--quick: 10k): spurious currents, density drift, escapes.
+void stillTank(const Config& c) {
+  Csv csv(c, "still_tank",
+          "options,resolution,steps,particles,wall_s,cpu_s,simulated_s,max_kinetic_ratio,"
+          "final_kinetic_ratio,max_density_error,crossed,removed,status");
+  const std::uint64_t steps = c.quick ? 10000 : 100000;
+  for (const auto& o : selected(c)) {
+    if (c.options.empty() && o.name != "default" && o.name != "verlet" && o.name != "delta_0.1" &&
+        o.name != "wendland") {
+      continue;
+    }
+    TankSetup s;
+    s.resolution = 10;
+    SimParams p = tankParams(s);
+    p.threads = c.threads;
+    o.apply(p);
+    const StillTankResult r = runStillTank(p, s, steps, 500);
+    csv.row(o.name + "," + num(s.resolution) + "," + std::to_string(r.info.steps) + "," +
+            std::to_string(r.info.particles) + "," + num(r.info.wallSeconds) + "," +
+            num(r.info.cpuSeconds) + "," + num(r.simulatedTime) + "," + num(r.maxKineticRatio) +
+            "," + num(r.finalKineticRatio) + "," + num(r.maxDensityError) + "," +
+            std::to_string(r.crossed) + "," + std::to_string(r.info.removed) + "," +
+            field(r.info.status));
+  }
+}
+
+/// A column thrown at a wall at 5 and 10 m/s (2D), and at 5 m/s in 3D.
+void impact(const Config& c) {
+  Csv csv(c, "impact",
+          "options,dimension,speed,resolution,particles,steps,wall_s,cpu_s,crossed,removed,"
+          "unaccounted,mass_change,max_height,max_density_dev,status");
+  struct Run {
+    int dim;
+    double speed, resolution;
+  };
+  const std::vector<Run> runs =
+      c.quick ? std::vector<Run>{{2, 5, 10}}
+              : std::vector<Run>{{2, 5, 20}, {2, 10, 20}, {2, 5, 40}, {2, 10, 40}, {3, 5, 10}};
+  for (const auto& o : selected(c)) {
+    if (c.options.empty() && o.name != "default" && o.name != "delta_0.1") continue;
+    for (const Run& run : runs) {
+      ImpactSetup s;
+      s.speed = run.speed;
+      s.resolution = run.resolution;
+      SimParams p = impactParams(s, run.dim);
+      p.threads = c.threads;
+      o.apply(p);
+      const ImpactResult r = runImpact(p, s);
+      csv.row(o.name + "," + std::to_string(run.dim) + "," + num(run.speed) + "," +
+              num(run.resolution) + "," + runColumns(r.info) + "," + std::to_string(r.crossed) +
+              "," + std::to_string(r.info.removed) + "," + std::to_string(r.unaccounted) + "," +
+              num(r.massChange) + "," + num(r.maxHeight) + "," + num(r.info.maxDensityDeviation) +
+              "," + field(r.info.status));
+    }
+  }
+}
+
+/// The dam break from a jittered lattice and with a jittered time step (advanceTo through random
+/// intermediate times, so every step size changes): the errors against Martin & Moyce must stay
+/// in the band of the unperturbed run.
+void perturbed(const Config& c) {
+  const MartinMoyce ref(c.data);
+  Csv csv(c, "perturbed",
+          "resolution,position_jitter,dt_jitter,seed,particles,steps,wall_s,cpu_s,err_front_rms,"
+          "err_height_rms,status");
+  const int seeds = c.quick ? 2 : 8;
+  for (double res : {10.0, 20.0}) {
+    for (int seed = 0; seed <= seeds; ++seed) {
+      DamBreakSetup s;
+      s.resolution = res;
+      SimParams p = damBreakParams(s);
+      p.threads = c.threads;
+      const bool perturb = seed > 0;
+      p.positionJitter = perturb ? 0.1 : 0.0;
+      p.jitterSeed = static_cast<std::uint64_t>(seed);
+      std::mt19937_64 rng(1000 + seed);
+      const auto hook = [&](Simulation& sim, double t) {
+        // Random intermediate stops: each one shortens a step to land on it.
+        std::uniform_real_distribution<double> u(0.0, 1.0);
+        while (sim.stats().time < t) {
+          const double next = sim.stats().time + 3.0 * u(rng) * sim.estimateTimeStep();
+          sim.advanceTo(std::min(next, t));
+        }
+      };
+      const DamBreakResult r = perturb ? runDamBreak(p, s, ref, hook) : runDamBreak(p, s, ref);
+      csv.row(num(res) + "," + num(p.positionJitter) + "," + (perturb ? "1" : "0") + "," +
+              std::to_string(seed) + "," + runColumns(r.info) + "," + num(r.errors.frontRms) + "," +
+              num(r.errors.heightRms) + "," + field(r.info.status));
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Config c;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "bench_accuracy: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--case") {
+      c.cases.insert(value());
+    } else if (a == "--options") {
+      c.options.insert(value());
+    } else if (a == "--quick") {
+      c.quick = true;
+    } else if (a == "--threads") {
+      c.threads = std::stoi(value());
+    } else if (a == "--out") {
+      c.out = value();
+    } else if (a == "--data") {
+      c.data = value();
+    } else {
+      std::fprintf(stderr,
+                   "usage: bench_accuracy [--case NAME]... [--options NAME]... [--quick] "
+                   "[--threads N] [--out DIR] [--data DIR]\n");
+      return a == "--help" || a == "-h" ? 0 : 2;
+    }
+  }
+  const std::vector<std::pair<std::string, void (*)(const Config&)>> cases = {
+      {"dam_break_2d", damBreak2d}, {"hydrostatic_2d", hydrostatic2d}, {"dam_break_3d", damBreak3d},
+      {"cfl_sweep", cflSweep},      {"still_tank", stillTank},         {"impact", impact},
+      {"perturbed", perturbed}};
+  try {
+    std::filesystem::create_directories(c.out);
+    for (const auto& name : c.cases) {
+      bool known = false;
+      for (const auto& [n, f] : cases)
+        known = known || n == name;
+      if (!known) throw sluice::InputError("unknown case '" + name + "'");
+    }
+    for (const auto& [name, run] : cases) {
+      if (c.cases.empty() || c.cases.count(name)) run(c);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_accuracy: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}

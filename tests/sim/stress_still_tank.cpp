@@ -1,0 +1,44 @@
+// Long still tank, small CI version (issue 6; the full version steps 100k times: bench_accuracy
+// --case still_tank, results in docs/validation.md). A 0.42 m x 0.3 m tank at 10 particles over
+// the depth, default options, stepped 20000 times (about 5.4 s simulated): no particle escapes
+// or crosses a wall, no spurious current grows, the density stays near rest.
+//
+// Bounds: kinetic energy below 1e-4 of M g H (M g H is the potential energy scale; a current of
+// 1e-4 M g H moves at about 1.4 % of sqrt(g H)); density error below 2 % (hydrostatic
+// compression at the floor with c0 = 10 sqrt(2 g H) is 0.5 %).
+#include <gtest/gtest.h>
+
+#include "bench/accuracy/cases.h"
+
+namespace {
+
+using namespace sluice::accuracy;
+
+TEST(StillTank, TwentyThousandStepsStayStill) {
+  TankSetup s;
+  s.resolution = 10;
+  const SimParams p = tankParams(s);
+  const StillTankResult r = runStillTank(p, s, 20000, 500);
+  EXPECT_EQ(r.info.status, "ok");
+  EXPECT_EQ(r.info.steps, 20000u);
+  EXPECT_EQ(r.info.removed, 0u);
+  EXPECT_EQ(r.crossed, 0);
+  EXPECT_LT(r.maxKineticRatio, 1e-4);
+  EXPECT_LT(r.maxDensityError, 0.02);
+  EXPECT_GT(r.simulatedTime, 4.0);
+  std::printf("max KE / (M g H) %.3g, final %.3g, max density error %.4f, %.2f s simulated\n",
+              r.maxKineticRatio, r.finalKineticRatio, r.maxDensityError, r.simulatedTime);
+}
+
+TEST(StillTank, TheBoundDetectsACurrent) {
+  // The same tank started with a sideways current of 5 % of sqrt(g H) breaks the bound, so the
+  // bound is not vacuous.
+  TankSetup s;
+  s.resolution = 10;
+  SimParams p = tankParams(s);
+  p.fluid[0].velocity = Eigen::Vector3d(0.05 * std::sqrt(9.81 * 0.3), 0, 0);
+  const StillTankResult r = runStillTank(p, s, 1000, 500);
+  EXPECT_GT(r.maxKineticRatio, 1e-4);
+}
+
+}  // namespace
