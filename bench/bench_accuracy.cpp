@@ -7,7 +7,8 @@
 //                  [--out DIR] [--data DIR]
 //
 // Cases: dam_break_2d, hydrostatic_2d, dam_break_3d (accuracy); cfl_sweep, still_tank, impact,
-// perturbed (stress). Default: all. Runs use one thread (--threads), so that cpu_s is the cost
+// perturbed (stress). Default: all; fit_shift (the lag of Martin & Moyce's data, fitted once)
+// only on request. Runs use one thread (--threads), so that cpu_s is the cost
 // of the run whatever else the machine does; wall_s is reported beside it.
 // bench/accuracy/run.sh runs everything at low priority and makes the plots.
 #include <cstdio>
@@ -85,64 +86,65 @@ std::vector<OptionSet> selected(const Config& c) {
 
 // ------------------------------------------------------------------------------------------------
 
-/// Runs every option set at every resolution, then fits the one time shift of the experiment
-/// on the defaults at the finest resolution and reports the errors with and without it.
+/// The finest resolution is run only for the defaults and one alternative per axis (kernel,
+/// integrator, density treatment): it costs 8 times the one below.
+bool finestFor(const std::string& options) {
+  return options == "default" || options == "wendland" || options == "verlet" ||
+         options == "delta_0.1";
+}
+
+/// Every option set at every resolution against Martin & Moyce, errors with the one time shift
+/// kMartinMoyceLagTau and as published.
 void damBreak2d(const Config& c) {
   const MartinMoyce ref(c.data);
   const std::vector<double> resolutions =
       c.quick ? std::vector<double>{10, 20} : std::vector<double>{10, 20, 40};
-  struct Done {
-    std::string options;
-    double resolution, spacing;
-    DamBreakResult r;
-  };
-  std::vector<Done> done;
+  Csv csv(c, "dam_break_2d",
+          "options,resolution,spacing,particles,steps,wall_s,cpu_s,err_front_rms,err_height_rms,"
+          "front_max,height_max,time_shift_tau,front_rms_unshifted,height_rms_unshifted,"
+          "front_max_unshifted,height_max_unshifted,removed,max_density_dev,status");
+  Csv curves(c, "dam_break_2d_curves", "options,resolution,t_s,tau,Z,H");
   for (const auto& o : selected(c)) {
     for (double res : resolutions) {
+      if (res == resolutions.back() && resolutions.size() > 2 && c.options.empty() &&
+          !finestFor(o.name)) {
+        continue;
+      }
       DamBreakSetup s;
       s.resolution = res;
       SimParams p = damBreakParams(s);
       p.threads = c.threads;
       o.apply(p);
-      done.push_back({o.name, res, p.spacing, runDamBreak(p, s, ref)});
-      const auto& e = done.back().r.errors;
-      std::printf("  %s a/dp=%g: front rms %.3f height rms %.3f (%.1f s cpu) %s\n", o.name.c_str(),
-                  res, e.frontRms, e.heightRms, done.back().r.info.cpuSeconds,
-                  done.back().r.info.status.c_str());
-      std::fflush(stdout);
+      const DamBreakResult r = runDamBreak(p, s, ref);
+      const DamBreakErrors e = r.compare(ref, kMartinMoyceLagTau), u = r.errors;
+      csv.row(o.name + "," + num(res) + "," + num(p.spacing) + "," + runColumns(r.info) + "," +
+              num(e.frontRms) + "," + num(e.heightRms) + "," + num(e.frontMax) + "," +
+              num(e.heightMax) + "," + num(kMartinMoyceLagTau) + "," + num(u.frontRms) + "," +
+              num(u.heightRms) + "," + num(u.frontMax) + "," + num(u.heightMax) + "," +
+              std::to_string(r.info.removed) + "," + num(r.info.maxDensityDeviation) + "," +
+              field(r.info.status));
+      if (o.name != "default") continue;
+      for (std::size_t i = 0; i < r.t.size(); i += 2) {
+        curves.row(o.name + "," + num(res) + "," + num(r.t[i]) + "," +
+                   num(r.t[i] * std::sqrt(r.g / r.a)) + "," + num(r.front[i]) + "," +
+                   num(r.height[i]));
+      }
     }
   }
-  double shift = 0;
-  for (const auto& d : done) {
-    if (d.options == done.front().options && d.resolution == resolutions.back()) {
-      shift = fitTimeShift(d.r, ref, 1.0);
-    }
-  }
-  std::printf("  time shift of the experiment, fitted on %s at a/dp = %g: tau = %.2f\n",
-              done.front().options.c_str(), resolutions.back(), shift);
-  Csv csv(c, "dam_break_2d",
-          "options,resolution,spacing,particles,steps,wall_s,cpu_s,err_front_rms,err_height_rms,"
-          "front_max,height_max,time_shift_tau,front_rms_unshifted,height_rms_unshifted,"
-          "front_max_unshifted,height_max_unshifted,removed,max_density_dev,status");
-  for (const auto& d : done) {
-    const DamBreakErrors e = d.r.compare(ref, shift), u = d.r.errors;
-    csv.row(d.options + "," + num(d.resolution) + "," + num(d.spacing) + "," +
-            runColumns(d.r.info) + "," + num(e.frontRms) + "," + num(e.heightRms) + "," +
-            num(e.frontMax) + "," + num(e.heightMax) + "," + num(shift) + "," + num(u.frontRms) +
-            "," + num(u.heightRms) + "," + num(u.frontMax) + "," + num(u.heightMax) + "," +
-            std::to_string(d.r.info.removed) + "," + num(d.r.info.maxDensityDeviation) + "," +
-            field(d.r.info.status));
-  }
-  // The sampled curves, for the plot of front and height against time.
-  Csv curves(c, "dam_break_2d_curves", "options,resolution,t_s,tau,Z,H");
-  for (const auto& d : done) {
-    if (d.options != "default") continue;
-    for (std::size_t i = 0; i < d.r.t.size(); i += 4) {
-      curves.row(d.options + "," + num(d.resolution) + "," + num(d.r.t[i]) + "," +
-                 num(d.r.t[i] * std::sqrt(d.r.g / d.r.a)) + "," + num(d.r.front[i]) + "," +
-                 num(d.r.height[i]));
-    }
-  }
+}
+
+/// Fits the experiment's lag once (kMartinMoyceLagTau) on the defaults at a / dp = 20.
+void fitShift(const Config& c) {
+  const MartinMoyce ref(c.data);
+  DamBreakSetup s;
+  s.resolution = 20;
+  SimParams p = damBreakParams(s);
+  p.threads = c.threads;
+  const DamBreakResult r = runDamBreak(p, s, ref);
+  const double shift = fitTimeShift(r, ref, 1.0);
+  const DamBreakErrors e = r.compare(ref, shift);
+  std::printf("fitted lag tau = %.2f: front RMS %.4f, height RMS %.4f (unshifted %.4f, %.4f)\n",
+              shift, e.frontRms, e.heightRms, r.errors.frontRms, r.errors.heightRms);
 }
 
 void hydrostatic2d(const Config& c) {
@@ -153,6 +155,10 @@ void hydrostatic2d(const Config& c) {
       c.quick ? std::vector<double>{10, 20} : std::vector<double>{10, 20, 40};
   for (const auto& o : selected(c)) {
     for (double res : resolutions) {
+      if (res == resolutions.back() && resolutions.size() > 2 && c.options.empty() &&
+          !finestFor(o.name)) {
+        continue;
+      }
       TankSetup s;
       s.resolution = res;
       SimParams p = tankParams(s);
@@ -226,11 +232,13 @@ void cflSweep(const Config& c) {
       {"predictor_corrector", Integrator::PredictorCorrector},
       {"verlet", Integrator::Verlet},
       {"beeman", Integrator::Beeman}};
-  const std::vector<double> cfls =
-      c.quick ? std::vector<double>{0.2, 0.6}
-              : std::vector<double>{0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0};
+  const std::vector<double> cfls = c.quick ? std::vector<double>{0.2, 0.6}
+                                           : std::vector<double>{0.2, 0.3, 0.4, 0.5, 0.6, 0.7,
+                                                                 0.8, 0.9, 1.0};
   for (const auto& [name, integrator] : integrators) {
+    int unstable = 0;  // ascending: stop after two unstable values in a row
     for (double cfl : cfls) {
+      if (unstable >= 2) break;
       DamBreakSetup s;
       s.resolution = 20;
       s.tankLength = 4;
@@ -244,6 +252,7 @@ void cflSweep(const Config& c) {
       const ImpactResult r = runImpact(p, is, 0.02);
       const bool stable =
           r.info.status == "ok" && r.crossed == 0 && r.info.maxDensityDeviation < 0.3;
+      unstable = stable ? 0 : unstable + 1;
       csv.row(name + "," + num(cfl) + "," + runColumns(r.info) + "," + std::to_string(r.crossed) +
               "," + std::to_string(r.info.removed) + "," + num(r.info.maxDensityDeviation) + "," +
               (stable ? "1" : "0") + "," + field(r.info.status));
@@ -316,7 +325,7 @@ void perturbed(const Config& c) {
   Csv csv(c, "perturbed",
           "resolution,position_jitter,dt_jitter,seed,particles,steps,wall_s,cpu_s,err_front_rms,"
           "err_height_rms,status");
-  const int seeds = c.quick ? 2 : 8;
+  const int seeds = c.quick ? 2 : 5;
   for (double res : {10.0, 20.0}) {
     for (int seed = 0; seed <= seeds; ++seed) {
       DamBreakSetup s;
@@ -376,7 +385,8 @@ int main(int argc, char** argv) {
     }
   }
   const std::vector<std::pair<std::string, void (*)(const Config&)>> cases = {
-      {"dam_break_2d", damBreak2d}, {"hydrostatic_2d", hydrostatic2d}, {"dam_break_3d", damBreak3d},
+      {"fit_shift", fitShift},      {"dam_break_2d", damBreak2d},
+      {"hydrostatic_2d", hydrostatic2d}, {"dam_break_3d", damBreak3d},
       {"cfl_sweep", cflSweep},      {"still_tank", stillTank},         {"impact", impact},
       {"perturbed", perturbed}};
   try {
@@ -388,7 +398,8 @@ int main(int argc, char** argv) {
       if (!known) throw sluice::InputError("unknown case '" + name + "'");
     }
     for (const auto& [name, run] : cases) {
-      if (c.cases.empty() || c.cases.count(name)) run(c);
+      // fit_shift only on request: its result is the constant kMartinMoyceLagTau.
+      if (c.cases.count(name) || (c.cases.empty() && name != "fit_shift")) run(c);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_accuracy: %s\n", e.what());

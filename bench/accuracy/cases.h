@@ -43,6 +43,12 @@ using sim::Simulation;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+/// The lag of Martin & Moyce's release behind an ideal instantaneous one, in tau = t sqrt(g/a):
+/// fitted once (fitTimeShift, `bench_accuracy --case fit_shift`) on the default options at
+/// a / dp = 20 over the compared span, and applied unchanged to every run (README of
+/// ../shared/data: shift once, not per point).
+constexpr double kMartinMoyceLagTau = 0.11;
+
 /// A named option set: a change applied on top of the scene-format defaults (SimParams{}).
 struct OptionSet {
   std::string name;
@@ -146,7 +152,10 @@ struct DamBreakSetup {
   double resolution = 20;  ///< a / dp
   double tankLength = 10;  ///< in units of a: long enough that the front and the reflected bore
                            ///< never disturb the published times (Z reaches 4.1, tau 7.4)
-  double endTau = 1e9;     ///< compare up to this tau = t sqrt(g/a) (the data end at 7.4)
+  /// Compare up to this tau = t sqrt(g/a): every front point (they end at tau = 2.35) and the
+  /// height points to 3.44 (13 of 17; the last four, a residual column of a few particle
+  /// layers, would double the run time).
+  double endTau = 3.5;
   double maxFrontZ = 1e9;  ///< compare front points with Z_ref up to this (short tanks)
   double continueTo = 0;   ///< s: after the comparison, run on to this time (3D: the impact)
 };
