@@ -52,6 +52,10 @@ struct SimParams {
   int boundaryLayers = 3;            ///< layers of dynamic boundary particles
   double endTime = 1.0;              ///< s
   int threads = 0;                   ///< 0: all cores
+  /// Compute the accelerations of the boundary particles (the fluid's force on the walls) in
+  /// every force evaluation, for wall-force probes (probes.h). Off: the boundary loop computes
+  /// densities only, at no extra cost.
+  bool boundaryForces = false;
 
   /// Perturbed start (stress tests, not a scene key): each fluid particle starts displaced by a
   /// uniform random offset in [-j dp, j dp] per axis, j = positionJitter (dimensionless).
