@@ -91,6 +91,9 @@ std::vector<std::string> SimParams::validate() const {
   if (!(repulsiveStrength >= 0.0) || !std::isfinite(repulsiveStrength)) {
     add("/solver/repulsive_strength", "must be >= 0, got " + fmt(repulsiveStrength));
   }
+  if (!(positionJitter >= 0.0 && positionJitter <= 0.25)) {
+    add("positionJitter", "must be in [0, 0.25] spacings, got " + fmt(positionJitter));
+  }
   positive("/time/end", endTime);
   if (threads < 0) add("/threads", "must be >= 0 (0: all cores), got " + std::to_string(threads));
 
