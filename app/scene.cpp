@@ -487,7 +487,8 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   with(root, "", "solver", [&](const json& v, const std::string& p) {
     if (!r.object(v, p,
                   {"spacing", "smoothing_ratio", "kernel", "cfl", "viscosity", "boundary_layers",
-                   "eos", "integrator", "verlet_euler_every", "density_diffusion"}))
+                   "eos", "integrator", "verlet_euler_every", "density_diffusion", "density_filter",
+                   "kernel_correction"}))
       return;
     with(v, p, "spacing", [&](const json& x, const std::string& q) {
       auto s = r.number(x, q);
@@ -506,10 +507,37 @@ Scene parseScene(std::string_view text, const std::string& displayName,
       }
     });
     with(v, p, "density_diffusion", [&](const json& x, const std::string& q) {
-      if (!r.object(x, q, {"delta"})) return;
+      if (!r.object(x, q, {"delta", "form"})) return;
       with(x, q, "delta", [&](const json& c, const std::string& cp) {
         if (auto s = r.number(c, cp); s && r.within(cp, *s, 0.0, 1.0)) sp.densityDiffusion = *s;
       });
+      with(x, q, "form", [&](const json& c, const std::string& cp) {
+        if (auto s = r.choice(c, cp, {"molteni_colagrossi", "fourtakas"})) {
+          sp.densityDiffusionForm = *s == "fourtakas" ? sim::DensityDiffusion::Fourtakas
+                                                      : sim::DensityDiffusion::MolteniColagrossi;
+        }
+      });
+    });
+    with(v, p, "density_filter", [&](const json& x, const std::string& q) {
+      if (!r.object(x, q, {"type", "every"})) return;
+      with(x, q, "type", [&](const json& c, const std::string& cp) {
+        if (auto s = r.choice(c, cp, {"none", "shepard", "mls"})) {
+          sp.densityFilter = *s == "shepard" ? sim::DensityFilter::Shepard
+                             : *s == "mls"   ? sim::DensityFilter::Mls
+                                             : sim::DensityFilter::None;
+        }
+      });
+      with(x, q, "every", [&](const json& c, const std::string& cp) {
+        if (sp.densityFilter == sim::DensityFilter::None && x.contains("type")) {
+          r.error(cp, "only applies with a density filter type 'shepard' or 'mls'");
+          return;
+        }
+        if (auto s = r.integer(c, cp); s && r.within(cp, static_cast<double>(*s), 1, 100000))
+          sp.densityFilterEvery = static_cast<int>(*s);
+      });
+    });
+    with(v, p, "kernel_correction", [&](const json& x, const std::string& q) {
+      if (auto b = r.boolean(x, q)) sp.kernelCorrection = *b;
     });
     with(v, p, "eos", [&](const json& x, const std::string& q) {
       if (auto s = r.choice(x, q, {"tait", "linear"}))
@@ -539,26 +567,40 @@ Scene parseScene(std::string_view text, const std::string& displayName,
         sp.boundaryLayers = static_cast<int>(*s);
     });
     with(v, p, "viscosity", [&](const json& x, const std::string& q) {
-      if (!r.object(x, q, {"type", "alpha", "beta", "nu"})) return;
+      if (!r.object(x, q, {"type", "alpha", "beta", "nu", "smagorinsky", "blin"})) return;
+      std::string typeName = "artificial";
       with(x, q, "type", [&](const json& t, const std::string& tp) {
-        if (auto s = r.choice(t, tp, {"artificial", "laminar", "none"})) {
-          sp.viscosity = *s == "none"      ? sim::ViscosityType::None
-                         : *s == "laminar" ? sim::ViscosityType::Laminar
-                                           : sim::ViscosityType::Artificial;
+        if (auto s = r.choice(t, tp, {"artificial", "laminar", "laminar_sps", "none"})) {
+          typeName = *s;
+          sp.viscosity = *s == "none"          ? sim::ViscosityType::None
+                         : *s == "laminar"     ? sim::ViscosityType::Laminar
+                         : *s == "laminar_sps" ? sim::ViscosityType::LaminarSps
+                                               : sim::ViscosityType::Artificial;
         }
       });
+      const bool laminar = sp.viscosity == sim::ViscosityType::Laminar ||
+                           sp.viscosity == sim::ViscosityType::LaminarSps;
       with(x, q, "nu", [&](const json& c, const std::string& cp) {
-        if (sp.viscosity != sim::ViscosityType::Laminar && x.contains("type")) {
-          r.error(cp, "only applies when the viscosity type is 'laminar'");
+        if (!laminar && x.contains("type")) {
+          r.error(cp, "only applies when the viscosity type is 'laminar' or 'laminar_sps'");
           return;
         }
         if (auto s = r.number(c, cp); s && r.greater(cp, *s, 0.0)) sp.laminarViscosity = *s;
       });
+      for (const char* key : {"smagorinsky", "blin"}) {
+        with(x, q, key, [&](const json& c, const std::string& cp) {
+          if (sp.viscosity != sim::ViscosityType::LaminarSps && x.contains("type")) {
+            r.error(cp, "only applies when the viscosity type is 'laminar_sps'");
+            return;
+          }
+          if (auto s = r.number(c, cp); s && r.within(cp, *s, 0.0, 1.0))
+            (key[0] == 's' ? sp.spsSmagorinsky : sp.spsBlin) = *s;
+        });
+      }
       for (const char* key : {"alpha", "beta"}) {
         with(x, q, key, [&](const json& c, const std::string& cp) {
           if (sp.viscosity != sim::ViscosityType::Artificial && x.contains("type")) {
-            r.error(cp, std::string("does not apply when the viscosity type is '") +
-                            (sp.viscosity == sim::ViscosityType::None ? "none" : "laminar") + "'");
+            r.error(cp, "does not apply when the viscosity type is '" + typeName + "'");
             return;
           }
           if (auto s = r.number(c, cp); s && r.atLeast(cp, *s, 0.0))

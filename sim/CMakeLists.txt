@@ -10,14 +10,15 @@ target_link_libraries(sluice_sim PUBLIC sluice::common Eigen3::Eigen TBB::tbb
 target_compile_options(sluice_sim PRIVATE -fno-math-errno -fopenmp-simd)
 
 # The pair loops gather neighbour records: without AVX2/AVX-512 gathers they run about 3-4 times
-# slower. Sluice is built where it runs, so the one translation unit that instantiates the solver
-# is compiled for the build machine's CPU. Turn off for a portable binary.
+# slower. Sluice is built where it runs, so the translation units that instantiate the solver
+# (one per dimension) are compiled for the build machine's CPU. Turn off for a portable binary.
 option(SLUICE_NATIVE_ARCH "Compile the SPH pair loops for the build machine's CPU" ON)
 if(SLUICE_NATIVE_ARCH)
   include(CheckCXXCompilerFlag)
   check_cxx_compiler_flag(-march=native SLUICE_HAVE_MARCH_NATIVE)
   if(SLUICE_HAVE_MARCH_NATIVE)
-    set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/simulation.cpp PROPERTIES
+    set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/wcsph_2d.cpp
+                                ${CMAKE_CURRENT_SOURCE_DIR}/wcsph_3d.cpp PROPERTIES
                                 COMPILE_OPTIONS -march=native)
   endif()
 endif()

@@ -81,7 +81,22 @@ std::vector<std::string> SimParams::validate() const {
     nonNegative("/solver/viscosity/alpha", alpha);
     nonNegative("/solver/viscosity/beta", beta);
   }
-  if (viscosity == ViscosityType::Laminar) positive("/solver/viscosity/nu", laminarViscosity);
+  if (viscosity == ViscosityType::Laminar || viscosity == ViscosityType::LaminarSps) {
+    positive("/solver/viscosity/nu", laminarViscosity);
+  }
+  if (viscosity == ViscosityType::LaminarSps) {
+    if (!(spsSmagorinsky >= 0.0 && spsSmagorinsky <= 1.0)) {
+      add("/solver/viscosity/smagorinsky", "must be in [0, 1], got " + fmt(spsSmagorinsky));
+    }
+    if (!(spsBlin >= 0.0 && spsBlin <= 1.0)) {
+      add("/solver/viscosity/blin", "must be in [0, 1], got " + fmt(spsBlin));
+    }
+  }
+  if (densityFilter != DensityFilter::None &&
+      (densityFilterEvery < 1 || densityFilterEvery > 100000)) {
+    add("/solver/density_filter/every",
+        "must be in [1, 100000], got " + std::to_string(densityFilterEvery));
+  }
   if (!(densityDiffusion >= 0.0 && densityDiffusion <= 1.0)) {
     add("/solver/density_diffusion/delta", "must be in [0, 1], got " + fmt(densityDiffusion));
   }

@@ -18,8 +18,13 @@ enum class KernelType { CubicSpline, Wendland, Gaussian, Quadratic };
 enum class EquationOfState { Tait, Linear };
 /// Time integrator (integrators.h); scene key /solver/integrator.
 enum class Integrator { Symplectic, PredictorCorrector, Verlet, Beeman };
-/// Viscosity model; scene key /solver/viscosity/type.
-enum class ViscosityType { None, Artificial, Laminar };
+/// Viscosity model; scene key /solver/viscosity/type. LaminarSps is the laminar term plus the
+/// sub-particle-scale turbulence stress of Dalrymple & Rogers (2006).
+enum class ViscosityType { None, Artificial, Laminar, LaminarSps };
+/// Form of the delta-SPH density diffusion term; scene key /solver/density_diffusion/form.
+enum class DensityDiffusion { MolteniColagrossi, Fourtakas };
+/// Density filter applied every densityFilterEvery steps; scene key /solver/density_filter/type.
+enum class DensityFilter { None, Shepard, Mls };
 
 /// A block of fluid particles filling the box [min, max] on a simple cubic lattice.
 struct FluidBlock {
@@ -47,10 +52,16 @@ struct SimParams {
   double alpha = 0.01;               ///< artificial viscosity alpha
   double beta = 0.0;                 ///< artificial viscosity beta
   double laminarViscosity = 1.0e-6;  ///< m^2/s, kinematic viscosity nu0 of the laminar model
-  double densityDiffusion = 0.0;     ///< delta of delta-SPH (Molteni & Colagrossi 2009); 0: off
-  int boundaryLayers = 3;            ///< layers of dynamic boundary particles
-  double endTime = 1.0;              ///< s
-  int threads = 0;                   ///< 0: all cores
+  double spsSmagorinsky = 0.12;      ///< SPS Smagorinsky constant Cs (Dalrymple & Rogers 2006)
+  double spsBlin = 0.0066;           ///< SPS Blin constant CI (Dalrymple & Rogers 2006)
+  double densityDiffusion = 0.0;     ///< delta of delta-SPH; 0: off
+  DensityDiffusion densityDiffusionForm = DensityDiffusion::MolteniColagrossi;
+  DensityFilter densityFilter = DensityFilter::None;
+  int densityFilterEvery = 30;    ///< steps between two density filter passes
+  bool kernelCorrection = false;  ///< Bonet & Lok (1999) kernel gradient correction
+  int boundaryLayers = 3;         ///< layers of dynamic boundary particles
+  double endTime = 1.0;           ///< s
+  int threads = 0;                ///< 0: all cores
 
   /// Every problem found, as "<json path>: <what is wrong>". Empty when valid.
   std::vector<std::string> validate() const;

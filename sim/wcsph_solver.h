@@ -16,6 +16,16 @@
 ///   variable time step of Monaghan & Kos (1999):
 ///     dt = CFL min(min_a sqrt(h/|f_a|), h / (c0 + max_ab |h v_ab.r_ab/(r_ab^2+eta^2)|)).
 ///
+/// Options, each a template flag of the fluid pair loop (dispatched once per evaluation):
+/// - laminar viscosity (Lo & Shao 2002) and laminar + SPS turbulence (Dalrymple & Rogers 2006,
+///   sps.h; the strain rate comes from a per-particle pre-pass over the neighbour lists);
+/// - delta-SPH density diffusion, Molteni & Colagrossi (2009) or Fourtakas et al. (2019), whose
+///   form subtracts the hydrostatic density difference so that a still tank is not diffused;
+/// - kernel gradient correction (Bonet & Lok 1999, kernel_correction.h), in the symmetrised
+///   pair form grad~_ab = (L_a + L_b)/2 grad_a W_ab, which keeps the pair force antisymmetric
+///   (linear momentum exact);
+/// - a Shepard or MLS density filter every N steps (density_filter.h), a stage of its own.
+///
 /// Pair arithmetic is float (positions are double in the state and converted once per force
 /// evaluation; the domain is metres, so float keeps ~1e-7 m); time and positions integrate in
 /// double.
@@ -32,11 +42,14 @@
 #include <sstream>
 
 #include "common/errors.h"
+#include "sim/density_filter.h"
 #include "sim/eos.h"
 #include "sim/integrators.h"
+#include "sim/kernel_correction.h"
 #include "sim/neighbor_grid.h"
 #include "sim/particles.h"
 #include "sim/simd.h"
+#include "sim/sps.h"
 #if defined(__AVX512F__)
 #include <immintrin.h>
 #endif
@@ -65,6 +78,20 @@ struct alignas(32) PairRecord<2> {
   float mass;
   float unused;
 };
+
+/// out = S x for a symmetric matrix packed as xx, yy[, zz], xy[, xz, yz] (kernel correction and
+/// SPS stress in the pair loop); the third component of x and out is unused in 2D.
+template <int Kinds>
+inline void symTimes(const float* s, const float* x, float* out) {
+  if constexpr (Kinds == 3) {
+    out[0] = s[0] * x[0] + s[2] * x[1];
+    out[1] = s[2] * x[0] + s[1] * x[1];
+  } else {
+    out[0] = s[0] * x[0] + s[3] * x[1] + s[4] * x[2];
+    out[1] = s[3] * x[0] + s[1] * x[1] + s[5] * x[2];
+    out[2] = s[4] * x[0] + s[5] * x[1] + s[2] * x[2];
+  }
+}
 
 template <int Dim, class Kernel>
 class WcsphSolver final : public Simulation {
@@ -120,18 +147,53 @@ class WcsphSolver final : public Simulation {
   void packFluid(const std::vector<VecD>& x, const std::vector<VecF>& v,
                  const std::vector<float>& rho);
   void packBoundary(const std::vector<float>& rho);
-  /// The fluid pair loop, dispatched once per call on the viscosity model.
-  /// The fluid pair loop, dispatched once per call on the viscosity model and on density
-  /// diffusion, so that an unused term costs nothing per pair.
+  /// Viscous term of the pair loop.
+  enum class Visc { Artificial, Laminar, Sps };
+  /// Density diffusion term of the pair loop.
+  enum class Diff { Off, Molteni, Fourtakas };
+  /// Symmetric Dim x Dim matrix, packed: xx, yy[, zz], xy[, xz, yz].
+  static constexpr int kSym = Dim * (Dim + 1) / 2;
+  struct Sym {
+    float v[kSym];
+  };
+  /// The fluid pair loop, dispatched once per call on the viscosity model, the density
+  /// diffusion form and the kernel correction, so that an unused term costs nothing per pair.
   Rates interactFluid() {
-    const bool laminar = mParams.viscosity == ViscosityType::Laminar;
-    const bool diffusion = mParams.densityDiffusion > 0.0;
-    if (diffusion)
-      return laminar ? interactFluidWith<true, true>() : interactFluidWith<false, true>();
-    return laminar ? interactFluidWith<true, false>() : interactFluidWith<false, false>();
+    if (mParams.kernelCorrection || mParams.viscosity == ViscosityType::LaminarSps) {
+      mParams.viscosity == ViscosityType::LaminarSps ? correctionPass<true>()
+                                                     : correctionPass<false>();
+    }
+    switch (mParams.viscosity) {
+      case ViscosityType::Laminar:
+        return dispatchDiffusion<Visc::Laminar>();
+      case ViscosityType::LaminarSps:
+        return dispatchDiffusion<Visc::Sps>();
+      default:
+        return dispatchDiffusion<Visc::Artificial>();
+    }
   }
-  template <bool Laminar, bool Diffusion>
+  template <Visc V>
+  Rates dispatchDiffusion() {
+    if (!(mParams.densityDiffusion > 0.0)) return dispatchCorrection<V, Diff::Off>();
+    return mParams.densityDiffusionForm == DensityDiffusion::Fourtakas
+               ? dispatchCorrection<V, Diff::Fourtakas>()
+               : dispatchCorrection<V, Diff::Molteni>();
+  }
+  template <Visc V, Diff D>
+  Rates dispatchCorrection() {
+    return mParams.kernelCorrection ? interactFluidWith<V, D, true>()
+                                    : interactFluidWith<V, D, false>();
+  }
+  template <Visc V, Diff D, bool Kgc>
   Rates interactFluidWith();
+  /// Per fluid particle, from the packed records: the kernel correction matrix L_a (when on)
+  /// and, for SPS, tau_a / rho_a^2 from the (corrected) velocity gradient.
+  template <bool Sps>
+  void correctionPass();
+  /// Shepard or MLS filter of the fluid densities (stage "density"), on the lists of t^n.
+  void filterDensity();
+  /// The filtered density of every fluid particle from the densities `rho` (global index).
+  void filteredDensities(const std::vector<float>& rho, std::vector<float>& out);
   void interactBoundary();
   /// Sort, neighbour lists and rates (accelerations, density rates) at the current state; sets
   /// the time step estimate.
@@ -175,6 +237,9 @@ class WcsphSolver final : public Simulation {
   std::vector<float> mNewDensity;  ///< per fluid particle
   std::vector<VecF> mAccN;         ///< Beeman: a^n per fluid particle
   std::vector<float> mDrhoN;       ///< Beeman: drho^n per particle
+  std::vector<Sym> mCorr;          ///< kernel correction L per particle (identity: boundary)
+  std::vector<Sym> mTau;           ///< SPS tau / rho^2 per particle (zero: boundary)
+  float mMaxEddyViscosity = 0;     ///< SPS: max nu_t of the last correction pass, m^2/s
   bool mHistoryValid = false;      ///< Beeman: the previous-rate arrays hold t^{n-1}
 
   SimStats mStats;
@@ -391,6 +456,18 @@ void WcsphSolver<Dim, Kernel>::sortFluid() {
     mAccN.resize(n - nb);
     mDrhoN.resize(n);
   }
+  if (mParams.kernelCorrection || mParams.viscosity == ViscosityType::LaminarSps) {
+    if (mCorr.size() < nb) {
+      // Boundary particles keep L = I and tau = 0 for good (they are never recomputed).
+      Sym identity{}, zero{};
+      for (int d = 0; d < Dim; ++d)
+        identity.v[d] = 1.0f;
+      mCorr.assign(nb, identity);
+      mTau.assign(nb, zero);
+    }
+    mCorr.resize(n);
+    mTau.resize(n);
+  }
 }
 
 template <int Dim, class Kernel>
@@ -556,9 +633,29 @@ void WcsphSolver<Dim, Kernel>::packBoundary(const std::vector<float>& rho) {
 }
 
 template <int Dim, class Kernel>
-template <bool Laminar, bool Diffusion>
+template <typename WcsphSolver<Dim, Kernel>::Visc V, typename WcsphSolver<Dim, Kernel>::Diff D,
+          bool Kgc>
 typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluidWith() {
+  constexpr bool Laminar = V != Visc::Artificial;
+  constexpr bool Sps = V == Visc::Sps;
+  constexpr bool Diffusion = D != Diff::Off;
+  constexpr bool Fourtakas = D == Diff::Fourtakas;
+  // The tensor terms (SPS, corrected gradients) read two more per-neighbour arrays: they take
+  // the plain loop below, which the compiler vectorises with gathers.
+  constexpr bool Blocked = !Sps && !Kgc;
   const Kernel kernel = mKernel;
+  // Fourtakas et al. (2019): the diffusion acts on rho_a - rho_b minus its hydrostatic part
+  // rho^H_ab = rho0 ((1 + dp^H/B)^(1/gamma) - 1), dp^H = rho0 g . r_ab, expanded to second order
+  // (|dp^H / B| < 1e-2 within a support, so the dropped cube is below float rounding):
+  // rho^H_ab = q (1 + (1 - gamma) q / (2 rho0)), q = rho0 g . r_ab / c0^2 (linear EOS: q).
+  float hydro[3] = {0.0f, 0.0f, 0.0f};
+  for (int d = 0; d < Dim; ++d)
+    hydro[d] = static_cast<float>(mParams.restDensity * mParams.gravity[d] / (mEos.c0 * mEos.c0));
+  const float hydro2 = static_cast<float>(mParams.eos == EquationOfState::Linear
+                                              ? 0.0
+                                              : (1.0 - mEos.gamma) / (2.0 * mParams.restDensity));
+  const Sym* corr = mCorr.data();
+  const Sym* tau = mTau.data();
   // Delta-SPH density diffusion of Molteni & Colagrossi (2009), fluid-fluid pairs only:
   // drho_a/dt += delta h c0 sum_b 2 (rho_a - rho_b) (r_ab . grad_a W_ab) / (r_ab^2 + eta^2)
   // m_b/rho_b (r_ab . grad W = F r^2 < 0, so density flows from the denser particle).
@@ -593,7 +690,7 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
             float drho = 0.0f, maxMu = 0.0f;
             int first = 0;
 #if defined(SLUICE_SIM_HAVE_AVX2)
-            {
+            if constexpr (Blocked) {
               // Eight neighbours at a time: their 32-byte records are loaded whole and
               // transposed, which is much cheaper than eight gathers.
               const Float8 xa(pa.x[0]), ya(pa.x[1]), za(Dim == 3 ? pa.x[Dim - 1] : 0.0f);
@@ -647,8 +744,13 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
                   const __m256i ids = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(idx));
                   const Mask8 fluidB{_mm256_castsi256_ps(
                       _mm256_cmpgt_epi32(ids, _mm256_set1_epi32(static_cast<int>(nb) - 1)))};
-                  const Float8 term =
-                      Float8(diff2) * (rhoA - rhoB) * f * r2 / (r2 + eta2v) * mb / rhoB;
+                  Float8 drhoAB = rhoA - rhoB;
+                  if constexpr (Fourtakas) {
+                    Float8 q = Float8(hydro[0]) * dx + Float8(hydro[1]) * dy;
+                    if constexpr (Dim == 3) q = q + Float8(hydro[2]) * dz;
+                    drhoAB = drhoAB - q * (Float8(1.0f) + Float8(hydro2) * q);
+                  }
+                  const Float8 term = Float8(diff2) * drhoAB * f * r2 / (r2 + eta2v) * mb / rhoB;
                   sd = sd + select(fluidB, term, zero);
                 }
                 if constexpr (Laminar) {
@@ -674,35 +776,70 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
         // "omp simd" only, the rest of the file keeps strict IEEE semantics.
 #pragma omp simd reduction(+ : acc0, acc1, acc2, drho) reduction(max : maxMu)
             for (int n = first; n < count; ++n) {
-              const PairData& pb = pd[neighbours[n]];
-              float dx[3] = {0.0f, 0.0f, 0.0f};
+              const std::uint32_t b = neighbours[n];
+              const PairData& pb = pd[b];
+              float dx[3] = {0.0f, 0.0f, 0.0f}, dv[3] = {0.0f, 0.0f, 0.0f};
               float r2 = 0.0f, vdotr = 0.0f;
               for (int d = 0; d < Dim; ++d) {
                 dx[d] = pa.x[d] - pb.x[d];
+                dv[d] = pa.v[d] - pb.v[d];
                 r2 += dx[d] * dx[d];
-                vdotr += (pa.v[d] - pb.v[d]) * dx[d];
+                vdotr += dv[d] * dx[d];
               }
               const float f = kernel.gradientFactor(std::sqrt(r2));  // grad W = f r_ab
-              const float mb = mass[neighbours[n]];
-              drho += mb * vdotr * f;
+              const float mb = mass[b];
+              // The gradient the pressure, artificial viscosity and continuity terms use:
+              // f r_ab, or with the correction (L_a + L_b)/2 f r_ab.
+              float grad[3] = {f * dx[0], f * dx[1], f * dx[2]};
+              if constexpr (Kgc) {
+                float l[kSym];
+                for (int e = 0; e < kSym; ++e)
+                  l[e] = 0.5f * (corr[a].v[e] + corr[b].v[e]);
+                symTimes<kSym>(l, dx, grad);
+                for (int d = 0; d < Dim; ++d)
+                  grad[d] *= f;
+                float vg = 0.0f;
+                for (int d = 0; d < Dim; ++d)
+                  vg += dv[d] * grad[d];
+                drho += mb * vg;
+              } else {
+                drho += mb * vdotr * f;
+              }
               const float mu = h * vdotr / (r2 + eta2);
               maxMu = std::max(maxMu, std::abs(mu));
               // Viscosity acts on approaching pairs only.
               const float muNeg = std::min(mu, 0.0f);
               const float pi = (-alphaC0 * muNeg + beta * muNeg * muNeg) * 2.0f / (pa.rho + pb.rho);
-              const float s = mb * (pa.pTerm + pb.pTerm + pi) * f;
-              acc0 -= s * dx[0];
-              acc1 -= s * dx[1];
-              acc2 -= s * dx[2];
+              const float sp = mb * (pa.pTerm + pb.pTerm + pi);
+              acc0 -= sp * grad[0];
+              acc1 -= sp * grad[1];
+              acc2 -= sp * grad[2];
               if constexpr (Diffusion) {
-                const float term = diff2 * (pa.rho - pb.rho) * f * r2 / (r2 + eta2) * mb / pb.rho;
-                drho += neighbours[n] >= nb ? term : 0.0f;
+                float drhoAB = pa.rho - pb.rho;
+                if constexpr (Fourtakas) {
+                  float q = 0.0f;
+                  for (int d = 0; d < Dim; ++d)
+                    q += hydro[d] * dx[d];
+                  drhoAB -= q * (1.0f + hydro2 * q);
+                }
+                const float term = diff2 * drhoAB * f * r2 / (r2 + eta2) * mb / pb.rho;
+                drho += b >= nb ? term : 0.0f;
               }
               if constexpr (Laminar) {
                 const float lam = nu4 * mb * f * r2 / ((pa.rho + pb.rho) * (r2 + eta2));
-                acc0 += lam * (pa.v[0] - pb.v[0]);
-                acc1 += lam * (pa.v[1] - pb.v[1]);
-                if constexpr (Dim == 3) acc2 += lam * (pa.v[Dim - 1] - pb.v[Dim - 1]);
+                acc0 += lam * dv[0];
+                acc1 += lam * dv[1];
+                acc2 += lam * dv[2];
+              }
+              if constexpr (Sps) {
+                // m_b (tau_a/rho_a^2 + tau_b/rho_b^2) . grad_a W_ab (uncorrected gradient).
+                float t[kSym], gw[3] = {f * dx[0], f * dx[1], f * dx[2]}, out[3] = {0, 0, 0};
+                for (int e = 0; e < kSym; ++e)
+                  t[e] = mb * (tau[a].v[e] + tau[b].v[e]);
+                symTimes<kSym>(t, gw, out);
+                acc0 += out[0];
+                acc1 += out[1];
+                acc2 += out[2];
               }
             }
             const float acc[3] = {acc0, acc1, acc2};
@@ -761,10 +898,15 @@ double WcsphSolver<Dim, Kernel>::timeStepFrom(const Rates& r) const {
   const double acc = std::sqrt(static_cast<double>(r.maxAcc2));
   const double dtForce = acc > 0.0 ? std::sqrt(mH / acc) : std::numeric_limits<double>::infinity();
   const double dtCv = mH / (mEos.c0 + static_cast<double>(r.maxMu));
-  // Laminar viscosity: the explicit diffusion limit 0.125 h^2 / nu (Morris et al. 1997).
-  const double dtVisc = mParams.viscosity == ViscosityType::Laminar
-                            ? 0.125 * mH * mH / mParams.laminarViscosity / mParams.cfl
-                            : std::numeric_limits<double>::infinity();
+  // Laminar viscosity: the explicit diffusion limit 0.125 h^2 / nu (Morris et al. 1997); with
+  // SPS the eddy viscosity adds to nu (its largest value of the last evaluation).
+  const bool laminar =
+      mParams.viscosity == ViscosityType::Laminar || mParams.viscosity == ViscosityType::LaminarSps;
+  const double nu = mParams.laminarViscosity + (mParams.viscosity == ViscosityType::LaminarSps
+                                                    ? static_cast<double>(mMaxEddyViscosity)
+                                                    : 0.0);
+  const double dtVisc =
+      laminar ? 0.125 * mH * mH / nu / mParams.cfl : std::numeric_limits<double>::infinity();
   return std::min(mParams.cfl * std::min(dtForce, dtCv), dtVisc);
 }
 
@@ -778,6 +920,15 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::evaluateAtCur
   buildNeighbourLists();
   addStage("neighbours", t0);
   t0 = Clock::now();
+  // The continuity equation's rate is part of the force pair loop (one pass over the pairs);
+  // this stage is the density filter, due every N steps (never at the start: the initial
+  // densities are hydrostatic already).
+  if (mParams.densityFilter != DensityFilter::None && mStats.steps > 0 &&
+      mStats.steps % static_cast<std::uint64_t>(mParams.densityFilterEvery) == 0) {
+    filterDensity();
+  }
+  addStage("density", t0);
+  t0 = Clock::now();
   const Rates rates = interactFluid();
   addStage("forces", t0);
   t0 = Clock::now();
@@ -785,6 +936,135 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::evaluateAtCur
   addStage("boundaries", t0);
   mDtEstimate = timeStepFrom(rates);
   return rates;
+}
+
+template <int Dim, class Kernel>
+template <bool Sps>
+void WcsphSolver<Dim, Kernel>::correctionPass() {
+  using Vd = Eigen::Matrix<double, Dim, 1>;
+  using Md = Eigen::Matrix<double, Dim, Dim>;
+  const Kernel kernel = mKernel;
+  const float* mass = mSet.mass.data();
+  const PairData* pd = mPair.data();
+  const bool correct = mParams.kernelCorrection;
+  const double smag = mParams.spsSmagorinsky, blin = mParams.spsBlin;
+  auto pack = [](const Md& m, Sym& out) {
+    for (int d = 0; d < Dim; ++d)
+      out.v[d] = static_cast<float>(m(d, d));
+    out.v[Dim] = static_cast<float>(m(0, 1));
+    if constexpr (Dim == 3) {
+      out.v[4] = static_cast<float>(m(0, 2));
+      out.v[5] = static_cast<float>(m(1, 2));
+    }
+  };
+  mMaxEddyViscosity = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, mActiveCells.size(), 8), 0.0f,
+      [&](const auto& r, float maxNu) {
+        for (std::size_t k = r.begin(); k < r.end(); ++k) {
+          const std::uint32_t cell = mActiveCells[k];
+          const std::uint32_t* list = mCellLists[cell].data();
+          for (std::uint32_t a = mFluidStart[cell]; a < mFluidStart[cell + 1]; ++a) {
+            const PairData& pa = pd[a];
+            // One walk over the neighbours gathers x_ab, grad W and V_b; both sums below reuse it.
+            auto forEach = [&](auto&& visit) {
+              for (std::uint32_t n = mListBegin[a]; n < mListEnd[a]; ++n) {
+                const std::uint32_t b = list[n];
+                const PairData& pb = pd[b];
+                Vd x, dv;
+                for (int d = 0; d < Dim; ++d) {
+                  x[d] = static_cast<double>(pa.x[d]) - pb.x[d];
+                  dv[d] = static_cast<double>(pb.v[d]) - pa.v[d];
+                }
+                const double f = kernel.gradientFactor(x.norm());
+                visit(x, Vd(f * x), static_cast<double>(mass[b]) / pb.rho, dv);
+              }
+            };
+            Md l = Md::Identity();
+            if (correct) {
+              l = kernelCorrectionMatrix<Dim>([&](auto&& visit) {
+                forEach([&](const Vd& x, const Vd& g, double vol, const Vd&) { visit(x, g, vol); });
+              });
+              pack(l, mCorr[a]);
+            }
+            if constexpr (Sps) {
+              // grad v_a = sum_b V_b (v_b - v_a) (grad_a W_ab)^T, corrected by L_a when on.
+              Md gradV = Md::Zero();
+              forEach([&](const Vd&, const Vd& g, double vol, const Vd& dv) {
+                gradV += vol * dv * g.transpose();
+              });
+              if (correct) gradV = gradV * l;
+              const Md t = spsStressOverDensity<Dim, double>(gradV, smag, blin, mDp);
+              pack(t / static_cast<double>(pa.rho), mTau[a]);  // t is tau / rho
+              const Md strain = 0.5 * (gradV + gradV.transpose());
+              const double nuT =
+                  smag * smag * mDp * mDp * std::sqrt(2.0 * strain.cwiseProduct(strain).sum());
+              maxNu = std::max(maxNu, static_cast<float>(nuT));
+            }
+          }
+        }
+        return maxNu;
+      },
+      [](float x, float y) { return std::max(x, y); });
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::filteredDensities(const std::vector<float>& rho,
+                                                 std::vector<float>& out) {
+  using Vd = Eigen::Matrix<double, Dim, 1>;
+  const Kernel kernel = mKernel;
+  const float* mass = mSet.mass.data();
+  const PairData* pd = mPair.data();
+  const std::size_t nb = mSet.boundaryCount;
+  const double w0 = kernel.value(0.0);
+  const bool mls = mParams.densityFilter == DensityFilter::Mls;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mActiveCells.size(), 8), [&](const auto& r) {
+    for (std::size_t k = r.begin(); k < r.end(); ++k) {
+      const std::uint32_t cell = mActiveCells[k];
+      const std::uint32_t* list = mCellLists[cell].data();
+      for (std::uint32_t a = mFluidStart[cell]; a < mFluidStart[cell + 1]; ++a) {
+        const PairData& pa = pd[a];
+        // Fluid and boundary neighbours both carry mass and density: a wall's particles fill
+        // the support, so a particle at the wall is not filtered towards a lower density.
+        auto forEach = [&](auto&& visit) {
+          for (std::uint32_t n = mListBegin[a]; n < mListEnd[a]; ++n) {
+            const std::uint32_t b = list[n];
+            Vd x;
+            for (int d = 0; d < Dim; ++d)
+              x[d] = static_cast<double>(pa.x[d]) - pd[b].x[d];
+            visit(x, kernel.value(x.norm()), static_cast<double>(mass[b]),
+                  static_cast<double>(rho[b]));
+          }
+        };
+        const double value = mls ? mlsDensity<Dim>(w0, mass[a], rho[a], forEach)
+                                 : shepardDensity<Dim>(w0, mass[a], rho[a], forEach);
+        out[a - nb] = static_cast<float>(value);
+      }
+    }
+  });
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::filterDensity() {
+  const std::size_t nb = mSet.boundaryCount;
+  const auto fluidBegin = static_cast<std::ptrdiff_t>(nb);
+  // mNewDensity is free until the step's commit.
+  filteredDensities(mSet.density, mNewDensity);
+  if (mParams.integrator == Integrator::Verlet) {
+    // Verlet steps from rho^{n-1}: it is filtered too, or the next step would undo the filter.
+    std::vector<float>& previous = mSet.previousDensity;
+    std::vector<float> filtered(mSet.fluidCount());
+    filteredDensities(previous, filtered);
+    std::copy(filtered.begin(), filtered.end(), previous.begin() + fluidBegin);
+  }
+  std::copy(mNewDensity.begin(), mNewDensity.end(), mSet.density.begin() + fluidBegin);
+  const Eos eos = mEos;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(nb, mSet.size(), 2048), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      PairData& d = mPair[i];
+      d.rho = mSet.density[i];
+      d.pTerm = eos.pressure(d.rho) / (d.rho * d.rho);
+    }
+  });
 }
 
 template <int Dim, class Kernel>
@@ -1175,6 +1455,8 @@ std::size_t WcsphSolver<Dim, Kernel>::memoryBytes() const {
   add(mNewDensity);
   add(mAccN);
   add(mDrhoN);
+  add(mCorr);
+  add(mTau);
   bytes += mCellLists.capacity() * sizeof(mCellLists[0]);
   for (const auto& l : mCellLists)
     bytes += l.capacity() * sizeof(std::uint32_t);

@@ -261,6 +261,30 @@ TEST(SceneExamples, SolverOptionsLandInSimParams) {
     k["solver"]["verlet_euler_every"] = 40;
     EXPECT_EQ(errorsOf(k.dump(), "o.json").size(), 1u) << i;
   }
+  json n = minimalScene();
+  n["solver"]["viscosity"] = {
+      {"type", "laminar_sps"}, {"nu", 1e-6}, {"smagorinsky", 0.1}, {"blin", 0.005}};
+  n["solver"]["density_diffusion"] = {{"delta", 0.1}, {"form", "fourtakas"}};
+  n["solver"]["density_filter"] = {{"type", "mls"}, {"every", 20}};
+  n["solver"]["kernel_correction"] = true;
+  const Scene t = parseScene(n.dump(), "n.json", "n.json");
+  EXPECT_EQ(t.sim.viscosity, sluice::sim::ViscosityType::LaminarSps);
+  EXPECT_DOUBLE_EQ(t.sim.spsSmagorinsky, 0.1);
+  EXPECT_DOUBLE_EQ(t.sim.spsBlin, 0.005);
+  EXPECT_EQ(t.sim.densityDiffusionForm, sluice::sim::DensityDiffusion::Fourtakas);
+  EXPECT_EQ(t.sim.densityFilter, sluice::sim::DensityFilter::Mls);
+  EXPECT_EQ(t.sim.densityFilterEvery, 20);
+  EXPECT_TRUE(t.sim.kernelCorrection);
+  // Options of another model are errors, not silently ignored.
+  n["solver"]["viscosity"] = {{"type", "laminar"}, {"smagorinsky", 0.1}};
+  EXPECT_EQ(errorsOf(n.dump(), "n.json").size(), 1u);
+  n["solver"]["viscosity"] = {{"type", "laminar_sps"}, {"alpha", 0.1}};
+  EXPECT_EQ(errorsOf(n.dump(), "n.json").size(), 1u);
+  n["solver"]["viscosity"] = json::object();
+  n["solver"]["density_filter"] = {{"type", "none"}, {"every", 20}};
+  EXPECT_EQ(errorsOf(n.dump(), "n.json").size(), 1u);
+  n["solver"]["density_filter"] = {{"type", "shepherd"}};
+  EXPECT_EQ(errorsOf(n.dump(), "n.json").size(), 1u);
   json a = minimalScene();
   a["solver"]["viscosity"] = {{"type", "laminar"}, {"alpha", 0.1}};
   EXPECT_EQ(errorsOf(a.dump(), "a.json").size(), 1u);

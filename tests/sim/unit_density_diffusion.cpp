@@ -78,3 +78,43 @@ TEST(DensityDiffusion, OffByDefaultAndValidated) {
 }
 
 }  // namespace
+
+// Fourtakas et al. (2019): the diffusion acts on the dynamic density only, so a column at its
+// hydrostatic state is left alone, while the Molteni & Colagrossi term diffuses the hydrostatic
+// gradient where the kernel support is cut (the free surface, the walls) and drives a spurious
+// density drift there.
+namespace {
+
+double hydrostaticDrift(double delta, sluice::sim::DensityDiffusion form) {
+  SimParams p;
+  p.dimension = 2;
+  p.spacing = 0.01;
+  p.densityDiffusion = delta;
+  p.densityDiffusionForm = form;
+  p.container = Box{{0, 0, 0}, {0.3, 0.4, 0}};
+  p.fluid.push_back({Box{{0, 0, 0}, {0.3, 0.3, 0}}, Eigen::Vector3d::Zero()});
+  const auto sim = Simulation::create(p);
+  const auto f0 = sim->frame();
+  for (int i = 0; i < 10; ++i)
+    sim->step();
+  const auto f1 = sim->frame();
+  double drift = 0.0;
+  for (std::size_t i = 0; i < f0.densities.size(); ++i)
+    drift = std::max(drift, static_cast<double>(std::abs(f1.densities[i] - f0.densities[i])));
+  return drift;
+}
+
+}  // namespace
+
+TEST(DensityDiffusion, FourtakasLeavesTheHydrostaticStateAlone) {
+  using sluice::sim::DensityDiffusion;
+  const double none = hydrostaticDrift(0.0, DensityDiffusion::MolteniColagrossi);
+  const double molteni = hydrostaticDrift(0.1, DensityDiffusion::MolteniColagrossi);
+  const double fourtakas = hydrostaticDrift(0.1, DensityDiffusion::Fourtakas);
+  std::printf("max density drift over 10 steps: none %.4f, molteni %.4f, fourtakas %.4f kg/m^3\n",
+              none, molteni, fourtakas);
+  // The drift without diffusion is the wall and surface settling itself; Fourtakas must add
+  // (nearly) nothing to it, Molteni clearly more.
+  EXPECT_GT(molteni, 1.5 * none);
+  EXPECT_LT(fourtakas, 1.2 * none + 1e-3);
+}

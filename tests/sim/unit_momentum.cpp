@@ -4,6 +4,7 @@
 // that the neighbour lists are symmetric: a pair missing from one side breaks it at once.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <random>
 
 #include "sim/simulation.h"
@@ -85,3 +86,120 @@ TEST(Momentum, ConservedByPairForces3D) {
 }
 
 }  // namespace
+
+// Price (2012) per viscosity model on a random patch, in 2D and 3D: linear and angular momentum
+// about the patch centre. Every pair term here is antisymmetric in (a, b), so linear momentum is
+// kept to rounding by all. Angular momentum needs central pair forces (along r_ab): pressure and
+// artificial viscosity are; the laminar force of Lo & Shao acts along v_ab and the SPS stress
+// along tau r_ab, so those two change it by a discretisation error that the test measures and
+// bounds separately (see docs/validation.md).
+namespace {
+
+struct Budget {
+  double linear = 0, angular = 0, linearScale = 0, angularScale = 0, dissipated = 0;
+};
+
+Budget momentumBudget(
+    int dim, sluice::sim::ViscosityType visc, bool correction = false,
+    sluice::sim::DensityDiffusion diffusion = sluice::sim::DensityDiffusion::MolteniColagrossi,
+    double delta = 0.0) {
+  SimParams p;
+  p.dimension = dim;
+  p.gravity = Eigen::Vector3d::Zero();
+  p.soundSpeed = 10.0;
+  p.kernel = KernelType::Wendland;
+  p.spacing = dim == 2 ? 0.01 : 0.02;
+  p.viscosity = visc;
+  p.alpha = 0.1;
+  p.laminarViscosity = 2e-3;
+  p.spsSmagorinsky = 0.3;
+  p.kernelCorrection = correction;
+  p.densityDiffusion = delta;
+  p.densityDiffusionForm = diffusion;
+  p.container = Box{{0, 0, 0}, {1, 1, dim == 3 ? 1.0 : 0.0}};
+  const double lo = 0.4, hi = dim == 2 ? 0.6 : 0.64;
+  p.fluid.push_back(
+      {Box{{lo, lo, dim == 3 ? lo : 0.0}, {hi, hi, dim == 3 ? hi : 0.0}}, Eigen::Vector3d::Zero()});
+  const auto sim = Simulation::create(p);
+  std::mt19937 rng(42);
+  std::uniform_real_distribution<double> u(-0.5, 0.5);
+  for (std::size_t i = 0; i < sim->stats().fluidParticles; ++i)
+    sim->setFluidVelocity(i, Eigen::Vector3d(u(rng), u(rng), dim == 3 ? u(rng) : 0.0));
+  const Eigen::Vector3d centre(0.5, 0.5, dim == 3 ? 0.52 : 0.0);
+  auto measure = [&](Eigen::Vector3d& lin, Eigen::Vector3d& ang, double& ls, double& as) {
+    const auto f = sim->frame();
+    lin.setZero();
+    ang.setZero();
+    ls = as = 0;
+    for (std::size_t i = 0; i < f.positions.size(); ++i) {
+      const Eigen::Vector3d x = f.positions[i].cast<double>() - centre;
+      const Eigen::Vector3d v = f.velocities[i].cast<double>();
+      lin += f.particleMass * v;
+      ang += f.particleMass * x.cross(v);
+      ls += f.particleMass * v.norm();
+      as += f.particleMass * x.norm() * v.norm();
+    }
+  };
+  Eigen::Vector3d l0, a0, l1, a1;
+  double ls0, as0, ls1, as1;
+  measure(l0, a0, ls0, as0);
+  for (int i = 0; i < 40; ++i)
+    sim->step();
+  measure(l1, a1, ls1, as1);
+  EXPECT_EQ(sim->stats().removedParticles, 0u);
+  Budget b;
+  b.linear = (l1 - l0).norm();
+  b.angular = (a1 - a0).norm();
+  b.linearScale = ls0;
+  b.angularScale = as0;
+  b.dissipated = 1.0 - ls1 / ls0;
+  std::printf("%dD visc %d kgc %d: |dP|/P %.2e, |dL|/L %.2e, dissipated %.3f\n", dim,
+              static_cast<int>(visc), correction, b.linear / ls0, b.angular / as0, b.dissipated);
+  return b;
+}
+
+}  // namespace
+
+TEST(Momentum, EveryViscosityKeepsLinearMomentum) {
+  using sluice::sim::ViscosityType;
+  for (int dim : {2, 3}) {
+    for (ViscosityType v : {ViscosityType::None, ViscosityType::Artificial, ViscosityType::Laminar,
+                            ViscosityType::LaminarSps}) {
+      const Budget b = momentumBudget(dim, v);
+      if (v != ViscosityType::None) {
+        EXPECT_GT(b.dissipated, 0.001) << "the viscosity must act";
+      }
+      // Float pair arithmetic summed in double: 1e-5 of the scale is rounding.
+      EXPECT_LT(b.linear, 1e-5 * b.linearScale) << dim << "D, type " << static_cast<int>(v);
+    }
+  }
+}
+
+TEST(Momentum, CentralForcesKeepAngularMomentum) {
+  using sluice::sim::ViscosityType;
+  for (int dim : {2, 3}) {
+    for (ViscosityType v : {ViscosityType::None, ViscosityType::Artificial}) {
+      const Budget b = momentumBudget(dim, v);
+      EXPECT_LT(b.angular, 1e-5 * b.angularScale) << dim << "D, type " << static_cast<int>(v);
+    }
+  }
+}
+
+TEST(Momentum, NonCentralViscosityAngularMomentumError) {
+  using sluice::sim::ViscosityType;
+  for (ViscosityType v : {ViscosityType::Laminar, ViscosityType::LaminarSps}) {
+    const Budget b = momentumBudget(2, v);
+    // A discretisation error of the model (not rounding): bounded well below the momentum the
+    // viscosity itself removes from the random field.
+    EXPECT_LT(b.angular / b.angularScale, 0.1 * b.dissipated) << static_cast<int>(v);
+  }
+}
+
+TEST(Momentum, KernelCorrectionAndFourtakasDiffusionKeepLinearMomentum) {
+  using sluice::sim::ViscosityType;
+  for (int dim : {2, 3}) {
+    const Budget b = momentumBudget(dim, ViscosityType::Artificial, true,
+                                    sluice::sim::DensityDiffusion::Fourtakas, 0.1);
+    EXPECT_LT(b.linear, 1e-5 * b.linearScale) << dim << "D";
+  }
+}
