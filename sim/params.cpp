@@ -106,6 +106,11 @@ std::vector<std::string> SimParams::validate() const {
   if (!(repulsiveStrength >= 0.0) || !std::isfinite(repulsiveStrength)) {
     add("/solver/repulsive_strength", "must be >= 0, got " + fmt(repulsiveStrength));
   }
+  if (boundaryForces && boundaryType == BoundaryType::Repulsive) {
+    // The repulsive force acts on the fluid only; the boundary particles carry no acceleration.
+    add("/solver/boundary_type",
+        "wall-force probes need 'dynamic' boundary particles (repulsive ones carry no force)");
+  }
   if (!(positionJitter >= 0.0 && positionJitter <= 0.25)) {
     add("positionJitter", "must be in [0, 0.25] spacings, got " + fmt(positionJitter));
   }
