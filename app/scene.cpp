@@ -882,7 +882,15 @@ Scene parseScene(std::string_view text, const std::string& displayName,
 
   // Render: anti-aliasing, shadows, walls.
   with(root, "", "render", [&](const json& v, const std::string& p) {
-    if (!r.object(v, p, {"samples", "walls", "shadows", "shadow_map_size", "pcf_radius"})) return;
+    if (!r.object(v, p,
+                  {"antialias", "samples", "walls", "shadows", "shadow_map_size", "pcf_radius"}))
+      return;
+    with(v, p, "antialias", [&](const json& x, const std::string& q) {
+      if (auto m = r.choice(x, q, {"fxaa", "msaa", "none"}))
+        view.antialias = *m == "fxaa"   ? render::AntiAlias::Fxaa
+                         : *m == "msaa" ? render::AntiAlias::Msaa
+                                        : render::AntiAlias::None;
+    });
     with(v, p, "samples", [&](const json& x, const std::string& q) {
       if (auto d = r.integer(x, q)) {
         if (*d == 1 || *d == 2 || *d == 4 || *d == 8)
@@ -890,6 +898,12 @@ Scene parseScene(std::string_view text, const std::string& displayName,
         else
           r.error(q, "expected 1, 2, 4 or 8 samples per pixel, got " + std::to_string(*d));
       }
+      // Samples mean multisampling: alone they choose it (older scenes), next to another
+      // anti-aliasing method they would be silently ignored, so that is an error.
+      if (!v.contains("antialias"))
+        view.antialias = render::AntiAlias::Msaa;
+      else if (view.antialias != render::AntiAlias::Msaa)
+        r.error(q, "samples apply only with \"antialias\": \"msaa\"");
     });
     with(v, p, "walls", [&](const json& x, const std::string& q) {
       if (auto m = r.choice(x, q, {"glass", "cut_away", "hidden"}))

@@ -4,4 +4,4 @@ add_library(sluice_render STATIC ${SLUICE_RENDER_SOURCES})
 add_library(sluice::render ALIAS sluice_render)
 target_include_directories(sluice_render PRIVATE ${SLUICE_OSMESA_INCLUDE_DIR})
 target_link_libraries(sluice_render PUBLIC sluice::common
-                                    PRIVATE ${SLUICE_OSMESA_LIBRARY} PNG::PNG sluice::warnings)
+                                    PRIVATE ${SLUICE_OSMESA_LIBRARY} PNG::PNG TBB::tbb sluice::warnings)

@@ -18,6 +18,7 @@
 #include "render/common/colormap.h"
 #include "render/common/legend.h"
 #include "render/common/mesh_normals.h"
+#include "render/gl/fxaa.h"
 #include "render/gl/gl_program.h"
 #include "render/gl/shaders.h"
 
@@ -177,7 +178,8 @@ struct Renderer::Impl {
   std::vector<GLubyte> mOsmesaBuffer = std::vector<GLubyte>(16 * 16 * 4, 0);
   std::string mRendererString;
   int mMaxSamples = 0;
-  int mSamples = -1;  ///< of the current targets
+  float mMaxPointSize = 1.0f;  ///< largest point sprite the GL draws, pixels
+  int mSamples = -1;           ///< of the current targets
   int mTargetWidth = 0;
   int mTargetHeight = 0;
   int mShadowSize = 0;
@@ -254,6 +256,9 @@ struct Renderer::Impl {
     mRendererString = std::string(renderer ? renderer : "unknown renderer") + "; OpenGL " +
                       (version ? version : "unknown version");
     glGetIntegerv(GL_MAX_SAMPLES, &mMaxSamples);
+    GLfloat pointSizes[2] = {1.0f, 1.0f};
+    glGetFloatv(GL_POINT_SIZE_RANGE, pointSizes);
+    mMaxPointSize = pointSizes[1];
     checkGl("context setup");
   }
 
@@ -472,7 +477,7 @@ struct Renderer::Impl {
                        "x" + std::to_string(view.height));
     }
     makeCurrent();
-    const int samples = samplesFor(view.samples);
+    const int samples = view.antialias == AntiAlias::Msaa ? samplesFor(view.samples) : 1;
     if (view.width != mTargetWidth || view.height != mTargetHeight || samples != mSamples) {
       createTargets(view.width, view.height, samples);
     }
@@ -577,13 +582,19 @@ struct Renderer::Impl {
     glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(indexCount), GL_UNSIGNED_INT, nullptr);
   }
 
-  /// Resolves the samples, reads the pixels back and flips them to top row first.
-  Image endFrame(const View& view) {
-    glBindFramebuffer(GL_READ_FRAMEBUFFER, mDrawFbo);
-    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, mResolveFbo);
-    glBlitFramebuffer(0, 0, view.width, view.height, 0, 0, view.width, view.height,
-                      GL_COLOR_BUFFER_BIT, GL_NEAREST);
-    glBindFramebuffer(GL_READ_FRAMEBUFFER, mResolveFbo);
+  /// Resolves the samples (MSAA), reads the pixels back, flips them to top row first and, with
+  /// AntiAlias::Fxaa, anti-aliases them on the CPU (fxaa.h: cheaper than a shader pass on
+  /// llvmpipe, which would run the edge search masked on every pixel).
+  Image endFrame(const View& view, bool fxaaAllowed = true) {
+    if (mSamples > 1) {
+      glBindFramebuffer(GL_READ_FRAMEBUFFER, mDrawFbo);
+      glBindFramebuffer(GL_DRAW_FRAMEBUFFER, mResolveFbo);
+      glBlitFramebuffer(0, 0, view.width, view.height, 0, 0, view.width, view.height,
+                        GL_COLOR_BUFFER_BIT, GL_NEAREST);
+      glBindFramebuffer(GL_READ_FRAMEBUFFER, mResolveFbo);
+    } else {
+      glBindFramebuffer(GL_READ_FRAMEBUFFER, mDrawFbo);
+    }
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
     const std::size_t w = static_cast<std::size_t>(view.width);
     const std::size_t h = static_cast<std::size_t>(view.height);
@@ -600,6 +611,7 @@ struct Renderer::Impl {
         dst[3 * x + 2] = src[4 * x + 2];
       }
     }
+    if (fxaaAllowed && mSamples <= 1 && view.antialias == AntiAlias::Fxaa) return fxaa(image);
     return image;
   }
 
@@ -750,6 +762,115 @@ std::vector<float> floorEdges(const Eigen::Vector3f& lo, const Eigen::Vector3f& 
           hi.x(), y, hi.z(), lo.x(), y, hi.z(), lo.x(), y, hi.z(), lo.x(), y, lo.z()};
 }
 
+/// Indices (ascending) of the sphere impostors that can show in the image: a particle is dropped
+/// when, at every pixel of its point sprite's square, a sphere already kept is nearer than this
+/// particle's nearest point. The shader writes each sphere's exact depth, which is never farther
+/// than its centre's (the front hemisphere), so a kept sphere Q hides a pixel with the depth of
+/// Q's centre wherever its disc certainly covers the pixel centre (a quarter pixel inside the
+/// rim); a particle P only writes depths at or behind z_P + r (view space, +z towards the eye).
+/// P is dropped when every pixel of its square is covered by centres nearer than z_P + r by a
+/// margin, so it would lose every depth test: the image does not change. Particles are visited
+/// nearest first (depth buckets, then index order) so that the front ones become occluders;
+/// particles near the image border, the near plane or the point-size limit are always kept.
+/// Sequential and deterministic.
+std::vector<std::uint32_t> visibleSpheres(const std::vector<Eigen::Vector3f>& centres, float radius,
+                                          const Eigen::Matrix4f& viewMatrix,
+                                          const Eigen::Matrix4f& proj, int width, int height,
+                                          float maxPointSize, bool multisampled) {
+  const float rimMargin = multisampled ? 1.0f : 0.25f;
+  const float squareMargin = multisampled ? 1.0f : 0.0f;
+  const std::size_t n = centres.size();
+  std::vector<float> zView(n), px(n), py(n), size(n);
+  float zMin = std::numeric_limits<float>::infinity(), zMax = -zMin;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector4f c = viewMatrix * centres[i].homogeneous();
+    const Eigen::Vector4f clip = proj * c;
+    zView[i] = c.z();
+    if (!(clip.w() > 0.0f) || !c.allFinite()) {
+      size[i] = -1.0f;  // behind the eye: the GL clips it; keep it, never an occluder
+      continue;
+    }
+    px[i] = (clip.x() / clip.w() * 0.5f + 0.5f) * width;
+    py[i] = (clip.y() / clip.w() * 0.5f + 0.5f) * height;
+    size[i] = std::max(proj(1, 1) * radius / clip.w() * height, 1.0f);
+    zMin = std::min(zMin, c.z());
+    zMax = std::max(zMax, c.z());
+  }
+  // Nearest first: bucket by view depth (O(n), deterministic: index order inside a bucket).
+  constexpr int kBuckets = 4096;
+  std::vector<std::uint32_t> order(n);
+  {
+    std::vector<std::uint32_t> start(kBuckets + 1, 0);
+    std::vector<std::uint16_t> bucket(n);
+    const float scale = zMax > zMin ? (kBuckets - 1) / (zMax - zMin) : 0.0f;
+    for (std::size_t i = 0; i < n; ++i) {
+      const int b = size[i] < 0.0f ? 0 : kBuckets - 1 - static_cast<int>((zView[i] - zMin) * scale);
+      bucket[i] = static_cast<std::uint16_t>(std::clamp(b, 0, kBuckets - 1));
+      ++start[bucket[i] + 1];
+    }
+    for (int b = 0; b < kBuckets; ++b)
+      start[b + 1] += start[b];
+    for (std::size_t i = 0; i < n; ++i)
+      order[start[bucket[i]]++] = static_cast<std::uint32_t>(i);
+  }
+  // Per pixel, the view z of the nearest centre known to cover it (-inf: none).
+  std::vector<float> cover(static_cast<std::size_t>(width) * height,
+                           -std::numeric_limits<float>::infinity());
+  std::vector<std::uint8_t> keep(n, 1);
+  // Depth margin: well above float rounding of the view transform at these distances.
+  const float margin = 1e-4f * std::max(std::abs(zMin), std::abs(zMax)) + 1e-3f * radius;
+  for (std::uint32_t i : order) {
+    const float s = size[i];
+    if (s < 0.0f || s >= maxPointSize) continue;
+    const float half = 0.5f * s;
+    // Pixels whose centre (x + 0.5) lies in the sprite square [p - half, p + half] (+ 1 pixel).
+    const int x0 = static_cast<int>(std::floor(px[i] - half - 0.5f)) - 1;
+    const int x1 = static_cast<int>(std::floor(px[i] + half - 0.5f)) + 1;
+    const int y0 = static_cast<int>(std::floor(py[i] - half - 0.5f)) - 1;
+    const int y1 = static_cast<int>(std::floor(py[i] + half - 0.5f)) + 1;
+    if (x0 < 0 || y0 < 0 || x1 >= width || y1 >= height) continue;
+    const float front = zView[i] + radius + margin;
+    bool hidden = true;
+    for (int y = y0; y <= y1 && hidden; ++y) {
+      const float* row = &cover[static_cast<std::size_t>(y) * width];
+      for (int x = x0; x <= x1; ++x) {
+        if (!(row[x] > front)) {
+          hidden = false;
+          break;
+        }
+      }
+    }
+    if (hidden) {
+      keep[i] = 0;
+      continue;
+    }
+    // Kept: it writes, at its centre's depth or nearer, every pixel whose centre lies a quarter
+    // pixel inside its rim (single-sampled: the shader keeps that fragment). Multisampled
+    // sprites are rasterised per sample and shaded at a point that is not always the pixel
+    // centre (measured: a quarter-pixel margin let a hidden sphere show), so there the margin is
+    // a whole pixel from the rim and from the square's sides.
+    const float inner = half - rimMargin;
+    const float square = half - squareMargin;
+    if (inner <= 0.0f || square <= 0.0f) continue;
+    const float inner2 = inner * inner;
+    for (int y = y0; y <= y1; ++y) {
+      const float dy = (y + 0.5f) - py[i];
+      if (std::abs(dy) > square) continue;
+      float* row = &cover[static_cast<std::size_t>(y) * width];
+      for (int x = x0; x <= x1; ++x) {
+        const float dx = (x + 0.5f) - px[i];
+        if (std::abs(dx) <= square && dx * dx + dy * dy <= inner2)
+          row[x] = std::max(row[x], zView[i]);
+      }
+    }
+  }
+  std::vector<std::uint32_t> visible;
+  visible.reserve(n);
+  for (std::size_t i = 0; i < n; ++i)
+    if (keep[i]) visible.push_back(static_cast<std::uint32_t>(i));
+  return visible;
+}
+
 void validateLook(const View& view) {
   const WaterLook& l = view.look;
   if (!(l.absorptionDistance > 0.0f) || !std::isfinite(l.absorptionDistance) ||
@@ -779,7 +900,10 @@ Renderer::Renderer(int width, int height) : mImpl(std::make_unique<Impl>()) {
   const ReleaseContext release;
   mImpl->createContext();
   mImpl->createPrograms();
-  mImpl->createTargets(width, height, mImpl->samplesFor(View{}.samples));
+  const View defaults;
+  mImpl->createTargets(
+      width, height,
+      defaults.antialias == AntiAlias::Msaa ? mImpl->samplesFor(defaults.samples) : 1);
   mImpl->ensureShadowMap(View{}.look.shadowMapSize);
 }
 
@@ -1054,7 +1178,7 @@ Image Renderer::renderDiscs(const std::vector<Eigen::Vector3f>& centres, float r
     appendRect(walls, hi.x(), lo.y(), hi.x() + wall, hi.y(), z);
     r.drawFlat(walls, GL_TRIANGLES, viewProj, Eigen::Vector4f(0.18f, 0.19f, 0.21f, 1.0f));
   }
-  return r.endFrame(view);
+  return r.endFrame(view, /*fxaa=*/false);  // discs carry their own coverage ramp
 }
 
 Image Renderer::renderParticles(const std::vector<Eigen::Vector3f>& centres,
@@ -1102,12 +1226,21 @@ Image Renderer::renderParticles(const std::vector<Eigen::Vector3f>& centres,
     table[i] = {srgbToLinear(c.x()), srgbToLinear(c.y()), srgbToLinear(c.z())};
   }
   const float scale = (kTable - 1) / (style.rangeMax - style.rangeMin);
-  r.mScratch.resize(centres.size() * 6);
-  for (std::size_t i = 0; i < centres.size(); ++i) {
+  std::vector<std::uint32_t> drawn;
+  const bool cull = style.spheres && style.cullHidden && !centres.empty();
+  if (cull) {
+    drawn = visibleSpheres(centres, style.radius, viewMatrix, proj, view.width, view.height,
+                           r.mMaxPointSize,
+                           view.antialias == AntiAlias::Msaa && r.samplesFor(view.samples) > 1);
+  }
+  const std::size_t drawCount = cull ? drawn.size() : centres.size();
+  r.mScratch.resize(drawCount * 6);
+  for (std::size_t j = 0; j < drawCount; ++j) {
+    const std::size_t i = cull ? drawn[j] : j;
     float t = (values[i] - style.rangeMin) * scale;
     if (!(t >= 0.0f)) t = 0.0f;
     const int k = std::min(static_cast<int>(t + 0.5f), kTable - 1);
-    float* dst = &r.mScratch[6 * i];
+    float* dst = &r.mScratch[6 * j];
     std::memcpy(dst, centres[i].data(), 3 * sizeof(float));
     std::memcpy(dst + 3, table[k].data(), 3 * sizeof(float));
   }
@@ -1144,7 +1277,7 @@ Image Renderer::renderParticles(const std::vector<Eigen::Vector3f>& centres,
     }
   }
 
-  if (!centres.empty()) {
+  if (drawCount > 0) {
     glEnable(GL_PROGRAM_POINT_SIZE);
     glUseProgram(r.mParticleProgram);
     const auto loc = [&r](const char* name) {
@@ -1175,7 +1308,7 @@ Image Renderer::renderParticles(const std::vector<Eigen::Vector3f>& centres,
     glBindBuffer(GL_ARRAY_BUFFER, r.mParticleVbo);
     glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(r.mScratch.size() * sizeof(float)),
                  r.mScratch.data(), GL_STREAM_DRAW);
-    glDrawArrays(GL_POINTS, 0, static_cast<GLsizei>(centres.size()));
+    glDrawArrays(GL_POINTS, 0, static_cast<GLsizei>(drawCount));
     glDisable(GL_BLEND);
     glDisable(GL_PROGRAM_POINT_SIZE);
   }
@@ -1200,7 +1333,8 @@ Image Renderer::renderParticles(const std::vector<Eigen::Vector3f>& centres,
       r.drawFlat(walls, GL_TRIANGLES, viewProj, Eigen::Vector4f(0.18f, 0.19f, 0.21f, 1.0f));
     }
   }
-  Image image = r.endFrame(view);
+  // Discs carry their own one-pixel coverage ramp: FXAA would only blur them.
+  Image image = r.endFrame(view, /*fxaa=*/style.spheres);
   if (style.legend) drawLegend(image, map, style.rangeMin, style.rangeMax, style.label);
   return image;
 }

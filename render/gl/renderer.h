@@ -58,6 +58,17 @@ struct WaterLook {
   int pcfRadius = 1;         ///< PCF kernel (2r + 1)^2 bilinear taps, [0, 4]
 };
 
+/// How a frame's edges are anti-aliased (docs/rendering.md, "Anti-aliasing").
+enum class AntiAlias {
+  /// Single-sampled, then FXAA (Lottes 2009): a post-process that finds luma edges in the
+  /// finished frame and blends across them; pixels away from edges keep their exact bytes.
+  /// About 15 ms per 1280x720 frame on llvmpipe, against 300-400 ms for 4x multisampling of a
+  /// 1M-triangle mesh.
+  Fxaa,
+  Msaa,  ///< multisampling with View::samples samples per pixel
+  None,  ///< single-sampled, no post-process
+};
+
 /// What the renderer needs to know of a scene, besides the geometry.
 struct View {
   int width = 640;   ///< pixels
@@ -76,8 +87,9 @@ struct View {
   WallStyle walls = WallStyle::Glass;              ///< 3D frames
   std::vector<SolidBox> obstacles;                 ///< 3D frames
   WaterLook look;                                  ///< 3D mesh frames
-  /// Multisample anti-aliasing samples per pixel: 1 (off), 2, 4 or 8 (clamped to what the GL
-  /// offers). Every frame's edges are resolved in sRGB-encoded space.
+  AntiAlias antialias = AntiAlias::Fxaa;
+  /// With AntiAlias::Msaa: samples per pixel, 1 (off), 2, 4 or 8 (clamped to what the GL
+  /// offers); resolved in sRGB-encoded space. Ignored (but still validated) otherwise.
   int samples = 4;
 };
 
@@ -90,7 +102,12 @@ struct ParticleStyle {
   float rangeMin = 0.0f;  ///< value mapped to the low end of the colour map
   float rangeMax = 1.0f;  ///< value mapped to the high end (> rangeMin)
   bool legend = true;     ///< draw the colour bar with its range and label
-  std::string label;      ///< legend title, e.g. "speed m/s"
+  /// Spheres: skip, before drawing, every particle that the spheres in front of it hide at every
+  /// pixel it could touch (an exact, conservative test on the CPU, docs/rendering.md); the image
+  /// is the same byte for byte, most of a block's interior is never sent to the GL. False draws
+  /// every particle (for tests and comparisons).
+  bool cullHidden = true;
+  std::string label;  ///< legend title, e.g. "speed m/s"
 };
 
 /// Owns one OSMesa context (OpenGL 3.3+ core profile on llvmpipe), its compiled shaders and its

@@ -261,8 +261,8 @@ TEST(RenderEffects, ObstaclesHaveTheirOwnColourAndCastShadows) {
 }
 
 TEST(RenderEffects, MultisamplingSmoothsEdges) {
-  // A dark triangle over the sky: without MSAA every pixel is either water or sky; with 4x
-  // samples the edge pixels take intermediate values.
+  // A dark triangle over the sky: without anti-aliasing every pixel is either water or sky;
+  // with 4x samples the edge pixels take intermediate values.
   View view = slabView();
   view.look.absorption = false;
   Mesh tri;
@@ -271,6 +271,7 @@ TEST(RenderEffects, MultisamplingSmoothsEdges) {
   Renderer renderer(view.width, view.height);
   const auto intermediate = [&](int samples) {
     View v = view;
+    v.antialias = samples > 1 ? AntiAlias::Msaa : AntiAlias::None;
     v.samples = samples;
     const Image im = renderer.renderMesh(tri, v);
     int count = 0;

@@ -146,6 +146,50 @@ TEST(RenderParticles, ManyParticlesRepeatByteForByte) {
   EXPECT_TRUE(a.rgb == b.rgb);
 }
 
+TEST(RenderParticles, CullingHiddenSpheresLeavesTheImageUnchanged) {
+  // A jittered 30^3 block of touching spheres seen from several sides, with the container and an
+  // obstacle: most of the interior is hidden and skipped (ParticleStyle::cullHidden); the frame
+  // must be the same byte for byte as drawing every sphere.
+  std::vector<Eigen::Vector3f> c;
+  std::vector<float> v;
+  std::uint32_t seed = 12345;
+  const auto jitter = [&seed] {
+    seed = seed * 1664525u + 1013904223u;
+    return 0.004f * (static_cast<float>(seed >> 8) / 16777216.0f - 0.5f);
+  };
+  for (int i = 0; i < 30; ++i)
+    for (int j = 0; j < 30; ++j)
+      for (int k = 0; k < 30; ++k) {
+        c.push_back(Eigen::Vector3f(-0.6f + 0.04f * i + jitter(), -0.6f + 0.04f * j + jitter(),
+                                    -0.6f + 0.04f * k + jitter()));
+        v.push_back(static_cast<float>(i + j + k) / 87.0f);
+      }
+  ParticleStyle culled = style(0.02f);
+  ParticleStyle every = culled;
+  every.cullHidden = false;
+  Renderer renderer(320, 200);
+  for (const Eigen::Vector3f& eye :
+       {Eigen::Vector3f(0.0f, 0.0f, 3.0f), Eigen::Vector3f(2.0f, 1.5f, 1.8f),
+        Eigen::Vector3f(-0.4f, 2.6f, 0.3f)}) {
+    View view = particleView();
+    view.width = 320;
+    view.height = 200;
+    view.camera.position = eye;
+    view.drawContainer = true;
+    view.containerMin = {-0.7f, -0.7f, -0.7f};
+    view.containerMax = {0.7f, 0.7f, 0.7f};
+    view.obstacles.push_back({{0.2f, -0.7f, 0.65f}, {0.5f, 0.0f, 0.7f}, {0.6f, 0.3f, 0.2f}});
+    for (AntiAlias aa : {AntiAlias::Fxaa, AntiAlias::Msaa}) {
+      view.antialias = aa;
+      const Image a = renderer.renderParticles(c, v, culled, view);
+      const Image b = renderer.renderParticles(c, v, every, view);
+      EXPECT_TRUE(a.rgb == b.rgb) << "eye " << eye.transpose() << ", msaa "
+                                  << (aa == AntiAlias::Msaa) << ": mean difference "
+                                  << test::meanAbsDifference(a, b);
+    }
+  }
+}
+
 TEST(RenderParticles, BadInputsThrow) {
   View view = particleView();
   Renderer renderer(64, 64);
