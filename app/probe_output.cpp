@@ -213,6 +213,25 @@ CsvTable readCsv(const fs::path& path) {
   return t;
 }
 
+std::vector<std::vector<std::vector<double>>> readProbeSeries(const fs::path& dir,
+                                                              const Scene& scene) {
+  std::vector<std::vector<std::vector<double>>> out;
+  for (const ProbeSettings& ps : scene.probes.list) {
+    const fs::path csv = dir / (ps.def.name + ".csv");
+    std::error_code ec;
+    if (!fs::is_regular_file(csv, ec)) {
+      out.emplace_back();
+      continue;
+    }
+    CsvTable t = readCsv(csv);
+    if (t.columns != sim::probeColumns(ps.def, scene.sim.dimension))
+      throw InputError(quoted(csv) + ": its columns are not those of probe '" + ps.def.name +
+                       "' of the scene");
+    out.push_back(std::move(t.rows));
+  }
+  return out;
+}
+
 void checkProbeReferences(const Scene& scene) {
   std::vector<std::string> errors;
   for (const ProbeSettings& ps : scene.probes.list) {

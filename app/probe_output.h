@@ -21,6 +21,12 @@ std::string probeCsv(const sim::ProbeSeries& series);
 void writeProbeFiles(const std::filesystem::path& dir, const Scene& scene,
                      const std::vector<sim::ProbeSeries>& series);
 
+/// The rows of every probe's CSV in `dir` (DIR/probes) as an earlier run wrote them, in the
+/// scene's probe order, for ProbeRecorder::resume() when a run continues from a checkpoint.
+/// A missing CSV gives no rows; a CSV whose columns are not the probe's throws InputError.
+std::vector<std::vector<std::vector<double>>> readProbeSeries(const std::filesystem::path& dir,
+                                                              const Scene& scene);
+
 /// Checks each probe's reference CSV: it exists, has a header, and has the columns named.
 /// Throws InputError naming the probe's JSON path. Called before a run starts.
 void checkProbeReferences(const Scene& scene);

@@ -265,6 +265,37 @@ std::size_t ProbeRecorder::sampleDue(const Simulation& simulation) {
   return due.size();
 }
 
+std::size_t ProbeRecorder::resume(double time, std::vector<std::vector<std::vector<double>>> rows) {
+  if (rows.size() != mSeries.size())
+    throw InputError("probes: " + std::to_string(rows.size()) + " series to resume for " +
+                     std::to_string(mSeries.size()) + " probes");
+  std::size_t missing = 0;
+  mSamples = 0;
+  for (std::size_t i = 0; i < mSeries.size(); ++i) {
+    const double rate = mSeries[i].def.rate;
+    const double eps = 1e-9 / rate;
+    auto& kept = rows[i];
+    kept.erase(std::remove_if(kept.begin(), kept.end(),
+                              [&](const std::vector<double>& r) {
+                                return r.empty() || !(r[0] <= time + eps);
+                              }),
+               kept.end());
+    // Samples scheduled up to `time`: k = 0 .. floor(time * rate).
+    const auto due = static_cast<std::uint64_t>(std::floor(time * rate + 1e-9)) + 1;
+    const std::uint64_t have = kept.size();
+    missing += due > have ? static_cast<std::size_t>(due - have) : 0;
+    mNext[i] = 0;
+    if (!kept.empty()) {
+      // The first scheduled time after the last row kept.
+      mNext[i] = static_cast<std::uint64_t>(std::floor(kept.back()[0] * rate + 1e-9)) + 1;
+    }
+    if (mNext[i] < due) mNext[i] = due;  // what was not written cannot be taken any more
+    mSeries[i].rows = std::move(kept);
+    mSamples += mSeries[i].rows.size();
+  }
+  return missing;
+}
+
 void ProbeRecorder::sampleAll(const ParticleFrame& frame, const Simulation* simulation) {
   const FrameSampler sampler(frame, mKernel);
   for (std::size_t i = 0; i < mSeries.size(); ++i)

@@ -134,6 +134,13 @@ class ProbeRecorder {
   /// when no force probe is declared), regardless of the schedule.
   void sampleAll(const ParticleFrame& frame, const Simulation* simulation);
 
+  /// Continues series recorded by an earlier, interrupted run that resumes at `time`: probe i
+  /// gets rows[i] (CSV rows, time first) up to `time` (later ones are dropped: the resumed run
+  /// takes them again), and its schedule continues after the last row kept. Returns the number
+  /// of scheduled samples up to `time` that the rows lack (they were not written before the
+  /// interruption and cannot be taken again). Throws InputError when the counts differ.
+  std::size_t resume(double time, std::vector<std::vector<std::vector<double>>> rows);
+
   const std::vector<ProbeSeries>& series() const { return mSeries; }
   std::size_t sampleCount() const { return mSamples; }
 

@@ -125,4 +125,27 @@ TEST_F(ExportTest, ProbeCsvRoundTripAndNaN) {
   }
 }
 
+TEST_F(ExportTest, ProbeSeriesReadBackForAResume) {
+  Scene scene;
+  scene.sim.dimension = 2;
+  ProbeSettings gauge, front;
+  gauge.def.kind = sluice::sim::ProbeKind::Gauge;
+  gauge.def.name = "g";
+  front.def.kind = sluice::sim::ProbeKind::Front;
+  front.def.name = "f";
+  scene.probes.list = {gauge, front};
+  sluice::sim::ProbeSeries s;
+  s.def = gauge.def;
+  s.columns = sluice::sim::probeColumns(gauge.def, 2);
+  s.rows = {{0.0, 0.2}, {0.1, 0.19}};
+  writeFileAtomic(mDir / "g.csv", probeCsv(s));
+  const auto rows = readProbeSeries(mDir, scene);
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0], s.rows);
+  EXPECT_TRUE(rows[1].empty());  // no f.csv yet
+  // A CSV of another kind of probe under the same name is refused.
+  writeFileAtomic(mDir / "f.csv", "time,fx,fy\n0,1,2\n");
+  EXPECT_THROW(readProbeSeries(mDir, scene), sluice::InputError);
+}
+
 }  // namespace

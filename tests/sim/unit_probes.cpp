@@ -211,4 +211,34 @@ TEST(Probes, ScheduleOfRatesThatDoNotDivideEachOther) {
   EXPECT_THROW(ProbeRecorder({bad}, 2, KernelType::CubicSpline, 1.0), sluice::InputError);
 }
 
+TEST(Probes, ResumeContinuesTheScheduleAfterTheRowsKept) {
+  ProbeDef a;
+  a.kind = ProbeKind::Front;
+  a.name = "a";
+  a.rate = 10.0;
+  ProbeDef b = a;
+  b.name = "b";
+  b.rate = 4.0;
+  ProbeRecorder rec({a, b}, 2, KernelType::CubicSpline, 1.0);
+  // An interrupted run wrote a up to t = 0.6 (7 rows), b only up to 0.25 (2 of 3 rows due by
+  // 0.5); it resumes at t = 0.5.
+  std::vector<std::vector<double>> ra, rb;
+  for (int k = 0; k <= 6; ++k)
+    ra.push_back({0.1 * k, 1.0});
+  rb = {{0.0, 1.0}, {0.25, 1.0}};
+  EXPECT_EQ(rec.resume(0.5, {ra, rb}), 1u);    // b's sample at 0.5 is lost
+  EXPECT_EQ(rec.series()[0].rows.size(), 6u);  // 0.6 dropped: taken again
+  EXPECT_EQ(rec.sampleCount(), 8u);
+  EXPECT_NEAR(rec.nextSampleTime(), 0.6, 1e-12);
+  FakeSimulation sim(block(2, 0.05, 0.25, 0.25));
+  for (double t = rec.nextSampleTime(); std::isfinite(t); t = rec.nextSampleTime()) {
+    sim.advanceTo(t);
+    rec.sampleDue(sim);
+  }
+  ASSERT_EQ(rec.series()[0].rows.size(), 11u);
+  ASSERT_EQ(rec.series()[1].rows.size(), 4u);  // 0, 0.25, then 0.75 and 1.0
+  EXPECT_NEAR(rec.series()[1].rows[2][0], 0.75, 1e-12);
+  EXPECT_THROW(rec.resume(0.5, {ra}), sluice::InputError);
+}
+
 }  // namespace
