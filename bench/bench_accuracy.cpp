@@ -180,10 +180,10 @@ void damBreak3d(const Config& c) {
           "particle_steps_per_cpu_s,err_front_rms,err_front_max,err_height_rms,mass_change,"
           "removed,max_density_dev,status");
   const std::vector<double> resolutions =
-      c.quick ? std::vector<double>{8} : std::vector<double>{8, 10, 13};
+      c.quick ? std::vector<double>{6} : std::vector<double>{6, 8, 10};
   std::vector<OptionSet> options;
   for (auto& o : selected(c)) {
-    // 3D costs ~30x a 2D run: the defaults and one option per axis.
+    // 3D costs ~30x a 2D run: the defaults and one alternative per axis.
     if (!c.options.empty() || o.name == "default" || o.name == "wendland" || o.name == "verlet" ||
         o.name == "delta_0.1") {
       options.push_back(o);
@@ -232,9 +232,9 @@ void cflSweep(const Config& c) {
       {"predictor_corrector", Integrator::PredictorCorrector},
       {"verlet", Integrator::Verlet},
       {"beeman", Integrator::Beeman}};
-  const std::vector<double> cfls = c.quick ? std::vector<double>{0.2, 0.6}
-                                           : std::vector<double>{0.2, 0.3, 0.4, 0.5, 0.6, 0.7,
-                                                                 0.8, 0.9, 1.0};
+  const std::vector<double> cfls =
+      c.quick ? std::vector<double>{0.2, 0.6}
+              : std::vector<double>{0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0};
   for (const auto& [name, integrator] : integrators) {
     int unstable = 0;  // ascending: stop after two unstable values in a row
     for (double cfl : cfls) {
@@ -385,10 +385,9 @@ int main(int argc, char** argv) {
     }
   }
   const std::vector<std::pair<std::string, void (*)(const Config&)>> cases = {
-      {"fit_shift", fitShift},      {"dam_break_2d", damBreak2d},
-      {"hydrostatic_2d", hydrostatic2d}, {"dam_break_3d", damBreak3d},
-      {"cfl_sweep", cflSweep},      {"still_tank", stillTank},         {"impact", impact},
-      {"perturbed", perturbed}};
+      {"fit_shift", fitShift},      {"dam_break_2d", damBreak2d}, {"hydrostatic_2d", hydrostatic2d},
+      {"dam_break_3d", damBreak3d}, {"cfl_sweep", cflSweep},      {"still_tank", stillTank},
+      {"impact", impact},           {"perturbed", perturbed}};
   try {
     std::filesystem::create_directories(c.out);
     for (const auto& name : c.cases) {

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Plots and tables of the accuracy bench (bench_accuracy, docs/validation.md).
 
     plot_accuracy.py RESULTS_DIR IMAGES_DIR [--data SHARED_DATA_DIR]
@@ -36,6 +36,9 @@ LABELS = {
     "err_pressure_rms": "RMS pressure-bin error / (rho0 g H)",
     "err_front_max": "max error of surge front Z",
     "err_height_max": "max error of column height H",
+    "err_speed_t1": "relative error of max |u| at t = 1",
+    "err_speed_t2": "relative error of max |u| at t = 2",
+    "err_profile_l2": "L2 error of u(y) / u_max at steady state",
 }
 
 
@@ -118,7 +121,10 @@ def plot_case(case, rows, errs, out):
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("run time (CPU s, 1 thread)")
-        ax.set_ylabel(LABELS.get(err, err))
+        label = LABELS.get(err, err)
+        if case == "dam_break_3d":  # the 3D errors are against the data as published
+            label = label.replace("time-shifted data", "as published")
+        ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
         if k == 0:
             ax.legend(fontsize=7, ncol=2)
@@ -155,9 +161,36 @@ def plot_dam_curves(curves, data_dir, out):
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     a1.set_xlim(0, 3.5)
+    a1.set_ylim(0.9, 5.0)
     fig.tight_layout()
     fig.savefig(out, dpi=90)
     plt.close(fig)
+
+
+def self_convergence(curves):
+    """Three-grid observed order of the defaults, independent of the experiment: with e(r1, r2)
+    the RMS over the common sample times of the difference of two resolutions' curves,
+    p = log2(e(10, 20) / e(20, 40)) for the front Z and the height H (resolutions doubling)."""
+    rows = read(curves)
+    series = {}
+    for r in rows:
+        series.setdefault(value(r, "resolution"), {})[round(value(r, "t_s"), 6)] = (
+            value(r, "Z"), value(r, "H"))
+    res = sorted(series)
+    if len(res) < 3:
+        return
+    def diff(a, b, k):
+        common = sorted(set(series[a]) & set(series[b]))
+        return math.sqrt(sum((series[a][t][k] - series[b][t][k]) ** 2 for t in common)
+                         / len(common))
+    print("Self-convergence of the defaults (three grids, no reference data):\n")
+    for k, name in ((0, "front Z"), (1, "height H")):
+        e1, e2 = diff(res[0], res[1], k), diff(res[1], res[2], k)
+        ratio = res[1] / res[0]
+        p = math.log(e1 / e2) / math.log(ratio) if e1 > 0 and e2 > 0 else math.nan
+        print(f"- {name}: RMS difference a/dp {fmt(res[0])} vs {fmt(res[1])}: {fmt(e1)}, "
+              f"{fmt(res[1])} vs {fmt(res[2])}: {fmt(e2)}; observed order {fmt(p, 2)}")
+    print()
 
 
 def table(rows, columns):
@@ -220,6 +253,7 @@ def main():
         summarize(case, rows, errs)
     curves = os.path.join(results, "dam_break_2d_curves.csv")
     if os.path.exists(curves):
+        self_convergence(curves)
         plot_dam_curves(curves, data_dir, os.path.join(images, "accuracy_dam_break_2d_curves.png"))
     return 0
 

@@ -12,6 +12,7 @@ results=$src/bench/accuracy/results
 data=$src/../shared/data
 mkdir -p "$results"
 nice -n 19 "$build/bin/bench_accuracy" --out "$results" --data "$data" "$@"
-python3 "$src/bench/accuracy/plot_accuracy.py" "$results" "$src/docs/images" --data "$data" \
+# Debian's interpreter: python3-matplotlib is installed for it (a pyenv python3 on PATH lacks it).
+"${PYTHON:-/usr/bin/python3}" "$src/bench/accuracy/plot_accuracy.py" "$results" "$src/docs/images" --data "$data" \
   > "$results/summary.md"
 echo "bench/accuracy/run.sh: CSVs and summary.md in $results, plots in $src/docs/images"
