@@ -38,8 +38,9 @@ int runCli(int argc, const char* const* argv, std::ostream& out, std::ostream& e
   app.set_version_flag("--version", std::string("sluice ") + kVersion);
   app.require_subcommand(1);
   app.footer(
-      "Exit codes: 0 success, 1 other failure, 2 bad input (scene, arguments, output folder), "
-      "3 numerical failure.");
+      "Exit codes: 0 success, 1 other failure, 2 bad input (scene, arguments, output folder, "
+      "cache) or an unwritable or full disk, 3 numerical failure, 130/143 stopped by "
+      "SIGINT/SIGTERM after writing a checkpoint.");
 
   std::string scenePath;
   std::string outputDir;
@@ -64,9 +65,48 @@ int runCli(int argc, const char* const* argv, std::ostream& out, std::ostream& e
   run->add_flag("--video", video,
                 "Also encode the frames to DIR/video.mp4 (and DIR/video_particles.mp4) with "
                 "ffmpeg, which must be installed");
+  bool resume = false;
+  auto* resumeOpt = run->add_flag(
+      "--resume", resume,
+      "Continue an interrupted run in DIR from its newest checkpoint (DIR/cache/); the frames "
+      "come out as an uninterrupted run's");
+  int checkpointEvery = -1;
+  run->add_option("--checkpoint-every", checkpointEvery,
+                  "Write a restart checkpoint every N frames (0: never; default: the scene's "
+                  "/output/checkpoint_every, 10)")
+      ->check(CLI::Range(0, 100000));
+  resumeOpt->excludes(run->get_option("--frames"));
+  resumeOpt->excludes(run->get_option("--overwrite"));
   run->footer(
-      "Writes DIR/frames/frame_00000.png ... (DIR/frames_particles/ for the particle view) and "
-      "DIR/run.json.");
+      "Writes DIR/frames/frame_00000.png ... (DIR/frames_particles/ for the particle view), "
+      "DIR/cache/ (each frame's particles, checkpoints) and DIR/run.json. SIGINT or SIGTERM "
+      "finishes the frame in progress, writes a checkpoint and exits with 130 or 143; a second "
+      "signal aborts at once.");
+
+  std::string renderDir, renderScene, renderOut, renderFrames;
+  bool renderOverwrite = false, renderQuiet = false, renderVideo = false;
+  int renderThreads = 0;
+  CLI::App* renderCmd = app.add_subcommand(
+      "render",
+      "Re-render a run's frames from its cache (DIR/cache/) without simulating, e.g. after "
+      "changing the camera, lights, materials, render or surface settings.");
+  renderCmd->add_option("DIR", renderDir, "Folder of an earlier sluice run")->required();
+  renderCmd->add_option("--scene", renderScene,
+                        "Scene with the new look (default: the run's own copy, "
+                        "DIR/cache/scene.json); its physics must be the run's");
+  renderCmd->add_option("-o,--output", renderOut,
+                        "Output folder (default: DIR/renders/<scene name>/)");
+  renderCmd->add_option("--frames", renderFrames, "Render only frames A to B of the cache");
+  renderCmd->add_option("--threads", renderThreads, "Worker threads (default: all cores)")
+      ->check(CLI::Range(1, 4096));
+  renderCmd->add_flag("--overwrite", renderOverwrite,
+                      "Replace an earlier render in the output folder");
+  renderCmd->add_flag("--video", renderVideo, "Also encode the frames with ffmpeg");
+  renderCmd->add_flag("-q,--quiet", renderQuiet, "Print only errors");
+  renderCmd->footer(
+      "Refuses (exit 2, naming the differing keys) when the scene's simulation part (every key "
+      "but name, output, camera, light, material, surface, render, particles) differs from the "
+      "run's. Never writes into DIR's own frames.");
 
   std::string checkPath;
   CLI::App* check = app.add_subcommand(
@@ -111,6 +151,7 @@ int runCli(int argc, const char* const* argv, std::ostream& out, std::ostream& e
     if (*run) usage = "sluice run --help";
     if (*check) usage = "sluice check --help";
     if (*diffCmd) usage = "sluice diff --help";
+    if (*renderCmd) usage = "sluice render --help";
     printError(err, std::string(e.what()) + " (see '" + usage + "')");
     return kExitBadInput;
   }
@@ -131,6 +172,31 @@ int runCli(int argc, const char* const* argv, std::ostream& out, std::ostream& e
       options.quiet = quiet;
       if (!frameRange.empty()) options.frames = parseFrameRange(frameRange);
       options.video = video;
+      options.resume = resume;
+      options.checkpointEvery = checkpointEvery;
+      options.handleSignals = true;
+      runScene(scene, options, out, err);
+      return kExitOk;
+    }
+    if (*renderCmd) {
+      const std::filesystem::path runDir(renderDir);
+      std::error_code ec;
+      if (!std::filesystem::is_directory(runDir / "cache", ec))
+        throw InputError("sluice render: " + runDir.string() +
+                         " holds no cache/ folder (not a sluice run folder, or a run with "
+                         "/output/cache false)");
+      const Scene scene =
+          renderScene.empty() ? loadScene(runDir / "cache" / "scene.json") : loadScene(renderScene);
+      RunOptions options;
+      options.fromRun = runDir;
+      options.outputDir =
+          renderOut.empty() ? runDir / "renders" / scene.name : std::filesystem::path(renderOut);
+      options.threads = renderThreads;
+      options.overwrite = renderOverwrite;
+      options.quiet = renderQuiet;
+      if (!renderFrames.empty()) options.frames = parseFrameRange(renderFrames);
+      options.video = renderVideo;
+      options.handleSignals = true;
       runScene(scene, options, out, err);
       return kExitOk;
     }
@@ -142,6 +208,9 @@ int runCli(int argc, const char* const* argv, std::ostream& out, std::ostream& e
     for (const auto& m : e.messages())
       printError(err, m);
     return kExitBadInput;
+  } catch (const RunInterrupted& e) {
+    printError(err, e.what());
+    return 128 + e.signal();
   } catch (const NumericalError& e) {
     printError(err, std::string("numerical failure: ") + e.what());
     return kExitNumerical;

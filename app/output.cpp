@@ -1,5 +1,6 @@
 #include "app/output.h"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -17,7 +18,8 @@ namespace {
 // user may keep beside them.
 constexpr const char* kOutputFiles[] = {"run.json", "last_good_state.csv", "video.mp4",
                                         "video_particles.mp4"};
-constexpr const char* kOutputFolders[] = {"frames", "frames_particles", "surface"};
+constexpr const char* kOutputFolders[] = {"frames", "frames_particles", "surface", "cache",
+                                          "renders"};
 
 std::string quoted(const fs::path& p) {
   return "'" + p.string() + "'";
@@ -28,28 +30,36 @@ std::string quoted(const fs::path& p) {
 void writeFileAtomic(const fs::path& path, std::string_view bytes) {
   const fs::path temp =
       path.parent_path() / ("." + path.filename().string() + ".tmp" + std::to_string(::getpid()));
-  {
-    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-    if (!out) {
-      throw InputError("cannot write " + quoted(path) + ": " + std::strerror(errno));
-    }
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) {
-      const std::string reason = std::strerror(errno);
-      out.close();
-      std::error_code ignored;
-      fs::remove(temp, ignored);
-      throw InputError("cannot write " + quoted(path) + ": " + reason);
-    }
-  }
-  std::error_code ec;
-  fs::rename(temp, path, ec);
-  if (ec) {
+  auto fail = [&](const std::string& reason) -> InputError {
     std::error_code ignored;
     fs::remove(temp, ignored);
-    throw InputError("cannot write " + quoted(path) + ": " + ec.message());
+    return InputError("cannot write " + quoted(path) + ": " + reason);
+  };
+  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd < 0) throw InputError("cannot write " + quoted(path) + ": " + std::strerror(errno));
+  std::size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      // A full disk (ENOSPC) or a file size limit (EFBIG) lands here, not in a half file.
+      const std::string reason = std::strerror(n < 0 ? errno : ENOSPC);
+      ::close(fd);
+      throw fail(reason);
+    }
+    done += static_cast<std::size_t>(n);
   }
+  // On disk before the rename makes it visible: after a power cut the name holds either the old
+  // file or the whole new one.
+  if (::fsync(fd) != 0) {
+    const std::string reason = std::strerror(errno);
+    ::close(fd);
+    throw fail(reason);
+  }
+  if (::close(fd) != 0) throw fail(std::strerror(errno));
+  std::error_code ec;
+  fs::rename(temp, path, ec);
+  if (ec) throw fail(ec.message());
 }
 
 std::vector<std::string> earlierRunFiles(const fs::path& dir) {
@@ -66,12 +76,13 @@ std::vector<std::string> earlierRunFiles(const fs::path& dir) {
   return found;
 }
 
-void prepareOutputFolder(const fs::path& dir, bool overwrite, bool frames, bool particles) {
+void prepareOutputFolder(const fs::path& dir, bool overwrite, bool frames, bool particles,
+                         bool resume) {
   std::error_code ec;
   if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
     throw InputError("output folder " + quoted(dir) + " exists and is not a folder");
 
-  const auto earlier = earlierRunFiles(dir);
+  const auto earlier = resume ? std::vector<std::string>() : earlierRunFiles(dir);
   if (!earlier.empty() && !overwrite) {
     std::string list;
     for (const auto& f : earlier)
@@ -79,7 +90,7 @@ void prepareOutputFolder(const fs::path& dir, bool overwrite, bool frames, bool 
     throw InputError("output folder " + quoted(dir) + " holds an earlier run (" + list +
                      "); use --overwrite to replace it, or -o to choose another folder");
   }
-  if (overwrite) {
+  if (overwrite && !resume) {
     // Old frames go first so a shorter new run cannot leave stale frames behind.
     for (const char* name : kOutputFolders) {
       fs::remove_all(dir / name, ec);

@@ -2,16 +2,23 @@
 
 #include <tbb/global_control.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <ctime>
+#include <fstream>
+#include <iterator>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 
+#include "app/cache.h"
+#include "app/interrupt.h"
 #include "app/output.h"
 #include "app/progress.h"
 #include "app/video.h"
@@ -112,6 +119,13 @@ struct Report {
   std::vector<std::string> videos;
   std::optional<double> lastGoodTime;
   std::string lastGoodFile;
+  bool cacheFrames = false;
+  int checkpointEvery = 0;
+  std::string lastCheckpoint;         // file name in cache/, empty while none
+  std::optional<int> resumedFrom;     // frame of the checkpoint a --resume started from
+  std::string resumedFromCheckpoint;  // its file name
+  std::string interruptedBy;          // "SIGINT", "SIGTERM"
+  std::string sourceRun;              // sluice render: the run folder whose cache was rendered
 };
 
 json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan& plan,
@@ -189,10 +203,146 @@ json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan&
   } else {
     j["surface"] = nullptr;
   }
+  j["cache"] = {{"frames", report.cacheFrames},
+                {"checkpoint_every", report.checkpointEvery},
+                {"last_checkpoint",
+                 report.lastCheckpoint.empty() ? json(nullptr) : json(report.lastCheckpoint)},
+                {"sim_sha256", scene.simSha256},
+                {"look_sha256", scene.lookSha256}};
+  j["resumed_from"] = report.resumedFrom ? json{{"frame", *report.resumedFrom},
+                                                {"checkpoint", report.resumedFromCheckpoint}}
+                                         : json(nullptr);
+  j["interrupted_by"] = report.interruptedBy.empty() ? json(nullptr) : json(report.interruptedBy);
+  j["source_run"] = report.sourceRun.empty() ? json(nullptr) : json(report.sourceRun);
   if (report.lastGoodTime) {
     j["last_good_state"] = {{"file", report.lastGoodFile}, {"time", *report.lastGoodTime}};
   }
   return j;
+}
+
+std::string readText(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError("cannot read '" + path.string() + "': " + std::strerror(errno));
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+std::string signalName(int sig) {
+  return sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "signal " + std::to_string(sig);
+}
+
+/// Where a --resume starts: the newest checkpoint that reads back whole and fits the scene.
+struct ResumePoint {
+  CheckpointInfo info;
+  sim::SolverState state;
+  std::string file;
+};
+
+/// Why the cached run's physics differs from `scene`'s: the differing JSON paths when the cached
+/// scene copy can be read, else the two hashes.
+std::string physicsDifference(const fs::path& runDir, const Scene& scene,
+                              const std::string& cachedHash) {
+  std::string why;
+  try {
+    const Scene cached = loadScene(runDir / "cache" / "scene.json");
+    for (const auto& p : simulationDifferences(cached, scene))
+      why += (why.empty() ? "" : ", ") + p;
+  } catch (const std::exception&) {
+    // The copy is gone or damaged: the hashes still tell.
+  }
+  return why.empty() ? "simulation hash " + cachedHash.substr(0, 12) + " vs " +
+                           scene.simSha256.substr(0, 12)
+                     : "differs at " + why;
+}
+
+std::optional<ResumePoint> findResumePoint(const Scene& scene, const fs::path& dir,
+                                           std::ostream& log) {
+  const fs::path cacheDir = dir / "cache";
+  std::error_code ec;
+  if (!fs::is_directory(cacheDir, ec)) {
+    throw InputError("--resume: " + dir.string() +
+                     " holds no cache/ folder, so there is nothing to resume; run without "
+                     "--resume");
+  }
+  for (const auto& [frame, path] : listCheckpoints(cacheDir)) {
+    try {
+      const CacheFile file = readCacheFile(path);
+      if (file.kind != CacheKind::Checkpoint)
+        throw InputError(path.string() + ": not a checkpoint");
+      ResumePoint point;
+      point.info = checkpointFromArrays(file.arrays, path.string(), &point.state);
+      if (point.info.frame != frame)
+        throw InputError(path.string() + ": holds frame " + std::to_string(point.info.frame));
+      point.file = path.filename().string();
+      if (point.info.simSha256 != scene.simSha256) {
+        throw InputError("--resume: the scene's physics changed since the run began (" +
+                         physicsDifference(dir, scene, point.info.simSha256) +
+                         "): resuming would not continue the same simulation; resume with the "
+                         "original scene (a copy is in " +
+                         (cacheDir / "scene.json").string() + ") or start again with --overwrite");
+      }
+      if (point.info.lookSha256 != scene.lookSha256) {
+        throw InputError(
+            "--resume: the scene's camera, lights, materials, render, surface or output settings "
+            "changed since the run began: the frames would not match; resume with the original "
+            "scene (a copy is in " +
+            (cacheDir / "scene.json").string() +
+            ") and re-render the whole run afterwards with sluice render");
+      }
+      return point;
+    } catch (const InputError& e) {
+      if (std::string(e.what()).rfind("--resume:", 0) == 0) throw;
+      log << "sluice: warning: skipping checkpoint " << path.filename().string() << ": " << e.what()
+          << '\n';
+    }
+  }
+  throw InputError("--resume: no usable checkpoint in " + cacheDir.string() +
+                   " (the run stopped before its first one); start again with --overwrite");
+}
+
+/// Frame i of a run's cache, checked to be frame i of this scene's physics.
+sim::ParticleFrame readCachedFrame(const fs::path& cacheDir, int i, const Scene& scene) {
+  const fs::path path = cacheDir / cacheFrameName(i);
+  const CacheFile file = readCacheFile(path);
+  if (file.kind != CacheKind::Frame) throw InputError(path.string() + ": not a frame file");
+  int index = -1;
+  sim::ParticleFrame frame = frameFromArrays(file.arrays, path.string(), &index);
+  if (index != i) throw InputError(path.string() + ": holds frame " + std::to_string(index));
+  const auto hash = file.arrays.get<std::uint8_t>("sim_sha256");
+  if (std::string(hash.begin(), hash.end()) != scene.simSha256) {
+    throw InputError(
+        "sluice render: the scene's physics differs from the cached run's (" +
+        physicsDifference(cacheDir.parent_path(), scene, std::string(hash.begin(), hash.end())) +
+        "): the cache cannot show this scene; run it with sluice run instead");
+  }
+  return frame;
+}
+
+/// The frame range a re-render covers: every frame file in the run's cache, which must be
+/// contiguous.
+std::pair<int, int> cachedFrameRange(const fs::path& cacheDir) {
+  int first = -1, last = -1, count = 0;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(cacheDir, ec)) {
+    const std::string name = entry.path().filename().string();
+    int i = -1;
+    if (std::sscanf(name.c_str(), "frame_%d.slc", &i) == 1 && i >= 0 && name == cacheFrameName(i)) {
+      first = first < 0 ? i : std::min(first, i);
+      last = std::max(last, i);
+      ++count;
+    }
+  }
+  if (ec) throw InputError("cannot read " + cacheDir.string() + ": " + ec.message());
+  if (count == 0) {
+    throw InputError(cacheDir.string() +
+                     " holds no cached frames (the run had /output/cache false, or wrote no "
+                     "frame yet)");
+  }
+  if (count != last - first + 1) {
+    throw InputError(cacheDir.string() + " holds " + std::to_string(count) + " frames between " +
+                     std::to_string(first) + " and " + std::to_string(last) +
+                     ": some are missing (resume the run first)");
+  }
+  return {first, last};
 }
 
 }  // namespace
@@ -304,9 +454,11 @@ void checkScene(const Scene& scene, const fs::path& outputDir, std::ostream& out
 void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, std::ostream& log) {
   const auto wallStart = Clock::now();
   const std::string started = utcNow();
-  const StagePlan plan = planStages(scene, options.video);
+  StagePlan plan = planStages(scene, options.video);
   const fs::path& dir = options.outputDir;
   const int sceneFrames = scene.frameCount();
+  const bool rerender = !options.fromRun.empty();
+  plan.simulate = !rerender;
   if (options.frames.first >= sceneFrames || options.frames.last >= sceneFrames) {
     throw InputError("--frames " + std::to_string(options.frames.first) + ":" +
                      (options.frames.last >= 0 ? std::to_string(options.frames.last) : "") +
@@ -314,9 +466,50 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
   }
   // Before anything is written or simulated: a missing ffmpeg must not cost a run.
   const fs::path ffmpeg = plan.video ? requireFfmpeg() : fs::path();
+  std::optional<ResumePoint> resume;
+  if (options.resume) {
+    // A run that finished has nothing left to do (its run.json says so).
+    std::error_code ec;
+    if (fs::exists(dir / "run.json", ec)) {
+      try {
+        if (json::parse(readText(dir / "run.json")).value("status", "") == "ok") {
+          if (!options.quiet)
+            out << "sluice: nothing to resume: the run in " << dir.string() << " finished\n";
+          return;
+        }
+      } catch (const json::exception&) {
+        // Unreadable run.json (the run died writing it?): the checkpoint decides.
+      }
+    }
+    resume = findResumePoint(scene, dir, log);
+  }
+  std::pair<int, int> cached{0, -1};
+  const fs::path sourceCache = options.fromRun / "cache";
+  if (rerender) {
+    std::error_code ec;
+    if (fs::weakly_canonical(dir, ec) == fs::weakly_canonical(options.fromRun, ec))
+      throw InputError("sluice render: the output folder must not be the run folder " +
+                       options.fromRun.string() + " (its frames and cache would be replaced); " +
+                       "choose another with -o");
+    cached = cachedFrameRange(sourceCache);
+    // Refuse a different physics before anything is written.
+    readCachedFrame(sourceCache, cached.first, scene);
+  }
   // Throws before anything is written: an earlier run stays untouched.
   prepareOutputFolder(dir, options.overwrite, plan.write && scene.output.frames,
-                      plan.write && plan.particles);
+                      plan.write && plan.particles, resume.has_value());
+  const int checkpointEvery = rerender                       ? 0
+                              : options.checkpointEvery >= 0 ? options.checkpointEvery
+                                                             : scene.output.checkpointEvery;
+  const bool cacheFrames = !rerender && scene.output.cache;
+  const fs::path cacheDir = dir / "cache";
+  if (!rerender && (cacheFrames || checkpointEvery > 0 || options.handleSignals)) {
+    std::error_code ec;
+    fs::create_directories(cacheDir, ec);
+    if (ec) throw InputError("cannot create " + cacheDir.string() + ": " + ec.message());
+    // The scene as it ran: --resume and sluice render compare against it.
+    if (!resume) writeFileAtomic(cacheDir / "scene.json", scene.source);
+  }
 
   // One limit for every TBB user in the process: the solver and OpenVDB's surface tools.
   std::optional<tbb::global_control> threadLimit;
@@ -339,6 +532,28 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
   }
   report.firstFrame = options.frames.first;
   report.lastFrame = options.frames.last >= 0 ? options.frames.last : sceneFrames - 1;
+  if (resume) {
+    report.firstFrame = resume->info.firstFrame;
+    report.lastFrame = resume->info.lastFrame;
+    if (report.lastFrame >= sceneFrames)
+      throw InputError("--resume: the checkpoint's frame range ends after the scene's frames");
+    report.resumedFrom = resume->info.frame;
+    report.resumedFromCheckpoint = resume->file;
+  }
+  if (rerender) {
+    // The cached frames, or the --frames part of them.
+    report.firstFrame = std::max(cached.first, options.frames.first);
+    report.lastFrame = options.frames.last >= 0 ? options.frames.last : cached.second;
+    if (report.firstFrame > report.lastFrame || report.lastFrame > cached.second ||
+        options.frames.first < cached.first) {
+      throw InputError("sluice render: the cache of " + options.fromRun.string() +
+                       " holds frames " + std::to_string(cached.first) + " to " +
+                       std::to_string(cached.second));
+    }
+    report.sourceRun = options.fromRun.string();
+  }
+  report.cacheFrames = cacheFrames;
+  report.checkpointEvery = checkpointEvery;
   report.framesPlanned = report.lastFrame - report.firstFrame + 1;
   std::unique_ptr<sim::Simulation> simulation;
 
@@ -356,10 +571,53 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
     }
   };
 
+  // The frames a resumed run already wrote count as written.
+  const int startFrame = resume ? resume->info.frame + 1 : rerender ? report.firstFrame : 0;
+  if (resume && plan.write) report.framesWritten = std::max(0, startFrame - report.firstFrame);
+
+  std::optional<InterruptGuard> interrupt;
+  if (options.handleSignals) interrupt.emplace();
+  int interruptedBy = 0;
+
+  // What stays of frame i besides its images: the cached particles and, every
+  // checkpointEvery frames (or when a signal came), the whole solver state.
+  auto cacheFrame = [&](const sim::ParticleFrame& frame, int i) {
+    if (!cacheFrames) return;
+    const auto t0 = Clock::now();
+    sim::SolverState arrays = frameArrays(frame, i);
+    arrays.put("sim_sha256", reinterpret_cast<const std::uint8_t*>(scene.simSha256.data()),
+               scene.simSha256.size());
+    writeFileAtomic(cacheDir / cacheFrameName(i), encodeCacheFile(CacheKind::Frame, arrays));
+    report.writingSeconds += secondsSince(t0);
+  };
+  auto endOfFrame = [&](int i) {
+    const int signal = interrupt ? interrupt->signal() : 0;
+    const bool periodic = checkpointEvery > 0 && (i + 1) % checkpointEvery == 0;
+    if (simulation && (signal != 0 || (periodic && i < report.lastFrame))) {
+      const auto t0 = Clock::now();
+      CheckpointInfo info{i, report.firstFrame, report.lastFrame, scene.simSha256,
+                          scene.lookSha256};
+      const std::string name = checkpointName(i);
+      writeFileAtomic(
+          cacheDir / name,
+          encodeCacheFile(CacheKind::Checkpoint, checkpointArrays(info, simulation->saveState())));
+      report.lastCheckpoint = name;
+      // Two are kept: a damaged newest one (bad disk) still leaves one to resume from.
+      const auto all = listCheckpoints(cacheDir);
+      for (std::size_t k = 2; k < all.size(); ++k) {
+        std::error_code ec;
+        fs::remove(all[k].second, ec);
+      }
+      report.writingSeconds += secondsSince(t0);
+    }
+    if (signal != 0) interruptedBy = signal;
+  };
+
   Progress progress(Progress::modeForStderr(options.quiet), log, report.framesPlanned,
                     scene.endTime());
   try {
-    simulation = sim::Simulation::create(params);
+    if (!rerender) simulation = sim::Simulation::create(params);
+    if (resume) simulation->restoreState(resume->state);
     std::unique_ptr<render::Renderer> renderer;
     if (plan.render) {
       renderer = std::make_unique<render::Renderer>(scene.view.width, scene.view.height);
@@ -367,13 +625,18 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
     }
     const float discRadius = kDiscRadiusRatio * static_cast<float>(scene.sim.spacing);
 
-    for (int i = 0; i <= report.lastFrame; ++i) {
+    for (int i = startFrame; i <= report.lastFrame && interruptedBy == 0; ++i) {
       auto t0 = Clock::now();
       const double t = scene.frameTime(i);
-      if (t > simulation->stats().time) simulation->advanceTo(t);
+      if (simulation && t > simulation->stats().time) simulation->advanceTo(t);
       report.simulationSeconds += secondsSince(t0);
-      if (i < report.firstFrame) continue;  // simulated, not rendered
-      const sim::ParticleFrame frame = simulation->frame();
+      if (i < report.firstFrame) {  // simulated, not rendered
+        endOfFrame(i);
+        continue;
+      }
+      const sim::ParticleFrame frame =
+          simulation ? simulation->frame() : readCachedFrame(sourceCache, i, scene);
+      cacheFrame(frame, i);
       render::View view = scene.view;
       view.camera = scene.cameraAnimation.at(t, scene.view.camera);
 
@@ -446,10 +709,11 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
         }
       }
       if (plan.write) ++report.framesWritten;
-      progress.frameDone(i - report.firstFrame, simulation->stats().time,
-                         simulation->stats().steps);
+      progress.frameDone(i - report.firstFrame, simulation ? simulation->stats().time : t,
+                         simulation ? simulation->stats().steps : 0);
+      endOfFrame(i);
     }
-    if (plan.video) {
+    if (plan.video && interruptedBy == 0) {
       const auto t0 = Clock::now();
       if (scene.output.frames) {
         encodeVideo(ffmpeg, dir / "frames", report.firstFrame, scene.fps, dir / "video.mp4");
@@ -464,7 +728,8 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
     }
     // end need not be a whole number of frame intervals; the run still simulates to it (not
     // with --frames ending early: the frames after B are not wanted).
-    if (options.frames.last < 0 && scene.endTime() > simulation->stats().time) {
+    const bool toEnd = resume ? resume->info.lastFrame == sceneFrames - 1 : options.frames.last < 0;
+    if (simulation && interruptedBy == 0 && toEnd && scene.endTime() > simulation->stats().time) {
       const auto t0 = Clock::now();
       simulation->advanceTo(scene.endTime());
       report.simulationSeconds += secondsSince(t0);
@@ -500,14 +765,31 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
     throw;
   }
 
+  if (interruptedBy != 0) {
+    report.status = "interrupted";
+    report.interruptedBy = signalName(interruptedBy);
+    const std::string what =
+        rerender ? "interrupted by " + report.interruptedBy + "; the frames written are complete"
+                 : "interrupted by " + report.interruptedBy + "; checkpoint " +
+                       (cacheDir / report.lastCheckpoint).string() +
+                       " written; continue with: sluice run " + scene.path.string() + " -o " +
+                       dir.string() + " --resume";
+    report.error = what;
+    writeRunJson();
+    throw RunInterrupted(what, interruptedBy);
+  }
   report.status = "ok";
   writeRunJson();
   if (!options.quiet) {
-    const sim::SimStats& s = simulation->stats();
+    const sim::SimStats s = simulation ? simulation->stats() : sim::SimStats{};
     char line[256];
     std::snprintf(line, sizeof line, "%d frames, %llu steps, t = %g s, %.1f s wall",
                   report.framesWritten, static_cast<unsigned long long>(s.steps), s.time,
                   secondsSince(wallStart));
+    if (rerender) {
+      std::snprintf(line, sizeof line, "%d frames re-rendered from the cache, %.1f s wall",
+                    report.framesWritten, secondsSince(wallStart));
+    }
     out << "sluice: done: " << line << "; results in " << dir.string() << "/ (run.json"
         << (plan.write ? ", frames/" : "") << ")\n";
   }

@@ -10,6 +10,7 @@
 
 #include "app/scene.h"
 #include "app/views.h"
+#include "common/errors.h"
 
 namespace sluice::app {
 
@@ -40,6 +41,23 @@ struct RunOptions {
   bool quiet = false;               ///< only errors
   FrameRange frames;                ///< --frames A:B: global indices rendered (all by default)
   bool video = false;               ///< --video: encode DIR/video.mp4 (needs ffmpeg)
+  bool resume = false;              ///< --resume: continue from the last checkpoint in DIR/cache/
+  int checkpointEvery = -1;         ///< --checkpoint-every N; -1: the scene's value
+  bool handleSignals = false;       ///< SIGINT/SIGTERM stop after the frame (the CLI sets it)
+  /// sluice render: frames come from this run folder's cache/ instead of a simulation (the
+  /// scene's physics must match the cached one's: InputError otherwise).
+  std::filesystem::path fromRun;
+};
+
+/// A run stopped by SIGINT or SIGTERM after finishing a frame and writing a checkpoint.
+/// The CLI exits with 128 + signal.
+class RunInterrupted : public Error {
+ public:
+  RunInterrupted(const std::string& message, int signal) : Error(message), mSignal(signal) {}
+  int signal() const { return mSignal; }
+
+ private:
+  int mSignal;
 };
 
 /// Creates the simulation (no step) and prints what a run would do to `out`.
@@ -54,6 +72,16 @@ void checkScene(const Scene& scene, const std::filesystem::path& outputDir, std:
 /// On a failure after that, run.json is still written with the status and the error (and, for a
 /// NumericalError, last_good_state.csv), then the exception is rethrown for the CLI to map to
 /// its exit code. Progress goes to `log` (stderr), the summary to `out`.
+///
+/// Every output frame's particles go to DIR/cache/frame_NNNNN.slc (/output/cache) and a
+/// checkpoint of the whole solver state to DIR/cache/checkpoint_NNNNN.slc every
+/// checkpoint_every frames (the two newest are kept; docs/cache-format.md). With
+/// options.resume the run continues from the newest valid checkpoint (InputError when there is
+/// none, or when the scene's physics or look changed since) and writes the remaining frames as
+/// the uninterrupted run would. With options.handleSignals a SIGINT or SIGTERM finishes the
+/// frame in progress, writes a checkpoint and run.json (status "interrupted") and throws
+/// RunInterrupted. With options.fromRun nothing is simulated: the frames are re-rendered from
+/// that run's cache (sluice render).
 void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, std::ostream& log);
 
 }  // namespace sluice::app

@@ -309,6 +309,25 @@ class DuplicateKeyFinder {
 };
 
 /// "line 3, column 5: syntax error ..." from nlohmann's parse_error text.
+/// The value with every number as a double (1 and 1.0 mean the same) and keys sorted (json
+/// objects are), so that formatting and comments do not change a hash.
+json canonical(const json& v) {
+  if (v.is_object()) {
+    json out = json::object();
+    for (const auto& item : v.items())
+      out[item.key()] = canonical(item.value());
+    return out;
+  }
+  if (v.is_array()) {
+    json out = json::array();
+    for (const auto& e : v)
+      out.push_back(canonical(e));
+    return out;
+  }
+  if (v.is_number()) return json(v.get<double>());
+  return v;
+}
+
 std::string syntaxMessage(const json::parse_error& e) {
   std::string what = e.what();
   const std::string marker = "parse error at ";
@@ -681,7 +700,16 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   // Output.
   render::View& view = scene.view;
   with(root, "", "output", [&](const json& v, const std::string& p) {
-    if (!r.object(v, p, {"frames", "width", "height", "particles", "video"})) return;
+    if (!r.object(v, p,
+                  {"frames", "width", "height", "particles", "video", "cache", "checkpoint_every"}))
+      return;
+    with(v, p, "cache", [&](const json& x, const std::string& q) {
+      if (auto b = r.boolean(x, q)) scene.output.cache = *b;
+    });
+    with(v, p, "checkpoint_every", [&](const json& x, const std::string& q) {
+      if (auto s = r.integer(x, q); s && r.within(q, static_cast<double>(*s), 0, kMaxFrames))
+        scene.output.checkpointEvery = static_cast<int>(*s);
+    });
     with(v, p, "frames", [&](const json& x, const std::string& q) {
       if (auto b = r.boolean(x, q)) scene.output.frames = *b;
     });
@@ -1095,7 +1123,35 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   if (sp.dimension == 3) r.addExternal(scene.surface.validate());
 
   if (!r.errors().empty()) throw InputError(r.errors());
+  scene.source = std::string(text);
+  json simPart = json::object(), lookPart = json::object();
+  const auto& excluded = simulationKeysExcluded();
+  for (const auto& item : root.items()) {
+    const bool look = std::find(excluded.begin(), excluded.end(), item.key()) != excluded.end();
+    (look ? lookPart : simPart)[item.key()] = canonical(item.value());
+  }
+  scene.simCanonical = simPart.dump();
+  scene.simSha256 = sha256Hex(scene.simCanonical);
+  scene.lookSha256 = sha256Hex(lookPart.dump());
   return scene;
+}
+
+const std::vector<std::string>& simulationKeysExcluded() {
+  static const std::vector<std::string> keys = {"name",     "output",  "camera", "light",
+                                                "material", "surface", "render", "particles"};
+  return keys;
+}
+
+std::vector<std::string> simulationDifferences(const Scene& a, const Scene& b, std::size_t limit) {
+  std::vector<std::string> out;
+  const json ja = json::parse(a.simCanonical), jb = json::parse(b.simCanonical);
+  for (const auto& op : json::diff(ja, jb)) {
+    if (out.size() >= limit) break;
+    std::string path = op.value("path", "");
+    if (path.empty()) path = "/";
+    if (std::find(out.begin(), out.end(), path) == out.end()) out.push_back(path);
+  }
+  return out;
 }
 
 Scene loadScene(const std::filesystem::path& path) {

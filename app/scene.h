@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "app/views.h"
 #include "render/common/camera_path.h"
@@ -22,19 +23,29 @@ namespace sluice::app {
 
 /// Which outputs a scene asks for. A stage no output needs is never run.
 struct OutputOptions {
-  bool frames = true;       ///< rendered PNG frames in DIR/frames/
-  bool particles = false;   ///< the colour-mapped particle view in DIR/frames_particles/
-  bool video = false;       ///< encode the frame folders to DIR/video*.mp4 with ffmpeg
-  bool surfaceVdb = false;  ///< /surface/export_vdb: DIR/surface/surface_NNNNN.vdb per frame
-  bool surfacePly = false;  ///< /surface/export_ply: DIR/surface/surface_NNNNN.ply per frame
-  bool region2d = false;    ///< /surface/view_2d = "region": 2D frames as a filled water region
+  bool frames = true;        ///< rendered PNG frames in DIR/frames/
+  bool particles = false;    ///< the colour-mapped particle view in DIR/frames_particles/
+  bool video = false;        ///< encode the frame folders to DIR/video*.mp4 with ffmpeg
+  bool surfaceVdb = false;   ///< /surface/export_vdb: DIR/surface/surface_NNNNN.vdb per frame
+  bool surfacePly = false;   ///< /surface/export_ply: DIR/surface/surface_NNNNN.ply per frame
+  bool region2d = false;     ///< /surface/view_2d = "region": 2D frames as a filled water region
+  bool cache = true;         ///< /output/cache: each frame's particles in DIR/cache/frame_NNNNN.slc
+  int checkpointEvery = 10;  ///< /output/checkpoint_every: frames between checkpoints; 0: none
 };
 
 /// A loaded, validated scene: plain structs in SI units, ready for the stages.
 struct Scene {
-  std::string name;                ///< from "name", else the file stem; names DIR out/<name>/
-  std::filesystem::path path;      ///< the file it was loaded from (as given)
-  std::string sha256;              ///< lowercase hex SHA-256 of the file's bytes
+  std::string name;            ///< from "name", else the file stem; names DIR out/<name>/
+  std::filesystem::path path;  ///< the file it was loaded from (as given)
+  std::string sha256;          ///< lowercase hex SHA-256 of the file's bytes
+  std::string source;          ///< the file's text (kept in DIR/cache/scene.json)
+  /// SHA-256 of the canonical JSON of the simulation part: the whole scene without the keys
+  /// that only change how frames look or what is written (simulationKeysExcluded()). Equal
+  /// hashes mean the cached particles are the ones this scene would compute.
+  std::string simSha256;
+  std::string simCanonical;  ///< that canonical JSON (sorted keys, numbers as doubles)
+  /// SHA-256 of the canonical JSON of the rest (camera, lights, materials, render, surface...).
+  std::string lookSha256;
   sim::SimParams sim;              ///< physics and solver (endTime = time.end)
   surface::SurfaceParams surface;  ///< 3D surface reconstruction
   surface::ContourParams contour;  ///< 2D water region (output.region2d)
@@ -66,6 +77,16 @@ Scene parseScene(std::string_view text, const std::string& displayName,
 /// 2D looks along -z at the container rectangle. Used when the scene has no camera position.
 render::Camera autoCamera(const sim::Box& container, int dimension, float fovYDegrees,
                           double aspect);
+
+/// The top-level keys that are not part of the simulation: a change to them leaves the
+/// particles as they were (sluice render re-renders the cache). Every other key, including
+/// keys added later, counts as physics, so an unknown change is never mistaken for a look.
+const std::vector<std::string>& simulationKeysExcluded();
+
+/// JSON pointers at which the simulation parts of two scenes differ (from their simCanonical),
+/// at most `limit` of them.
+std::vector<std::string> simulationDifferences(const Scene& a, const Scene& b,
+                                               std::size_t limit = 8);
 
 /// Levenshtein distance, for "did you mean" hints.
 std::size_t editDistance(std::string_view a, std::string_view b);

@@ -10,6 +10,7 @@
 
 #include "sim/frame.h"
 #include "sim/params.h"
+#include "sim/state.h"
 
 namespace sluice::sim {
 
@@ -63,6 +64,17 @@ class Simulation {
 
   /// Bytes held by particle state, neighbour lists and step scratch arrays.
   virtual std::size_t memoryBytes() const = 0;
+
+  /// Everything needed to continue this run bit for bit: every particle array in its internal
+  /// order (the pair sums depend on it), the integrators' history, time, step count, last time
+  /// step and counters. There is no random state. app/ writes it as a checkpoint.
+  virtual SolverState saveState() const = 0;
+
+  /// Replaces the state by one that saveState() returned for the same parameters, so that the
+  /// following steps are the ones the saving run would have taken. Throws InputError (naming the
+  /// mismatch) when the state does not fit these parameters: another dimension, integrator,
+  /// boundary or particle count, or a missing or malformed array.
+  virtual void restoreState(const SolverState& state) = 0;
 
   /// Test and debugging hook: sets the velocity of fluid particle `index` (the index in
   /// frame() order). Lets tests inject a non-finite state. Throws InputError on a bad index.

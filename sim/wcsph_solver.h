@@ -86,6 +86,8 @@ class WcsphSolver final : public Simulation {
   double smoothingLength() const override { return mH; }
   std::size_t memoryBytes() const override;
   void setFluidVelocity(std::size_t index, const Eigen::Vector3d& velocity) override;
+  SolverState saveState() const override;
+  void restoreState(const SolverState& state) override;
 
  private:
   /// One 32-byte record per particle (see PairRecord).
@@ -1150,6 +1152,114 @@ void WcsphSolver<Dim, Kernel>::setFluidVelocity(std::size_t index, const Eigen::
   }
   throw InputError("setFluidVelocity: fluid particle index " + std::to_string(index) +
                    " out of range (" + std::to_string(mSet.fluidCount()) + " fluid particles)");
+}
+
+template <int Dim, class Kernel>
+SolverState WcsphSolver<Dim, Kernel>::saveState() const {
+  static_assert(sizeof(VecD) == Dim * sizeof(double) && sizeof(VecF) == Dim * sizeof(float));
+  SolverState s;
+  s.putScalar<std::uint32_t>("dimension", Dim);
+  s.putScalar<std::uint32_t>("integrator", static_cast<std::uint32_t>(mParams.integrator));
+  s.putScalar<std::uint64_t>("boundary_count", mSet.boundaryCount);
+  s.putScalar<std::uint64_t>("initial_fluid", mInitialFluid);
+  // Eigen's fixed-size vectors are Dim packed scalars (asserted above): one flat array each.
+  auto putVec = [&](const char* name, const auto& values) {
+    using Scalar = typename std::decay_t<decltype(values)>::value_type::Scalar;
+    s.put(name, reinterpret_cast<const Scalar*>(values.data()), values.size() * Dim);
+  };
+  putVec("position", mSet.position);
+  putVec("velocity", mSet.velocity);
+  s.put("density", mSet.density);
+  s.put("mass", mSet.mass);
+  s.put("id", mSet.id);
+  putVec("previous_velocity", mSet.previousVelocity);
+  s.put("previous_density", mSet.previousDensity);
+  putVec("previous_acceleration", mSet.previousAcceleration);
+  s.put("previous_density_rate", mSet.previousDensityRate);
+  s.putScalar<std::uint8_t>("history_valid", mHistoryValid ? 1 : 0);
+  s.putScalar<std::uint64_t>("steps", mStats.steps);
+  s.putScalar<std::uint64_t>("removed_particles", mStats.removedParticles);
+  s.putScalar("time", mStats.time);
+  s.putScalar("last_time_step", mStats.lastTimeStep);
+  s.putScalar("min_time_step", mStats.minTimeStep);
+  s.putScalar("max_density_deviation", mStats.maxDensityDeviation);
+  s.putScalar("mean_density_deviation", mStats.meanDensityDeviation);
+  s.putScalar("deviation_sum", mDeviationSum);
+  s.putScalar("time_step_estimate", mDtEstimate);
+  return s;
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::restoreState(const SolverState& s) {
+  auto mismatch = [](const std::string& what) {
+    throw InputError("checkpoint does not fit this scene: " + what);
+  };
+  if (s.getScalar<std::uint32_t>("dimension") != Dim) mismatch("another dimension");
+  if (s.getScalar<std::uint32_t>("integrator") != static_cast<std::uint32_t>(mParams.integrator))
+    mismatch("another integrator");
+  const std::size_t nb = mSet.boundaryCount;
+  if (s.getScalar<std::uint64_t>("boundary_count") != nb) mismatch("another boundary count");
+  if (s.getScalar<std::uint64_t>("initial_fluid") != mInitialFluid)
+    mismatch("another initial fluid particle count");
+  const StateArray* positions = s.find("position");
+  if (!positions || positions->count % Dim != 0) mismatch("no whole position array");
+  const std::size_t n = positions->count / Dim;
+  if (n < nb || n - nb > mInitialFluid) mismatch("a particle count out of range");
+
+  ParticleSet<Dim> set;
+  set.boundaryCount = nb;
+  auto getVec = [&](const char* name, auto& values, std::size_t count) {
+    using Scalar = typename std::decay_t<decltype(values)>::value_type::Scalar;
+    values.resize(count);
+    s.get(name, reinterpret_cast<Scalar*>(values.data()), count * Dim);
+  };
+  auto getScalars = [&](const char* name, auto& values, std::size_t count) {
+    values.resize(count);
+    s.get(name, values.data(), count);
+  };
+  getVec("position", set.position, n);
+  getVec("velocity", set.velocity, n);
+  getScalars("density", set.density, n);
+  getScalars("mass", set.mass, n);
+  getScalars("id", set.id, n);
+  const bool verlet = mParams.integrator == Integrator::Verlet;
+  const bool beeman = mParams.integrator == Integrator::Beeman;
+  getVec("previous_velocity", set.previousVelocity, verlet ? n : 0);
+  getScalars("previous_density", set.previousDensity, verlet ? n : 0);
+  getVec("previous_acceleration", set.previousAcceleration, beeman ? n : 0);
+  getScalars("previous_density_rate", set.previousDensityRate, beeman ? n : 0);
+  // The boundary is rebuilt from the scene: the saved one must be the same, bit for bit.
+  for (std::size_t i = 0; i < nb; ++i) {
+    if (set.position[i] != mSet.position[i] || set.id[i] != mSet.id[i])
+      mismatch("another boundary (container, spacing or layers changed)");
+  }
+  // frame() indexes by fluid id: each must be a distinct creation index.
+  std::vector<std::uint8_t> seen(mInitialFluid, 0);
+  for (std::size_t i = nb; i < n; ++i) {
+    if (set.id[i] >= mInitialFluid || seen[set.id[i]]++) mismatch("a bad fluid particle id");
+  }
+  mSet.position = std::move(set.position);
+  mSet.velocity = std::move(set.velocity);
+  mSet.density = std::move(set.density);
+  mSet.mass = std::move(set.mass);
+  mSet.id = std::move(set.id);
+  mSet.previousVelocity = std::move(set.previousVelocity);
+  mSet.previousDensity = std::move(set.previousDensity);
+  mSet.previousAcceleration = std::move(set.previousAcceleration);
+  mSet.previousDensityRate = std::move(set.previousDensityRate);
+  mHistoryValid = s.getScalar<std::uint8_t>("history_valid") != 0;
+  mStats.steps = s.getScalar<std::uint64_t>("steps");
+  mStats.removedParticles = s.getScalar<std::uint64_t>("removed_particles");
+  mStats.time = s.getScalar<double>("time");
+  mStats.lastTimeStep = s.getScalar<double>("last_time_step");
+  mStats.minTimeStep = s.getScalar<double>("min_time_step");
+  mStats.maxDensityDeviation = s.getScalar<double>("max_density_deviation");
+  mStats.meanDensityDeviation = s.getScalar<double>("mean_density_deviation");
+  mDeviationSum = s.getScalar<double>("deviation_sum");
+  mDtEstimate = s.getScalar<double>("time_step_estimate");
+  mStats.fluidParticles = mSet.fluidCount();
+  // The next step starts by sorting the fluid and sizing every scratch array from the state,
+  // exactly as it does after a step of the saving run.
 }
 
 template <int Dim, class Kernel>

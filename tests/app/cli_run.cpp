@@ -95,7 +95,21 @@ void runAndVerify(const std::string& sceneRelative, bool expectSurface) {
     EXPECT_EQ(pngSize(out / "frames" / name), std::make_pair(scene.view.width, scene.view.height))
         << name;
   }
-  EXPECT_EQ(filesIn(out), (std::vector<std::string>{"frames", "run.json"}));
+  EXPECT_EQ(filesIn(out), (std::vector<std::string>{"cache", "frames", "run.json"}));
+  // The cache: every frame's particles, the scene as it ran, checkpoints every 10 frames (none
+  // after the last frame: the run is complete then).
+  std::vector<std::string> cached;
+  for (int i = 0; i < frames; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "checkpoint_%05d.slc", i);
+    if ((i + 1) % scene.output.checkpointEvery == 0 && i + 1 < frames) cached.push_back(name);
+    std::snprintf(name, sizeof name, "frame_%05d.slc", i);
+    cached.push_back(name);
+  }
+  cached.push_back("scene.json");
+  std::sort(cached.begin(), cached.end());
+  EXPECT_EQ(filesIn(out / "cache"), cached);
+  EXPECT_EQ(readFile(out / "cache" / "scene.json"), readFile(scenePath));
 
   const json j = json::parse(readFile(out / "run.json"));
   EXPECT_EQ(j["status"], "ok");

@@ -1,0 +1,173 @@
+// Restart checkpoints (Simulation::saveState / restoreState): a run that is saved after k steps
+// and continued in a fresh Simulation must take exactly the steps the uninterrupted run takes,
+// bit for bit, for every integrator (Verlet and Beeman carry history), in 2D and 3D, also with
+// another thread count; and a state that does not fit the parameters is refused.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <functional>
+#include <string>
+
+#include "common/errors.h"
+#include "sim/simulation.h"
+
+namespace {
+
+using sluice::InputError;
+using sluice::sim::Box;
+using sluice::sim::FluidBlock;
+using sluice::sim::Integrator;
+using sluice::sim::SimParams;
+using sluice::sim::Simulation;
+using sluice::sim::SolverState;
+
+/// A small dam break: the column collapses, so particles change cells between steps and the
+/// cell sort (which decides the order of every pair sum) is exercised.
+SimParams damBreak(int dim, Integrator integrator) {
+  SimParams p;
+  p.dimension = dim;
+  p.gravity = Eigen::Vector3d(0, -9.81, 0);
+  p.spacing = dim == 3 ? 0.02 : 0.01;
+  p.container = Box{{0, 0, 0}, {0.4, 0.3, dim == 3 ? 0.1 : 0.0}};
+  FluidBlock block;
+  block.box = Box{{0, 0, 0}, {0.1, 0.2, dim == 3 ? 0.1 : 0.0}};
+  p.fluid.push_back(block);
+  p.integrator = integrator;
+  p.verletEulerEvery = 7;  // several Euler steps inside the test's span
+  p.endTime = 1.0;
+  return p;
+}
+
+/// Byte-equal states: every array's name, type, count and bytes.
+void expectSameState(const SolverState& a, const SolverState& b) {
+  ASSERT_EQ(a.arrays.size(), b.arrays.size());
+  for (std::size_t i = 0; i < a.arrays.size(); ++i) {
+    const auto& x = a.arrays[i];
+    const auto& y = b.arrays[i];
+    EXPECT_EQ(x.name, y.name);
+    EXPECT_EQ(x.type, y.type) << x.name;
+    EXPECT_EQ(x.count, y.count) << x.name;
+    EXPECT_TRUE(x.bytes == y.bytes) << x.name << " differs";
+  }
+}
+
+struct Case {
+  int dim;
+  Integrator integrator;
+};
+
+std::string caseName(const ::testing::TestParamInfo<Case>& info) {
+  static constexpr const char* kNames[] = {"Symplectic", "PredictorCorrector", "Verlet", "Beeman"};
+  return std::to_string(info.param.dim) + "d" + kNames[static_cast<int>(info.param.integrator)];
+}
+
+class Checkpoint : public ::testing::TestWithParam<Case> {};
+
+TEST_P(Checkpoint, ContinuationIsBitIdentical) {
+  const Case c = GetParam();
+  SimParams p = damBreak(c.dim, c.integrator);
+  // Long enough for particles to change cells (about 0.07 s simulated, 2 cm of fall); the
+  // Verlet Euler period (7) divides neither count.
+  const int kBefore = c.dim == 2 ? 401 : 151, kAfter = c.dim == 2 ? 300 : 100;
+
+  p.threads = 2;
+  const auto whole = Simulation::create(p);
+  for (int s = 0; s < kBefore + kAfter; ++s)
+    whole->step();
+
+  const auto first = Simulation::create(p);
+  for (int s = 0; s < kBefore; ++s)
+    first->step();
+  const SolverState saved = first->saveState();
+
+  // The continuation runs on one thread: the state may not depend on the thread count.
+  p.threads = 1;
+  const auto second = Simulation::create(p);
+  second->restoreState(saved);
+  EXPECT_EQ(second->stats().steps, static_cast<std::uint64_t>(kBefore));
+  EXPECT_EQ(second->stats().time, first->stats().time);
+  for (int s = 0; s < kAfter; ++s)
+    second->step();
+
+  expectSameState(whole->saveState(), second->saveState());
+  const auto a = whole->frame(), b = second->frame();
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a.positions[i], b.positions[i]) << "particle " << i;
+    ASSERT_EQ(a.velocities[i], b.velocities[i]) << "particle " << i;
+    ASSERT_EQ(a.densities[i], b.densities[i]) << "particle " << i;
+  }
+  // The dam broke: particles moved and changed cells, so the saved internal order is not the
+  // creation order any more (a continuation that ignored the order could not pass).
+  const SolverState initial = Simulation::create(p)->saveState();
+  EXPECT_FALSE(initial.find("id")->bytes == saved.find("id")->bytes);
+  EXPECT_NE(Simulation::create(p)->frame().positions[0], a.positions[0]);
+}
+
+INSTANTIATE_TEST_SUITE_P(AllIntegrators, Checkpoint,
+                         ::testing::Values(Case{2, Integrator::Symplectic},
+                                           Case{2, Integrator::PredictorCorrector},
+                                           Case{2, Integrator::Verlet}, Case{2, Integrator::Beeman},
+                                           Case{3, Integrator::Symplectic},
+                                           Case{3, Integrator::Beeman}),
+                         caseName);
+
+std::string messageOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(CheckpointRestore, RefusesAStateOfOtherParameters) {
+  const auto sim = Simulation::create(damBreak(2, Integrator::Symplectic));
+  sim->step();
+  const SolverState saved = sim->saveState();
+
+  EXPECT_NE(messageOf([&] {
+              Simulation::create(damBreak(2, Integrator::Verlet))->restoreState(saved);
+            }).find("another integrator"),
+            std::string::npos);
+  EXPECT_NE(messageOf([&] {
+              Simulation::create(damBreak(3, Integrator::Symplectic))->restoreState(saved);
+            }).find("another dimension"),
+            std::string::npos);
+  SimParams wider = damBreak(2, Integrator::Symplectic);
+  wider.container.max.x() = 0.5;
+  EXPECT_NE(messageOf([&] { Simulation::create(wider)->restoreState(saved); }).find("boundary"),
+            std::string::npos);
+
+  // Damaged arrays: a missing one, a wrong count, a duplicated fluid id.
+  SolverState missing = saved;
+  missing.arrays.erase(missing.arrays.begin() + 5);
+  EXPECT_NE(messageOf([&] {
+              Simulation::create(damBreak(2, Integrator::Symplectic))->restoreState(missing);
+            }).find("missing"),
+            std::string::npos);
+  SolverState shortVelocity = saved;
+  for (auto& a : shortVelocity.arrays) {
+    if (a.name == "velocity") {
+      a.count -= 2;
+      a.bytes.resize(a.bytes.size() - 8);
+    }
+  }
+  EXPECT_NE(messageOf([&] {
+              Simulation::create(damBreak(2, Integrator::Symplectic))->restoreState(shortVelocity);
+            }).find("'velocity'"),
+            std::string::npos);
+  SolverState badId = saved;
+  for (auto& a : badId.arrays) {
+    if (a.name == "id") {
+      // The last two fluid ids made equal.
+      std::memcpy(a.bytes.data() + a.bytes.size() - 4, a.bytes.data() + a.bytes.size() - 8, 4);
+    }
+  }
+  EXPECT_NE(messageOf([&] {
+              Simulation::create(damBreak(2, Integrator::Symplectic))->restoreState(badId);
+            }).find("fluid particle id"),
+            std::string::npos);
+}
+
+}  // namespace
