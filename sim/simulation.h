@@ -8,6 +8,7 @@
 #include <memory>
 #include <string>
 
+#include "common/errors.h"
 #include "sim/frame.h"
 #include "sim/params.h"
 #include "sim/state.h"
@@ -26,6 +27,12 @@ struct SimStats {
   double maxDensityDeviation = 0.0;   ///< max over steps and fluid particles of |rho/rho0-1|
   double meanDensityDeviation = 0.0;  ///< mean over fluid particles, averaged over steps
   std::map<std::string, double> stageSeconds;  ///< wall seconds per solver stage
+};
+
+/// The force of the fluid on the boundary particles inside a box (a wall-force probe).
+struct BoundaryForce {
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();  ///< N (2D: N/m); z = 0 in 2D
+  std::size_t particles = 0;                        ///< boundary particles inside the box
 };
 
 class Simulation {
@@ -59,6 +66,16 @@ class Simulation {
   /// state just before the failing step (for app/ to write to disk).
   virtual ParticleFrame lastGoodFrame() const = 0;
 
+  /// Sum over the boundary particles inside `region` of mass times acceleration, the
+  /// acceleration being the pressure and viscous terms of the momentum equation from the fluid
+  /// neighbours (no gravity) at the last force evaluation of the last step. Needs
+  /// SimParams::boundaryForces; throws Error when the solver was created without it or does not
+  /// compute boundary accelerations.
+  virtual BoundaryForce boundaryForce(const Box& region) const {
+    (void)region;
+    throw Error("this solver does not compute boundary-particle accelerations");
+  }
+
   /// Smoothing length h, m (support radius 2h).
   virtual double smoothingLength() const = 0;
 
@@ -68,13 +85,18 @@ class Simulation {
   /// Everything needed to continue this run bit for bit: every particle array in its internal
   /// order (the pair sums depend on it), the integrators' history, time, step count, last time
   /// step and counters. There is no random state. app/ writes it as a checkpoint.
-  virtual SolverState saveState() const = 0;
+  /// A solver that does not implement it throws Error (checkpoints and --resume then fail with
+  /// that message; test doubles need not implement it).
+  virtual SolverState saveState() const { throw Error("this solver cannot save its state"); }
 
   /// Replaces the state by one that saveState() returned for the same parameters, so that the
   /// following steps are the ones the saving run would have taken. Throws InputError (naming the
   /// mismatch) when the state does not fit these parameters: another dimension, integrator,
   /// boundary or particle count, or a missing or malformed array.
-  virtual void restoreState(const SolverState& state) = 0;
+  virtual void restoreState(const SolverState& state) {
+    (void)state;
+    throw Error("this solver cannot restore a state");
+  }
 
   /// Test and debugging hook: sets the velocity of fluid particle `index` (the index in
   /// frame() order). Lets tests inject a non-finite state. Throws InputError on a bad index.

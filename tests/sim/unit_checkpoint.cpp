@@ -70,6 +70,9 @@ TEST_P(Checkpoint, ContinuationIsBitIdentical) {
   // Verlet Euler period (7) divides neither count.
   const int kBefore = c.dim == 2 ? 401 : 151, kAfter = c.dim == 2 ? 300 : 100;
 
+  // Wall forces on for the symplectic cases: their boundary accelerations are state a probe
+  // reads between steps.
+  p.boundaryForces = c.integrator == Integrator::Symplectic;
   p.threads = 2;
   const auto whole = Simulation::create(p);
   for (int s = 0; s < kBefore + kAfter; ++s)
@@ -86,6 +89,13 @@ TEST_P(Checkpoint, ContinuationIsBitIdentical) {
   second->restoreState(saved);
   EXPECT_EQ(second->stats().steps, static_cast<std::uint64_t>(kBefore));
   EXPECT_EQ(second->stats().time, first->stats().time);
+  if (p.boundaryForces) {
+    const Box all{{-1, -1, -1}, {1, 1, 1}};
+    const auto before = first->boundaryForce(all), after = second->boundaryForce(all);
+    EXPECT_EQ(before.particles, after.particles);
+    EXPECT_EQ(before.force, after.force);
+    EXPECT_GT(before.force.norm(), 0.0);
+  }
   for (int s = 0; s < kAfter; ++s)
     second->step();
 
