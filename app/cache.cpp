@@ -265,7 +265,8 @@ std::string checkpointName(int i) {
   return buf;
 }
 
-sim::SolverState checkpointArrays(const CheckpointInfo& info, const sim::SolverState& state) {
+sim::SolverState checkpointArrays(const CheckpointInfo& info, const sim::SolverState& state,
+                                  const sim::SolverState& probes) {
   sim::SolverState s;
   s.putScalar<std::uint32_t>("run/frame", static_cast<std::uint32_t>(info.frame));
   s.putScalar<std::uint32_t>("run/first_frame", static_cast<std::uint32_t>(info.firstFrame));
@@ -274,16 +275,18 @@ sim::SolverState checkpointArrays(const CheckpointInfo& info, const sim::SolverS
         info.simSha256.size());
   s.put("run/look_sha256", reinterpret_cast<const std::uint8_t*>(info.lookSha256.data()),
         info.lookSha256.size());
-  for (const auto& a : state.arrays) {
-    sim::StateArray copy = a;
-    copy.name = "solver/" + a.name;
-    s.arrays.push_back(std::move(copy));
+  for (const auto& [prefix, part] : {std::pair{"solver/", &state}, {"probes/", &probes}}) {
+    for (const auto& a : part->arrays) {
+      sim::StateArray copy = a;
+      copy.name = prefix + a.name;
+      s.arrays.push_back(std::move(copy));
+    }
   }
   return s;
 }
 
 CheckpointInfo checkpointFromArrays(const sim::SolverState& s, const std::string& displayName,
-                                    sim::SolverState* state) {
+                                    sim::SolverState* state, sim::SolverState* probes) {
   try {
     CheckpointInfo info;
     auto frameNumber = [&](const char* name) {
@@ -298,13 +301,15 @@ CheckpointInfo checkpointFromArrays(const sim::SolverState& s, const std::string
     const auto look = s.get<std::uint8_t>("run/look_sha256");
     info.simSha256.assign(sim.begin(), sim.end());
     info.lookSha256.assign(look.begin(), look.end());
-    if (state) {
-      state->arrays.clear();
+    for (const auto& [prefix, part] :
+         {std::pair{std::string("solver/"), state}, {std::string("probes/"), probes}}) {
+      if (!part) continue;
+      part->arrays.clear();
       for (const auto& a : s.arrays) {
-        if (a.name.rfind("solver/", 0) != 0) continue;
+        if (a.name.rfind(prefix, 0) != 0) continue;
         sim::StateArray copy = a;
-        copy.name = a.name.substr(7);
-        state->arrays.push_back(std::move(copy));
+        copy.name = a.name.substr(prefix.size());
+        part->arrays.push_back(std::move(copy));
       }
     }
     return info;

@@ -70,12 +70,14 @@ struct CheckpointInfo {
   std::string lookSha256;  ///< Scene::lookSha256
 };
 
-/// A checkpoint file's arrays: the info under "run/", the solver state under "solver/".
-sim::SolverState checkpointArrays(const CheckpointInfo& info, const sim::SolverState& state);
+/// A checkpoint file's arrays: the info under "run/", the solver state under "solver/", the
+/// probe recorder's under "probes/" (empty without probes).
+sim::SolverState checkpointArrays(const CheckpointInfo& info, const sim::SolverState& state,
+                                  const sim::SolverState& probes = {});
 
 /// Splits a checkpoint's arrays back. Throws InputError "<displayName>: ...".
 CheckpointInfo checkpointFromArrays(const sim::SolverState& arrays, const std::string& displayName,
-                                    sim::SolverState* state);
+                                    sim::SolverState* state, sim::SolverState* probes = nullptr);
 
 /// Checkpoint files in `cacheDir` by frame number, newest first.
 std::vector<std::pair<int, std::filesystem::path>> listCheckpoints(

@@ -20,6 +20,7 @@
 #include "sim/frame.h"
 #include "sim/params.h"
 #include "sim/simulation.h"
+#include "sim/state.h"
 
 namespace sluice::sim {
 
@@ -133,6 +134,14 @@ class ProbeRecorder {
   /// Samples every probe now from a given frame (and the simulation for forces, may be null
   /// when no force probe is declared), regardless of the schedule.
   void sampleAll(const ParticleFrame& frame, const Simulation* simulation);
+
+  /// The recorder's progress for a restart checkpoint: per probe the next sample index, the
+  /// rows taken so far and the force region's particle count; the total sample count.
+  SolverState saveState() const;
+
+  /// Continues from a saveState() of a recorder with the same probes. Throws InputError naming
+  /// the mismatch (another probe count, column count or schedule).
+  void restoreState(const SolverState& state);
 
   const std::vector<ProbeSeries>& series() const { return mSeries; }
   std::size_t sampleCount() const { return mSamples; }

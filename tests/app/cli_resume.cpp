@@ -400,3 +400,45 @@ TEST_F(Resume, AFileSizeLimitMidRunExits2AndLeavesEveryFileWhole) {
 }
 
 }  // namespace
+
+namespace {
+
+/// Probes sample between frames and exports index every frame: a resumed run must continue
+/// both, so that its probe CSVs and ParaView index are byte for byte the uninterrupted run's.
+TEST(ResumeWithProbes, ProbeSeriesAndExportsContinueWhereTheCheckpointLeftThem) {
+  TempDir tmp("resume_probes");
+  const std::string scene = quote(sourcePath("scenes/test/probes_2d.json"));
+  const fs::path ref = tmp.path() / "ref";
+  Result r = runSluice("run -q " + scene + " -o " + quote(ref.string()) + " --checkpoint-every 2",
+                       tmp.path());
+  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_TRUE(fs::exists(ref / "cache" / app::checkpointName(1)));
+
+  // The run as it was right after frame 1's checkpoint: later frames' files and every probe
+  // file gone (the checkpoint holds the samples taken so far).
+  const fs::path dir = tmp.path() / "cut";
+  fs::copy(ref, dir, fs::copy_options::recursive);
+  fs::remove(dir / "run.json");
+  fs::remove(dir / "cache" / app::checkpointName(3));
+  fs::remove_all(dir / "probes");
+  for (const char* f : {"particles.pvd", "particles_00002.vtu", "particles_00003.csv",
+                        "particles_00004.vtu", "particles_00004.csv"})
+    fs::remove(dir / "particles" / f);
+
+  r = runSluice("run -q " + scene + " -o " + quote(dir.string()) + " --resume", tmp.path());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(json::parse(readFile(dir / "run.json"))["resumed_from"]["frame"], 1);
+  int compared = 0;
+  for (const char* folder : {"probes", "particles"}) {
+    for (const auto& e : fs::directory_iterator(ref / folder)) {
+      if (e.path().extension() == ".png") continue;  // plots: matplotlib's bytes, not ours
+      const fs::path other = dir / folder / e.path().filename();
+      ASSERT_TRUE(fs::exists(other)) << other;
+      EXPECT_TRUE(readFile(e.path()) == readFile(other)) << e.path().filename() << " differs";
+      ++compared;
+    }
+  }
+  EXPECT_GE(compared, 6 + 11);  // six probe CSVs, five frames of vtu and csv and the pvd
+}
+
+}  // namespace
