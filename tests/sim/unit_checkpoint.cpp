@@ -54,11 +54,13 @@ void expectSameState(const SolverState& a, const SolverState& b) {
 struct Case {
   int dim;
   Integrator integrator;
+  bool extras = false;  ///< MLS density filter, kernel correction, laminar + SPS viscosity
 };
 
 std::string caseName(const ::testing::TestParamInfo<Case>& info) {
   static constexpr const char* kNames[] = {"Symplectic", "PredictorCorrector", "Verlet", "Beeman"};
-  return std::to_string(info.param.dim) + "d" + kNames[static_cast<int>(info.param.integrator)];
+  return std::to_string(info.param.dim) + "d" + kNames[static_cast<int>(info.param.integrator)] +
+         (info.param.extras ? "FilterCorrectionSps" : "");
 }
 
 class Checkpoint : public ::testing::TestWithParam<Case> {};
@@ -73,6 +75,14 @@ TEST_P(Checkpoint, ContinuationIsBitIdentical) {
   // Wall forces on for the symplectic cases: their boundary accelerations are state a probe
   // reads between steps.
   p.boundaryForces = c.integrator == Integrator::Symplectic;
+  if (c.extras) {
+    // Step-counted filter passes (every 13 steps: some before, some after the restart) and
+    // the per-evaluation correction and eddy-viscosity arrays.
+    p.densityFilter = sluice::sim::DensityFilter::Mls;
+    p.densityFilterEvery = 13;
+    p.kernelCorrection = true;
+    p.viscosity = sluice::sim::ViscosityType::LaminarSps;
+  }
   p.threads = 2;
   const auto whole = Simulation::create(p);
   for (int s = 0; s < kBefore + kAfter; ++s)
@@ -118,6 +128,7 @@ INSTANTIATE_TEST_SUITE_P(AllIntegrators, Checkpoint,
                          ::testing::Values(Case{2, Integrator::Symplectic},
                                            Case{2, Integrator::PredictorCorrector},
                                            Case{2, Integrator::Verlet}, Case{2, Integrator::Beeman},
+                                           Case{2, Integrator::Verlet, true},
                                            Case{3, Integrator::Symplectic},
                                            Case{3, Integrator::Beeman}),
                          caseName);
