@@ -3,7 +3,9 @@
 // the process, which stays meaningful on a shared machine), time per step, memory per particle
 // (all particles, boundary included) and the per-stage split. Median of --repeats runs per row.
 //
-//   bench_sim [--steps N] [--repeats R] [--quick] [--boundary-forces]
+//   bench_sim [--steps N] [--repeats R] [--quick] [--case NAME] [--boundary-forces]
+//   cases: 3d-20k, 3d-100k, 3d-400k (issue 3's resolutions), dsph-2d-21k, dsph-3d-171k (the
+//   DualSPHysics comparison cases: Wendland, Verlet, artificial viscosity)
 //   (--boundary-forces: the boundary loop also sums wall accelerations, as with a force probe)
 //   bench_sim --scenes [--threads T]   (the default scenes end to end, simulation only)
 #include <algorithm>
@@ -106,6 +108,7 @@ int runScenes(int threads) {
 int main(int argc, char** argv) {
   int steps = 100, repeats = 3;
   bool quick = false, scenes = false, boundaryForces = false;
+  std::string only;  // --case NAME: run one case
   int threads = 0;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--steps") && i + 1 < argc) {
@@ -114,6 +117,8 @@ int main(int argc, char** argv) {
       repeats = std::atoi(argv[++i]);
     } else if (!std::strcmp(argv[i], "--quick")) {
       quick = true;
+    } else if (!std::strcmp(argv[i], "--case") && i + 1 < argc) {
+      only = argv[++i];
     } else if (!std::strcmp(argv[i], "--boundary-forces")) {
       boundaryForces = true;
     } else if (!std::strcmp(argv[i], "--scenes")) {
@@ -121,47 +126,98 @@ int main(int argc, char** argv) {
     } else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) {
       threads = std::atoi(argv[++i]);
     } else {
-      std::fprintf(
-          stderr,
-          "usage: bench_sim [--steps N] [--repeats R] [--quick] [--boundary-forces] | --scenes "
-          "[--threads T]\n");
+      std::fprintf(stderr,
+                   "usage: bench_sim [--steps N] [--repeats R] [--quick] [--case NAME] "
+                   "[--boundary-forces] | "
+                   "--scenes "
+                   "[--threads T]\n");
       return 1;
     }
   }
   if (scenes) return runScenes(threads);
+  // Issue 3's cases: the 3D dam break at about 20k, 100k and 400k fluid particles (default
+  // options: cubic spline, symplectic, artificial viscosity), and the equivalents of the
+  // DualSPHysics 5.4 CPU figures quoted there (2D dam break, 21k particles, Wendland, Verlet,
+  // artificial viscosity: 1.4 M particle-steps/s on one thread; 3D dam break, 171k particles:
+  // 0.19 M), run with the same kernel, integrator and viscosity.
   struct Case {
+    const char* name;
     int dim;
     double spacing;
+    bool dualSphysics;  // Wendland + Verlet, as the DualSPHysics case
+    double peerRate;    // DualSPHysics 5.4, one thread, M particle-steps/s (0: none)
   };
-  std::vector<Case> cases = {{2, 0.005}, {2, 0.0025}, {3, 0.01}, {3, 0.006}};
-  if (quick) cases = {{2, 0.005}, {3, 0.01}};
+  std::vector<Case> cases = {{"3d-20k", 3, 0.01, false, 0.0},
+                             {"3d-100k", 3, 0.006, false, 0.0},
+                             {"3d-400k", 3, 0.004, false, 0.0},
+                             {"dsph-2d-21k", 2, 0.00244, true, 1.4},
+                             {"dsph-3d-171k", 3, 0.00515, true, 0.19}};
+  if (quick) cases = {{"2d-5k", 2, 0.005, false, 0.0}, {"3d-20k", 3, 0.01, false, 0.0}};
+  if (!only.empty()) {
+    std::erase_if(cases, [&](const Case& c) { return only != c.name; });
+    if (cases.empty()) {
+      std::fprintf(stderr, "bench_sim: no case named '%s'\n", only.c_str());
+      return 1;
+    }
+  }
 
   std::printf("hardware threads: %u; %d steps after 20 warm-up steps, median of %d runs\n",
               std::thread::hardware_concurrency(), steps, repeats);
-  std::printf("%-3s %-8s %-8s %-9s %-7s %-10s %-10s %-9s %-7s %s\n", "dim", "spacing", "fluid",
-              "boundary", "threads", "Mpart-st/s", "per-cpu-s", "ms/step", "B/part",
+  std::printf("%-13s %-8s %-8s %-7s %-10s %-10s %-9s %-9s %-7s %s\n", "case", "fluid", "boundary",
+              "threads", "Mpart-st/s", "per-cpu-s", "ms/step", "us/part-st", "B/part",
               "stages (s): ...");
   for (const Case& c : cases) {
+    Row byThreads[2];
     for (int t : {1, 2}) {
       std::vector<Row> rows;
       for (int r = 0; r < repeats; ++r) {
         SimParams p = damBreak(c.dim, c.spacing, t);
         p.boundaryForces = boundaryForces;
+        if (c.dualSphysics) {
+          p.kernel = sluice::sim::KernelType::Wendland;
+          p.integrator = sluice::sim::Integrator::Verlet;
+        }
         rows.push_back(runOnce(p, steps, 20));
       }
       std::sort(rows.begin(), rows.end(),
                 [](const Row& a, const Row& b) { return a.seconds < b.seconds; });
       const Row& m = rows[rows.size() / 2];
+      byThreads[t - 1] = m;
       const double rate = static_cast<double>(m.fluid) * steps / m.seconds / 1e6;
       const double cpuRate = static_cast<double>(m.fluid) * steps / m.cpuSeconds / 1e6;
-      std::printf("%-3d %-8.4g %-8zu %-9zu %-7d %-10.3f %-10.3f %-9.3f %-7zu", c.dim, c.spacing,
-                  m.fluid, m.boundary, t, rate, cpuRate, 1e3 * m.seconds / steps,
+      std::printf("%-13s %-8zu %-8zu %-7d %-10.3f %-10.3f %-9.3f %-9.3f %-7zu", c.name, m.fluid,
+                  m.boundary, t, rate, cpuRate, 1e3 * m.seconds / steps,
+                  1e6 * m.seconds / steps / static_cast<double>(m.fluid),
                   m.bytes / (m.fluid + m.boundary));
-      for (const auto& [name, s] : m.stages)
-        std::printf(" %s %.3f", name.c_str(), s);
+      for (const auto& [name, sec] : m.stages)
+        std::printf(" %s %.3f", name.c_str(), sec);
       std::printf("\n");
+      if (t == 1 && c.peerRate > 0.0) {
+        std::printf(
+            "  DualSPHysics 5.4 CPU, 1 thread (issue 3): %.2f M particle-steps/s; Sluice "
+            "1 thread: %.2f (%.1fx)\n",
+            c.peerRate, rate, rate / c.peerRate);
+      }
       std::fflush(stdout);
     }
+    // Thread scaling per stage. On a shared machine the wall ratio mixes in the other jobs, so
+    // the Amdahl serial fraction s = 2 T2/T1 - 1 per stage is printed beside it: a stage with
+    // s near 0 scales, one near 1 is serial.
+    const Row& one = byThreads[0];
+    const Row& two = byThreads[1];
+    // cores = CPU seconds / wall seconds of the 2-thread run: below 2 the machine did not give
+    // the run its second core, and the wall ratio understates the scaling.
+    std::printf("  %s: 2 threads / 1 = %.2fx (wall), cores used %.2f, CPU 2T/1T %.2f;", c.name,
+                one.seconds / two.seconds, two.cpuSeconds / two.seconds,
+                two.cpuSeconds / one.cpuSeconds);
+    for (const auto& [name, sec] : one.stages) {
+      const auto it = two.stages.find(name);
+      if (it == two.stages.end() || sec < 1e-4) continue;
+      std::printf(" %s %.2fx (serial %.2f)", name.c_str(), sec / it->second,
+                  std::clamp(2.0 * it->second / sec - 1.0, 0.0, 1.0));
+    }
+    std::printf("\n");
+    std::fflush(stdout);
   }
   return 0;
 }

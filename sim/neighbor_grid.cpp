@@ -33,7 +33,7 @@ NeighborGrid::NeighborGrid(int dimension, const Eigen::Vector3d& lower,
 
 void NeighborGrid::countingSort(const std::vector<std::uint32_t>& keys,
                                 std::vector<std::uint32_t>& order,
-                                std::vector<std::uint32_t>& cellStart) const {
+                                std::vector<std::uint32_t>& cellStart, std::uint32_t base) const {
   const std::size_t n = keys.size();
   const std::size_t cells = cellCount();
   // A few chunks per thread; each chunk counts its own histogram, so no atomics and the
@@ -42,8 +42,24 @@ void NeighborGrid::countingSort(const std::vector<std::uint32_t>& keys,
   const std::size_t threads = static_cast<std::size_t>(tbb::this_task_arena::max_concurrency());
   const std::size_t chunks = std::clamp<std::size_t>(n / kMinChunk, 1, 2 * threads);
   const std::size_t chunkSize = (n + chunks - 1) / chunks;
+  // Every pass over the cells is parallel too: the grid spans the whole domain (four container
+  // heights of mostly empty air), so in 2D it has several cells per particle and a serial scan
+  // of it was the part of the step that did not scale.
+  constexpr std::size_t kCellBlock = 4096;
+  const std::size_t cellBlocks = (cells + kCellBlock - 1) / kCellBlock;
+  auto overCellBlocks = [&](auto&& body) {
+    tbb::parallel_for(std::size_t(0), cellBlocks, [&](std::size_t b) {
+      body(b, b * kCellBlock, std::min(cells, (b + 1) * kCellBlock));
+    });
+  };
 
-  mChunkCounts.assign(chunks * cells, 0);
+  mChunkCounts.resize(chunks * cells);
+  overCellBlocks([&](std::size_t, std::size_t begin, std::size_t end) {
+    for (std::size_t t = 0; t < chunks; ++t) {
+      std::fill(mChunkCounts.begin() + static_cast<std::ptrdiff_t>(t * cells + begin),
+                mChunkCounts.begin() + static_cast<std::ptrdiff_t>(t * cells + end), 0u);
+    }
+  });
   auto chunkBody = [&](auto&& perKey) {
     tbb::parallel_for(std::size_t(0), chunks, [&](std::size_t t) {
       const std::size_t begin = t * chunkSize;
@@ -56,18 +72,36 @@ void NeighborGrid::countingSort(const std::vector<std::uint32_t>& keys,
   };
   chunkBody([&](std::uint32_t* counts, std::size_t i) { ++counts[keys[i]]; });
 
-  cellStart.resize(cells + 1);
-  std::uint32_t running = 0;
-  for (std::size_t c = 0; c < cells; ++c) {
-    cellStart[c] = running;
+  // Parallel exclusive scan in (cell, chunk) order: block totals, a short serial scan over the
+  // blocks, then each block writes its offsets.
+  mBlockOffsets.resize(cellBlocks + 1);
+  overCellBlocks([&](std::size_t b, std::size_t begin, std::size_t end) {
+    std::uint32_t total = 0;
     for (std::size_t t = 0; t < chunks; ++t) {
-      const std::uint32_t count = mChunkCounts[t * cells + c];
-      mChunkCounts[t * cells + c] = running;  // becomes the chunk's write cursor
-      running += count;
+      const std::uint32_t* counts = mChunkCounts.data() + t * cells;
+      for (std::size_t c = begin; c < end; ++c)
+        total += counts[c];
     }
-  }
-  cellStart[cells] = running;
-  order.resize(running);
+    mBlockOffsets[b + 1] = total;
+  });
+  mBlockOffsets[0] = 0;
+  for (std::size_t b = 0; b < cellBlocks; ++b)
+    mBlockOffsets[b + 1] += mBlockOffsets[b];
+  cellStart.resize(cells + 1);
+  overCellBlocks([&](std::size_t b, std::size_t begin, std::size_t end) {
+    std::uint32_t running = mBlockOffsets[b];
+    for (std::size_t c = begin; c < end; ++c) {
+      cellStart[c] = base + running;
+      for (std::size_t t = 0; t < chunks; ++t) {
+        const std::uint32_t count = mChunkCounts[t * cells + c];
+        mChunkCounts[t * cells + c] = running;  // becomes the chunk's write cursor
+        running += count;
+      }
+    }
+  });
+  const std::uint32_t total = mBlockOffsets[cellBlocks];
+  cellStart[cells] = base + total;
+  order.resize(total);
   chunkBody([&](std::uint32_t* cursor, std::size_t i) {
     order[cursor[keys[i]]++] = static_cast<std::uint32_t>(i);
   });

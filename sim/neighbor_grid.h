@@ -80,9 +80,11 @@ class NeighborGrid {
   /// Stable counting sort by cell, parallel over chunks of particles with oneTBB (deterministic:
   /// the result does not depend on the thread count). On return `order` lists the particles
   /// whose key is not kOutside, sorted by cell and by index within a cell, and the particles of
-  /// cell c are order[cellStart[c] .. cellStart[c+1]). cellStart has cellCount() + 1 entries.
+  /// cell c are order[cellStart[c] - base .. cellStart[c+1] - base). cellStart has
+  /// cellCount() + 1 entries; `base` is added to each (the solver's fluid starts after the
+  /// boundary). Every pass, over particles and over cells, is parallel.
   void countingSort(const std::vector<std::uint32_t>& keys, std::vector<std::uint32_t>& order,
-                    std::vector<std::uint32_t>& cellStart) const;
+                    std::vector<std::uint32_t>& cellStart, std::uint32_t base = 0) const;
 
  private:
   int mDimension = 3;
@@ -92,7 +94,8 @@ class NeighborGrid {
   Eigen::Vector3d mUpper = Eigen::Vector3d::Zero();
   Eigen::Vector3d mOrigin = Eigen::Vector3d::Zero();
   std::array<int, 3> mCells{1, 1, 1};
-  mutable std::vector<std::uint32_t> mChunkCounts;  // scratch of countingSort, reused
+  mutable std::vector<std::uint32_t> mChunkCounts;   // scratch of countingSort, reused
+  mutable std::vector<std::uint32_t> mBlockOffsets;  // scratch of countingSort, reused
 };
 
 /// Reference search, O(n^2): for each point, the ascending indices of the other points closer

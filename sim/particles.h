@@ -9,7 +9,10 @@
 /// Scratch values of one time step (accelerations, half-step state) are not attributes: the
 /// solver recomputes them after each reordering.
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 #include <Eigen/Core>
+
 #include <cstdint>
 #include <vector>
 
@@ -74,12 +77,20 @@ struct ParticleSet {
   template <class T>
   void permute(std::vector<T>& values, const std::vector<std::uint32_t>& order,
                std::vector<T>& scratch) {
+    // Parallel gather and copy back: with one thread per core this was the largest serial
+    // part of the neighbour stage.
     const std::size_t base = boundaryCount;
     scratch.resize(order.size());
-    for (std::size_t k = 0; k < order.size(); ++k)
-      scratch[k] = values[base + order[k]];
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, order.size(), 4096), [&](const auto& r) {
+      for (std::size_t k = r.begin(); k < r.end(); ++k)
+        scratch[k] = values[base + order[k]];
+    });
     values.resize(base + order.size());
-    std::copy(scratch.begin(), scratch.end(), values.begin() + static_cast<std::ptrdiff_t>(base));
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, order.size(), 4096), [&](const auto& r) {
+      std::copy(scratch.begin() + static_cast<std::ptrdiff_t>(r.begin()),
+                scratch.begin() + static_cast<std::ptrdiff_t>(r.end()),
+                values.begin() + static_cast<std::ptrdiff_t>(base + r.begin()));
+    });
   }
 
   // Reused between reorderings so that a step allocates nothing.

@@ -31,6 +31,7 @@
 /// double.
 
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 #include <tbb/task_arena.h>
@@ -235,9 +236,14 @@ class WcsphSolver final : public Simulation {
   std::vector<std::uint32_t> mBoundaryStart;           ///< per cell, global index; static
   std::vector<std::uint32_t> mFluidStart;              ///< per cell, global index; per step
   std::vector<std::uint32_t> mActiveCells;             ///< cells with fluid, or boundary near fluid
-  std::vector<std::uint8_t> mNearFluid;                ///< per cell: fluid in a neighbour cell
+  std::vector<std::uint8_t> mNearFluid;                ///< per cell: active (fluid, or near it)
+  std::vector<std::uint32_t> mBlockActive;             ///< active cells per block of cells
   std::vector<std::vector<std::uint32_t>> mCellLists;  ///< per cell: neighbour lists, back to back
   std::vector<std::uint32_t> mListBegin, mListEnd;     ///< per particle, into its cell's list
+  struct ListScratch {
+    std::vector<std::uint32_t> hits, blockMask, blockStart;
+  };
+  tbb::enumerable_thread_specific<ListScratch> mListScratch;
 
   // Step scratch (recomputed every step after the reordering).
   std::vector<std::uint32_t> mKeys, mOrder;
@@ -461,12 +467,10 @@ void WcsphSolver<Dim, Kernel>::sortFluid() {
       mKeys[i] = mGrid.cellOf(mSet.position[nb + i].data());
     }
   });
-  mGrid.countingSort(mKeys, mOrder, mFluidStart);
+  mGrid.countingSort(mKeys, mOrder, mFluidStart, static_cast<std::uint32_t>(nb));
   // Fluid outside the domain got no cell: the permutation drops it, and it is counted.
   mStats.removedParticles += nf - mOrder.size();
   mSet.permuteFluid(mOrder);
-  for (auto& s : mFluidStart)
-    s += static_cast<std::uint32_t>(nb);
   mStats.fluidParticles = mSet.fluidCount();
 
   const std::size_t n = mSet.size();
@@ -501,22 +505,45 @@ void WcsphSolver<Dim, Kernel>::sortFluid() {
 
 template <int Dim, class Kernel>
 void WcsphSolver<Dim, Kernel>::findActiveCells() {
-  const std::size_t cells = mGrid.cellCount();
-  std::fill(mNearFluid.begin(), mNearFluid.end(), 0);
-  for (std::size_t c = 0; c < cells; ++c) {
-    if (mFluidStart[c + 1] == mFluidStart[c]) continue;
-    mGrid.forEachNeighbourRow(static_cast<std::uint32_t>(c), [&](std::uint32_t a, std::uint32_t b) {
-      for (std::uint32_t k = a; k < b; ++k)
-        mNearFluid[k] = 1;
-    });
-  }
+  // Parallel over blocks of cells (the grid has more cells than particles in 2D): each cell
+  // decides for itself (a row of three neighbour cells is one contiguous run, so "fluid
+  // nearby" is 3^(Dim-1) comparisons), then the active cells are compacted block by block in
+  // cell order, so the list does not depend on the thread count.
   // Boundary cells with no fluid within one cell cost nothing: their density cannot change.
-  mActiveCells.clear();
-  for (std::size_t c = 0; c < cells; ++c) {
-    const bool fluid = mFluidStart[c + 1] > mFluidStart[c];
-    const bool boundary = mBoundaryStart[c + 1] > mBoundaryStart[c];
-    if (fluid || (boundary && mNearFluid[c])) mActiveCells.push_back(static_cast<std::uint32_t>(c));
-  }
+  const std::size_t cells = mGrid.cellCount();
+  constexpr std::size_t kBlock = 4096;
+  const std::size_t blocks = (cells + kBlock - 1) / kBlock;
+  mBlockActive.resize(blocks + 1);
+  auto overBlocks = [&](auto&& body) {
+    tbb::parallel_for(std::size_t(0), blocks, [&](std::size_t b) {
+      body(b, b * kBlock, std::min(cells, (b + 1) * kBlock));
+    });
+  };
+  overBlocks([&](std::size_t b, std::size_t begin, std::size_t end) {
+    std::uint32_t count = 0;
+    for (std::size_t c = begin; c < end; ++c) {
+      std::uint8_t active = mFluidStart[c + 1] > mFluidStart[c];
+      if (!active && mBoundaryStart[c + 1] > mBoundaryStart[c]) {
+        mGrid.forEachNeighbourRow(static_cast<std::uint32_t>(c),
+                                  [&](std::uint32_t first, std::uint32_t last) {
+                                    active |= mFluidStart[last] > mFluidStart[first];
+                                  });
+      }
+      mNearFluid[c] = active;
+      count += active;
+    }
+    mBlockActive[b + 1] = count;
+  });
+  mBlockActive[0] = 0;
+  for (std::size_t b = 0; b < blocks; ++b)
+    mBlockActive[b + 1] += mBlockActive[b];
+  mActiveCells.resize(mBlockActive[blocks]);
+  overBlocks([&](std::size_t b, std::size_t begin, std::size_t end) {
+    std::uint32_t out = mBlockActive[b];
+    for (std::size_t c = begin; c < end; ++c) {
+      if (mNearFluid[c]) mActiveCells[out++] = static_cast<std::uint32_t>(c);
+    }
+  });
 }
 
 template <int Dim, class Kernel>
@@ -526,8 +553,11 @@ void WcsphSolver<Dim, Kernel>::buildNeighbourLists() {
     struct Range {
       std::uint32_t begin, end;
     };
-    std::vector<std::uint32_t> hits;
-    std::vector<std::uint32_t> blockMask, blockStart;
+    // Per-thread scratch kept between steps: a step allocates nothing here.
+    ListScratch& scratch = mListScratch.local();
+    std::vector<std::uint32_t>& hits = scratch.hits;
+    std::vector<std::uint32_t>& blockMask = scratch.blockMask;
+    std::vector<std::uint32_t>& blockStart = scratch.blockStart;
     for (std::size_t k = r.begin(); k < r.end(); ++k) {
       const std::uint32_t cell = mActiveCells[k];
       // Candidate runs: the fluid rows first, then the boundary rows, straight from the sorted
@@ -1266,34 +1296,36 @@ typename WcsphSolver<Dim, Kernel>::Check WcsphSolver<Dim, Kernel>::correctAndCom
       [](Failure x, const Failure& y) { return y.index < x.index ? y : x; });
   if (boundaryFailure.quantity[0] != '\0') fail(boundaryFailure, true);
 
-  // Commit; the multi-step integrators keep the state (Verlet) or rates (Beeman) of t^n.
-  const auto fluidBegin = static_cast<std::ptrdiff_t>(nb);
-  if (mParams.integrator == Integrator::Verlet) {
-    std::copy(mSet.velocity.begin() + fluidBegin, mSet.velocity.end(),
-              mSet.previousVelocity.begin() + fluidBegin);
-    std::copy(mSet.density.begin() + fluidBegin, mSet.density.end(),
-              mSet.previousDensity.begin() + fluidBegin);
-    for (std::uint32_t c : mActiveCells) {
-      for (std::uint32_t i = mBoundaryStart[c]; i < mBoundaryStart[c + 1]; ++i)
+  // Commit, in parallel (a serial copy of the state was a tenth of the step on one thread);
+  // the multi-step integrators keep the state (Verlet) or rates (Beeman) of t^n.
+  const bool verlet = mParams.integrator == Integrator::Verlet;
+  const bool beeman = mParams.integrator == Integrator::Beeman;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(nb, mSet.size(), 4096), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      const std::size_t f = i - nb;
+      if (verlet) {
+        mSet.previousVelocity[i] = mSet.velocity[i];
         mSet.previousDensity[i] = mSet.density[i];
-    }
-  } else if (mParams.integrator == Integrator::Beeman) {
-    std::copy(mAccN.begin(), mAccN.end(), mSet.previousAcceleration.begin() + fluidBegin);
-    for (std::size_t i = nb; i < mSet.size(); ++i)
-      mSet.previousDensityRate[i] = mDrhoN[i];
-    for (std::uint32_t c : mActiveCells) {
-      for (std::uint32_t i = mBoundaryStart[c]; i < mBoundaryStart[c + 1]; ++i)
+      } else if (beeman) {
+        mSet.previousAcceleration[i] = mAccN[f];
         mSet.previousDensityRate[i] = mDrhoN[i];
+      }
+      mSet.position[i] = mNewPosition[f];
+      mSet.velocity[i] = mNewVelocity[f];
+      mSet.density[i] = mNewDensity[f];
     }
-  }
-  std::copy(mNewPosition.begin(), mNewPosition.end(), mSet.position.begin() + fluidBegin);
-  std::copy(mNewVelocity.begin(), mNewVelocity.end(), mSet.velocity.begin() + fluidBegin);
-  std::copy(mNewDensity.begin(), mNewDensity.end(), mSet.density.begin() + fluidBegin);
-  for (std::uint32_t c : mActiveCells) {
-    for (std::uint32_t i = mBoundaryStart[c]; i < mBoundaryStart[c + 1]; ++i) {
-      mSet.density[i] = mRhoHalf[i];
-    }
-  }
+  });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mActiveCells.size(), 64),
+                    [&](const auto& r) {
+                      for (std::size_t k = r.begin(); k < r.end(); ++k) {
+                        const std::uint32_t c = mActiveCells[k];
+                        for (std::uint32_t i = mBoundaryStart[c]; i < mBoundaryStart[c + 1]; ++i) {
+                          if (verlet) mSet.previousDensity[i] = mSet.density[i];
+                          if (beeman) mSet.previousDensityRate[i] = mDrhoN[i];
+                          mSet.density[i] = mRhoHalf[i];
+                        }
+                      }
+                    });
   return fluidCheck;
 }
 
