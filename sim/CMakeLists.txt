@@ -17,7 +17,8 @@ if(SLUICE_NATIVE_ARCH)
   include(CheckCXXCompilerFlag)
   check_cxx_compiler_flag(-march=native SLUICE_HAVE_MARCH_NATIVE)
   if(SLUICE_HAVE_MARCH_NATIVE)
-    set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/simulation.cpp PROPERTIES
+    set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/simulation.cpp
+                                ${CMAKE_CURRENT_SOURCE_DIR}/dfsph_solver.cpp PROPERTIES
                                 COMPILE_OPTIONS -march=native)
   endif()
 endif()

@@ -82,6 +82,40 @@ std::vector<std::string> SimParams::validate() const {
     nonNegative("/solver/viscosity/beta", beta);
   }
   if (viscosity == ViscosityType::Laminar) positive("/solver/viscosity/nu", laminarViscosity);
+  if (method == SolverMethod::Dfsph) {
+    // The weakly compressible options have no meaning for the incompressible solver.
+    if (viscosity == ViscosityType::Artificial) {
+      add("/solver/viscosity/type",
+          "'artificial' needs a speed of sound and does not apply with /solver/method 'dfsph' "
+          "(use 'xsph', 'laminar' or 'none')");
+    }
+    if (densityDiffusion != 0.0)
+      add("/solver/density_diffusion", "does not apply with /solver/method 'dfsph'");
+    const DfsphParams& d = dfsph;
+    if (!(d.maxDensityError > 0.0 && d.maxDensityError <= 0.1))
+      add("/solver/dfsph/max_density_error", "must be in (0, 0.1], got " + fmt(d.maxDensityError));
+    if (!(d.maxDivergenceError > 0.0 && d.maxDivergenceError <= 0.1)) {
+      add("/solver/dfsph/max_divergence_error",
+          "must be in (0, 0.1], got " + fmt(d.maxDivergenceError));
+    }
+    if (d.minIterations < 0 || d.minIterations > 1000)
+      add("/solver/dfsph/min_iterations",
+          "must be in [0, 1000], got " + std::to_string(d.minIterations));
+    if (d.maxIterations < 1 || d.maxIterations > 10000 || d.maxIterations < d.minIterations) {
+      add("/solver/dfsph/max_iterations",
+          "must be in [max(1, min_iterations), 10000], got " + std::to_string(d.maxIterations));
+    }
+    if (d.maxDivergenceIterations < 1 || d.maxDivergenceIterations > 10000) {
+      add("/solver/dfsph/max_divergence_iterations",
+          "must be in [1, 10000], got " + std::to_string(d.maxDivergenceIterations));
+    }
+    if (!(d.maxTimeStep > 0.0 && d.maxTimeStep <= 1.0))
+      add("/solver/dfsph/max_time_step", "must be in (0, 1] s, got " + fmt(d.maxTimeStep));
+    if (viscosity == ViscosityType::Xsph && !(xsphEpsilon >= 0.0 && xsphEpsilon <= 1.0))
+      add("/solver/viscosity/epsilon", "must be in [0, 1], got " + fmt(xsphEpsilon));
+  } else if (viscosity == ViscosityType::Xsph) {
+    add("/solver/viscosity/type", "'xsph' only applies with /solver/method 'dfsph'");
+  }
   if (!(densityDiffusion >= 0.0 && densityDiffusion <= 1.0)) {
     add("/solver/density_diffusion/delta", "must be in [0, 1], got " + fmt(densityDiffusion));
   }
@@ -148,7 +182,7 @@ std::vector<std::string> SimParams::validate() const {
     add("/solver/spacing",
         "would create " + fmt(particles) + " fluid particles (limit " + fmt(kMaxParticles) + ")");
   }
-  if (soundSpeed == 0.0) {
+  if (soundSpeed == 0.0 && method == SolverMethod::Wcsph) {
     positive("/physics/sound_speed_factor", soundSpeedFactor);
     const double g = gravity.head(dim).norm();
     const double height = containerOk && std::isfinite(fluidTop) ? fluidTop - container.min[1] : 0;

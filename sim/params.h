@@ -18,8 +18,23 @@ enum class KernelType { CubicSpline, Wendland, Gaussian, Quadratic };
 enum class EquationOfState { Tait, Linear };
 /// Time integrator (integrators.h); scene key /solver/integrator.
 enum class Integrator { Symplectic, PredictorCorrector, Verlet, Beeman };
-/// Viscosity model; scene key /solver/viscosity/type.
-enum class ViscosityType { None, Artificial, Laminar };
+/// Viscosity model; scene key /solver/viscosity/type. Xsph is DFSPH only.
+enum class ViscosityType { None, Artificial, Laminar, Xsph };
+/// Pressure solver; scene key /solver/method.
+enum class SolverMethod { Wcsph, Dfsph };
+
+/// Options of the divergence-free SPH solver (Bender & Koschier 2015, 2017); scene keys
+/// /solver/dfsph/*. Errors are fractions of the rest density.
+struct DfsphParams {
+  double maxDensityError = 5.0e-4;     ///< bound on the average compression (0.05 %)
+  double maxDivergenceError = 1.0e-3;  ///< bound on the average dt * (Drho/Dt) / rho0 (0.1 %)
+  int minIterations = 2;               ///< density solve: iterations at least
+  int maxIterations = 100;             ///< density solve: iterations at most
+  int maxDivergenceIterations = 100;   ///< divergence solve: iterations at most
+  bool divergenceSolve = true;         ///< run the divergence-free solve after each step
+  bool warmStart = true;               ///< start both solves from the last step's pressures
+  double maxTimeStep = 0.005;          ///< s, upper bound of the adaptive step
+};
 
 /// A block of fluid particles filling the box [min, max] on a simple cubic lattice.
 struct FluidBlock {
@@ -37,7 +52,9 @@ struct SimParams {
   double restDensity = 1000.0;               ///< kg/m^3
   double soundSpeed = 0.0;                   ///< m/s; 0: soundSpeedFactor * sqrt(2 g H)
   double soundSpeedFactor = 10.0;  ///< c0 / sqrt(2 g H), H = highest fluid top above the floor
-  double cfl = 0.2;                ///< Courant number (dimensionless)
+  double cfl = 0.2;                ///< Courant number (dimensionless); DFSPH: dt = cfl dp / max |v|
+  SolverMethod method = SolverMethod::Wcsph;
+  DfsphParams dfsph;
   KernelType kernel = KernelType::CubicSpline;
   EquationOfState eos = EquationOfState::Tait;
   double taitGamma = 7.0;  ///< Tait exponent (dimensionless)
@@ -47,6 +64,7 @@ struct SimParams {
   double alpha = 0.01;               ///< artificial viscosity alpha
   double beta = 0.0;                 ///< artificial viscosity beta
   double laminarViscosity = 1.0e-6;  ///< m^2/s, kinematic viscosity nu0 of the laminar model
+  double xsphEpsilon = 0.01;         ///< XSPH velocity smoothing coefficient (DFSPH)
   double densityDiffusion = 0.0;     ///< delta of delta-SPH (Molteni & Colagrossi 2009); 0: off
   int boundaryLayers = 3;            ///< layers of dynamic boundary particles
   double endTime = 1.0;              ///< s

@@ -1,6 +1,7 @@
 #include "sim/simulation.h"
 
 #include "common/errors.h"
+#include "sim/dfsph_solver.h"
 #include "sim/kernels.h"
 #include "sim/wcsph_solver.h"
 
@@ -9,6 +10,7 @@ namespace sluice::sim {
 std::unique_ptr<Simulation> Simulation::create(const SimParams& params) {
   const std::vector<std::string> errors = params.validate();
   if (!errors.empty()) throw InputError(errors);
+  if (params.method == SolverMethod::Dfsph) return createDfsphSimulation(params);
   // The one place where dimension and kernel become template parameters.
   if (params.dimension == 2) {
     switch (params.kernel) {

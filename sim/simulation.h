@@ -3,15 +3,59 @@
 /// The public face of the SPH solver. Dimension and kernel are template parameters inside the
 /// implementation; create() picks the instantiation once, from the parameters.
 
+#include <algorithm>
 #include <cstdint>
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "sim/frame.h"
 #include "sim/params.h"
 
 namespace sluice::sim {
+
+/// Iterations and errors of one kind of DFSPH pressure solve (density or divergence).
+struct PressureSolveStats {
+  std::uint64_t solves = 0;
+  std::uint64_t iterationsTotal = 0;
+  int iterationsMax = 0;
+  std::uint64_t unconverged = 0;  ///< solves that stopped at the iteration limit above the bound
+  double errorSum = 0.0;          ///< sum over solves of the final average error
+  double errorMax = 0.0;          ///< max over solves of the final average error
+  double residualMax = 0.0;       ///< max over solves and particles of the final error
+  /// Per step, the first kSeriesLimit steps only (run.json keeps small runs whole).
+  std::vector<std::uint16_t> iterations;
+  std::vector<float> errors;  ///< final average error per step
+  static constexpr std::size_t kSeriesLimit = 20000;
+
+  void add(int iters, double averageError, double maxResidual, bool converged) {
+    ++solves;
+    iterationsTotal += static_cast<std::uint64_t>(iters);
+    iterationsMax = std::max(iterationsMax, iters);
+    unconverged += converged ? 0 : 1;
+    errorSum += averageError;
+    errorMax = std::max(errorMax, averageError);
+    residualMax = std::max(residualMax, maxResidual);
+    if (iterations.size() < kSeriesLimit) {
+      iterations.push_back(static_cast<std::uint16_t>(std::min(iters, 65535)));
+      errors.push_back(static_cast<float>(averageError));
+    }
+  }
+  double iterationsMean() const {
+    return solves ? static_cast<double>(iterationsTotal) / static_cast<double>(solves) : 0.0;
+  }
+  double errorMean() const { return solves ? errorSum / static_cast<double>(solves) : 0.0; }
+};
+
+/// What the DFSPH solver reports beyond SimStats (empty for the weakly compressible solver).
+struct DfsphStats {
+  bool active = false;
+  double maxDensityError = 0.0;  ///< the configured bounds, copied for the report
+  double maxDivergenceError = 0.0;
+  PressureSolveStats density;     ///< constant-density solve, error = mean compression
+  PressureSolveStats divergence;  ///< divergence-free solve, error = mean dt Drho/Dt / rho0
+};
 
 /// Running statistics of a simulation, reported into run.json.
 struct SimStats {
@@ -25,6 +69,9 @@ struct SimStats {
   double maxDensityDeviation = 0.0;   ///< max over steps and fluid particles of |rho/rho0-1|
   double meanDensityDeviation = 0.0;  ///< mean over fluid particles, averaged over steps
   std::map<std::string, double> stageSeconds;  ///< wall seconds per solver stage
+  /// DFSPH only. There, the density deviations above are the compression max(rho/rho0 - 1, 0)
+  /// of the summation density after each step (summation falls short at a free surface).
+  DfsphStats dfsph;
 };
 
 class Simulation {

@@ -1,0 +1,1220 @@
+// Divergence-free SPH (Bender & Koschier 2015, "Divergence-free smoothed particle hydrodynamics",
+// SCA; 2017, "Divergence-free SPH for incompressible and viscous fluids", IEEE TVCG 23(3)), with
+// the boundary particles of Akinci et al. (2012, "Versatile rigid-fluid coupling for
+// incompressible SPH", ACM TOG 31(4)). Notation (docs/solver.md has the derivation):
+//   rho^_i = rho_i / rho0 = V sum_j W_ij + sum_b V_b W_ib        V = dp^d, V_b = 1 / sum_k W_bk
+//   S_i = V sum_j grad W_ij + s_i,   s_i = sum_b V_b grad W_ib    (boundary part, fixed per step)
+//   alpha_i = 1 / (|S_i|^2 + V^2 sum_j |grad W_ij|^2)
+//   pressure velocity update: v_i -= dt (V sum_j (k_i + k_j) grad W_ij + k_i s_i),  k = p / rho0
+//   density solve: rho*_i = rho^_i + dt div_i,  k_i = max(rho*_i - 1, 0) alpha_i / dt^2
+//   divergence solve: k_i = max(div_i, 0) alpha_i / dt,  div_i = V sum_j v_ij.grad W_ij + v_i.s_i
+// Every pair loop reads the neighbour lists built once per step: the solves iterate many times
+// over the same neighbours.
+#include "sim/dfsph_solver.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "common/errors.h"
+#include "sim/kernels.h"
+#include "sim/neighbor_grid.h"
+#include "sim/simd.h"
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
+namespace sluice::sim {
+namespace {
+
+/// One particle as the pair loops read it: 16 bytes, so that eight load and transpose as four
+/// 8-wide registers. Fluid records carry k (the pressure of the current solve) in w, boundary
+/// records their Akinci volume V_b.
+struct alignas(16) Rec4 {
+  float x = 0, y = 0, z = 0, w = 0;
+};
+
+// A padding entry of the neighbour lists: a record so far away that every kernel term is 0.
+constexpr float kFar = 1.0e18f;
+// Fraction of the last step's pressure a solve starts from (SPlisHSPlasH's warm start).
+constexpr float kWarmStart = 0.5f;
+
+#if defined(SLUICE_SIM_HAVE_AVX2)
+using Lane = Float8;
+constexpr int kLanes = 8;
+inline float laneSum(Lane a) {
+  return a.sum();
+}
+inline Lane laneSqrt(Lane a) {
+  return sqrt(a);
+}
+/// Eight records by index, transposed to x, y, z, w registers.
+inline void gather(const Rec4* base, const std::uint32_t* idx, Lane& x, Lane& y, Lane& z, Lane& w) {
+  auto pair = [&](int a, int b) {
+    return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps(&base[idx[a]].x)),
+                                _mm_load_ps(&base[idx[b]].x), 1);
+  };
+  const __m256 r0 = pair(0, 4), r1 = pair(1, 5), r2 = pair(2, 6), r3 = pair(3, 7);
+  const __m256 t0 = _mm256_unpacklo_ps(r0, r1), t1 = _mm256_unpacklo_ps(r2, r3);
+  const __m256 t2 = _mm256_unpackhi_ps(r0, r1), t3 = _mm256_unpackhi_ps(r2, r3);
+  x = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(1, 0, 1, 0));
+  y = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 2, 3, 2));
+  z = _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(1, 0, 1, 0));
+  w = _mm256_shuffle_ps(t2, t3, _MM_SHUFFLE(3, 2, 3, 2));
+}
+#else
+using Lane = float;
+constexpr int kLanes = 1;
+inline float laneSum(float a) {
+  return a;
+}
+inline float laneSqrt(float a) {
+  return std::sqrt(a);
+}
+inline void gather(const Rec4* base, const std::uint32_t* idx, Lane& x, Lane& y, Lane& z, Lane& w) {
+  const Rec4& r = base[idx[0]];
+  x = r.x;
+  y = r.y;
+  z = r.z;
+  w = r.w;
+}
+#endif
+
+using Clock = std::chrono::steady_clock;
+
+template <int Dim, class Kernel>
+class DfsphSolver final : public Simulation {
+ public:
+  explicit DfsphSolver(const SimParams& params);
+
+  void advanceTo(double t) override;
+  void step() override {
+    mArena.execute([&] { stepImpl(std::numeric_limits<double>::infinity()); });
+  }
+  ParticleFrame frame() const override;
+  ParticleFrame lastGoodFrame() const override { return frame(); }
+  const SimStats& stats() const override { return mStats; }
+  double estimateTimeStep() const override { return mNextDt; }
+  double soundSpeed() const override { return std::numeric_limits<double>::quiet_NaN(); }
+  double smoothingLength() const override { return mH; }
+  std::size_t memoryBytes() const override;
+  void setFluidVelocity(std::size_t index, const Eigen::Vector3d& velocity) override;
+
+ private:
+  struct Failure {
+    std::size_t index = std::numeric_limits<std::size_t>::max();
+    const char* quantity = "";
+    const char* reason = "is not finite";
+    double value[3] = {0, 0, 0};
+    int components = 1;
+  };
+  struct SolveResult {
+    int iterations = 0;
+    double averageError = 0.0;
+    double maxResidual = 0.0;
+    bool converged = true;
+  };
+  struct ErrorSum {
+    double sum = 0.0;
+    double max = 0.0;
+  };
+
+  void addStage(const char* name, Clock::time_point since) {
+    mStats.stageSeconds[name] += std::chrono::duration<double>(Clock::now() - since).count();
+  }
+  std::size_t fluidCount() const { return mX.size(); }
+
+  void createParticles();
+  void computeBoundaryVolumes();
+  /// sum_j W(|x_j|) over a simple cubic lattice of spacing dp around the origin, 1/m^d.
+  double latticeKernelSum() const;
+  void sortFluid();
+  /// Neighbour lists, summation density, alpha, the boundary gradient sums s_i and the viscous
+  /// term at the current positions and velocities.
+  void computeFactors();
+  bool computeFactorsOnce(std::size_t stride);
+  template <ViscosityType Visc>
+  bool computeFactorsWith(std::size_t stride);
+  /// The velocity divergence sum of one particle (the first half of an iteration).
+  float divergenceOf(std::size_t i) const;
+  /// Applies the pressures k in mRec[.].w to the velocities (the second half).
+  void applyPressure(float dt);
+  /// Writes k into the pair records and adds it to the accumulated pressure `total`.
+  void packPressure(const std::vector<float>& k, std::vector<float>* total, float scale);
+  SolveResult densitySolve(double dt);
+  SolveResult divergenceSolve(double dt);
+  void stepImpl(double maxDt);
+  void saveState();
+  void restoreState();
+  [[noreturn]] void fail(const Failure& f);
+
+  SimParams mParams;
+  Kernel mKernel;
+  tbb::task_arena mArena;
+  NeighborGrid mGrid;
+  double mDp = 0, mH = 0, mMass = 0, mVolume = 0, mSupport = 0;
+  double mMaxSpeed = 0;  ///< m/s; faster than this is a blow-up
+  Eigen::Vector3f mGravity = Eigen::Vector3f::Zero();
+  int mSurfaceNeighbours = 0;  ///< fewer neighbours: a free-surface particle (divergence solve)
+
+  // Boundary (static, sorted by cell once): records x, y, z, V_b; one far record at the end.
+  std::vector<Rec4> mB;
+  std::vector<std::uint32_t> mBStart;
+  std::array<std::vector<float>, 3> mBSoA;
+  std::size_t mBoundaryCount = 0;
+  /// Boundary pressure term k_b = factor k_i: 2 on thick walls (pressure mirroring, both terms
+  /// of the symmetric pressure force), 1 on thin walls (Akinci et al. 2012, eq. 10).
+  float mBoundaryFactor = 1.0f;
+
+  // Fluid state, sorted by cell every step.
+  std::vector<Eigen::Vector3d> mX;  ///< m
+  std::vector<Rec4> mV;             ///< m/s (w unused); one far record at the end
+  std::vector<float> mKappa;        ///< density-solve pressure k = p / rho0, m^2/s^2
+  std::vector<float> mKappaV;       ///< divergence-solve pressure, m^2/s^2
+  std::vector<std::uint32_t> mId;
+  std::size_t mInitialFluid = 0;
+
+  // Per step, in the sorted order.
+  std::vector<Rec4> mRec;  ///< x, y, z (float), w = k of the current solve; far record at end
+  std::array<std::vector<float>, 3> mSoA;
+  std::vector<std::uint32_t> mKeys, mOrder, mFluidStart, mCell;
+  std::vector<float> mRho;                 ///< rho / rho0
+  std::vector<float> mAlpha;               ///< m^-2 ... see alpha above (units m^2)
+  std::vector<Eigen::Vector3f> mSb;        ///< s_i, 1/m
+  std::vector<Eigen::Vector3f> mVisc;      ///< laminar: acceleration; XSPH: velocity increment
+  std::vector<std::uint16_t> mNeighbours;  ///< fluid + boundary neighbours, self excluded
+  std::vector<std::uint32_t> mList;        ///< stride entries per particle, padded to 8
+  std::vector<std::uint32_t> mListCount;   ///< padded count per particle
+  std::size_t mStride = 0;
+  std::vector<float> mStep;  ///< k of the current iteration
+  std::vector<float> mDiv;   ///< scratch: divergence per particle
+
+  // The state at the start of the step, restored when the step fails.
+  std::vector<Eigen::Vector3d> mSaveX;
+  std::vector<Rec4> mSaveV;
+  std::vector<float> mSaveKappa, mSaveKappaV, mSaveRho;
+  std::vector<std::uint32_t> mSaveId;
+
+  SimStats mStats;
+  double mNextDt = 0;
+  double mDtCap = 0;
+  double mLastDt = 0;
+  double mCompressionSum = 0;  ///< sum over steps of the mean measured compression
+  double mLastMeanCompression = 0, mLastMaxCompression = 0;
+};
+
+// ------------------------------------------------------------------------------------------------
+
+template <int Dim, class Kernel>
+DfsphSolver<Dim, Kernel>::DfsphSolver(const SimParams& params)
+    : mParams(params),
+      mKernel(params.smoothingRatio * params.spacing),
+      mArena(params.threads > 0 ? params.threads : tbb::task_arena::automatic) {
+  mDp = params.spacing;
+  mH = params.smoothingRatio * params.spacing;
+  mSupport = mKernel.supportRadius();
+  // Particle volume: the inverse kernel sum of the initial lattice, so that the lattice is at
+  // rest density exactly (dp^d would leave it 0.01-0.1 % denser or lighter, depending on kernel
+  // and h / dp). A constant-density solver drives every particle to rho0: a lattice that starts
+  // off it is pushed against the walls every step, which injects energy into a still tank.
+  // SPlisHSPlasH makes the same point with a mass of 0.8 dp^3 rho0 for its kernel.
+  mVolume = 1.0 / latticeKernelSum();
+  mMass = params.restDensity * mVolume;
+  for (int d = 0; d < Dim; ++d)
+    mGravity[d] = static_cast<float>(params.gravity[d]);
+  // SPlisHSPlasH's surface criterion for the divergence solve (20 neighbours in 3D, 7 in 2D at a
+  // support of 2 dp), scaled with the support volume.
+  const double ratio = mSupport / (2.0 * mDp);
+  mSurfaceNeighbours =
+      static_cast<int>(std::lround((Dim == 3 ? 20.0 : 7.0) * std::pow(ratio, Dim)));
+
+  // Blow-up guard: no flow in these scenes approaches 100 times the free-fall speed from the top
+  // of the fluid (or of the fastest initial block), nor 100 m/s.
+  double top = -std::numeric_limits<double>::infinity();
+  double v0 = 0.0;
+  for (const auto& b : params.fluid) {
+    top = std::max(top, b.box.max[1]);
+    v0 = std::max(v0, b.velocity.head<Dim>().norm());
+  }
+  const double height = std::max(top - params.container.min[1], mDp);
+  const double g = params.gravity.head<Dim>().norm();
+  mMaxSpeed = std::max(100.0, 100.0 * std::sqrt(2.0 * g * height + v0 * v0));
+
+  // The domain of the weakly compressible solver: the container plus the boundary layers and a
+  // support, and four container heights of air above it for jets.
+  const double pad = params.boundaryLayers * mDp + mSupport;
+  Eigen::Vector3d lower = params.container.min, upper = params.container.max;
+  for (int d = 0; d < Dim; ++d) {
+    lower[d] -= pad;
+    upper[d] += pad;
+  }
+  upper[1] =
+      params.container.max[1] + 4.0 * (params.container.max[1] - params.container.min[1]) + pad;
+  mGrid = NeighborGrid(Dim, lower, upper, mSupport);
+
+  mStats.dfsph.active = true;
+  mStats.dfsph.maxDensityError = params.dfsph.maxDensityError;
+  mStats.dfsph.maxDivergenceError = params.dfsph.maxDivergenceError;
+
+  // Neighbour list stride: 1.6 times the lattice neighbour count, rounded to the SIMD width;
+  // computeFactors() grows it when a compressed region needs more.
+  const double expected =
+      Dim == 3 ? 4.18879 * std::pow(mSupport / mDp, 3) : 3.14159 * std::pow(mSupport / mDp, 2);
+  mStride = (static_cast<std::size_t>(1.6 * expected) + 16) / 8 * 8;
+
+  mArena.execute([&] {
+    createParticles();
+    computeBoundaryVolumes();
+    sortFluid();
+    computeFactors();
+  });
+  mDtCap = params.dfsph.maxTimeStep;
+  // First step: the fluid starts at its initial speed and gains g dt.
+  double vmax = 0.0;
+  for (const Rec4& v : mV)
+    vmax = std::max(vmax, std::sqrt(double(v.x) * v.x + double(v.y) * v.y + double(v.z) * v.z));
+  double dt = params.dfsph.maxTimeStep;
+  if (vmax + g * dt > 0.0) dt = std::min(dt, params.cfl * mDp / (vmax + g * dt));
+  mNextDt = dt;
+}
+
+template <int Dim, class Kernel>
+void DfsphSolver<Dim, Kernel>::createParticles() {
+  const SimParams& p = mParams;
+  const Box& c = p.container;
+  const int layers = p.boundaryLayers;
+
+  // The lattice of the weakly compressible solver: every point of the container expanded by
+  // `layers` spacings (sides and floor, open top) outside the interior, one spacing from the
+  // first fluid layer.
+  std::array<std::vector<double>, 3> axis;
+  for (int d = 0; d < Dim; ++d) {
+    const int inside = std::max(1, static_cast<int>(std::lround((c.max[d] - c.min[d]) / mDp)));
+    const double step = (c.max[d] - c.min[d]) / inside;
+    for (int k = layers - 1; k >= 0; --k)
+      axis[d].push_back(c.min[d] - (k + 0.5) * mDp);
+    for (int i = 0; i < inside; ++i)
+      axis[d].push_back(c.min[d] + (i + 0.5) * step);
+    if (d != 1) {
+      for (int k = 0; k < layers; ++k)
+        axis[d].push_back(c.max[d] + (k + 0.5) * mDp);
+    }
+  }
+  if constexpr (Dim == 2) axis[2].push_back(0.0);
+  std::vector<Eigen::Vector3d> boundary;
+  for (double z : axis[2]) {
+    for (double y : axis[1]) {
+      for (double x : axis[0]) {
+        const Eigen::Vector3d q(x, y, z);
+        bool outside = false;
+        for (int d = 0; d < Dim; ++d)
+          outside = outside || q[d] < c.min[d] || q[d] > c.max[d];
+        if (outside) boundary.push_back(q);
+      }
+    }
+  }
+  std::vector<std::uint32_t> keys(boundary.size()), order;
+  for (std::size_t i = 0; i < boundary.size(); ++i)
+    keys[i] = mGrid.cellOf(boundary[i].data());
+  mGrid.countingSort(keys, order, mBStart);
+  mBoundaryCount = order.size();
+  mB.resize(mBoundaryCount + 1);
+  for (auto& a : mBSoA)
+    a.assign(mBoundaryCount + 16, kFar);
+  for (std::size_t k = 0; k < mBoundaryCount; ++k) {
+    const Eigen::Vector3d& q = boundary[order[k]];
+    mB[k] = Rec4{static_cast<float>(q[0]), static_cast<float>(q[1]), static_cast<float>(q[2]), 0};
+    for (int d = 0; d < 3; ++d)
+      mBSoA[d][k] = static_cast<float>(q[d]);
+  }
+  mB[mBoundaryCount] = Rec4{kFar, kFar, kFar, 0.0f};
+  mStats.boundaryParticles = mBoundaryCount;
+
+  // Fluid: each block on the lattice min + (i + 1/2) dp, at its initial velocity.
+  std::uint32_t id = 0;
+  for (const auto& block : p.fluid) {
+    std::array<int, 3> n{1, 1, 1};
+    for (int d = 0; d < Dim; ++d)
+      n[d] = static_cast<int>(std::floor((block.box.max[d] - block.box.min[d]) / mDp + 1e-6));
+    const Rec4 v{static_cast<float>(block.velocity[0]), static_cast<float>(block.velocity[1]),
+                 Dim == 3 ? static_cast<float>(block.velocity[2]) : 0.0f, 0.0f};
+    for (int k = 0; k < n[2]; ++k) {
+      for (int j = 0; j < n[1]; ++j) {
+        for (int i = 0; i < n[0]; ++i) {
+          Eigen::Vector3d x = Eigen::Vector3d::Zero();
+          const int idx[3] = {i, j, k};
+          for (int d = 0; d < Dim; ++d)
+            x[d] = block.box.min[d] + (idx[d] + 0.5) * mDp;
+          mX.push_back(x);
+          mV.push_back(v);
+          mId.push_back(id++);
+        }
+      }
+    }
+  }
+  mInitialFluid = id;
+  // The density solve starts from the hydrostatic pressure under the highest fluid top at each
+  // horizontal position (k = p / rho0 = g depth), as the weakly compressible solver starts from
+  // the hydrostatic density: the lowest pressure mode is the slowest for the Jacobi iteration, and
+  // building it from zero would take hundreds of iterations in the first steps.
+  const double gy = std::max(0.0, -p.gravity[1]);
+  mKappa.resize(id);
+  for (std::uint32_t i = 0; i < id; ++i) {
+    double topHere = -std::numeric_limits<double>::infinity();
+    for (const auto& b : p.fluid) {
+      bool over = true;
+      for (int d = 0; d < Dim; ++d) {
+        if (d != 1) over = over && mX[i][d] >= b.box.min[d] && mX[i][d] <= b.box.max[d];
+      }
+      if (over) topHere = std::max(topHere, b.box.max[1]);
+    }
+    mKappa[i] =
+        std::isfinite(topHere) ? static_cast<float>(gy * std::max(0.0, topHere - mX[i][1])) : 0.0f;
+  }
+  mKappaV.assign(id, 0.0f);
+  mV.push_back(Rec4{});  // the far record's velocity
+  mStats.fluidParticles = id;
+}
+
+template <int Dim, class Kernel>
+double DfsphSolver<Dim, Kernel>::latticeKernelSum() const {
+  const int reach = static_cast<int>(std::ceil(mSupport / mDp));
+  const double s2 = mSupport * mSupport;
+  double sum = 0.0;
+  for (int k = (Dim == 3 ? -reach : 0); k <= (Dim == 3 ? reach : 0); ++k) {
+    for (int j = -reach; j <= reach; ++j) {
+      for (int i = -reach; i <= reach; ++i) {
+        const double r2 = mDp * mDp * (i * i + j * j + k * k);
+        if (r2 < s2) sum += mKernel.value(std::sqrt(r2));
+      }
+    }
+  }
+  return sum;
+}
+
+template <int Dim, class Kernel>
+void DfsphSolver<Dim, Kernel>::computeBoundaryVolumes() {
+  // Akinci et al. 2012, eq. 4: V_b = 1 / sum_k W_bk over the boundary particles k (b included),
+  // so that any sampling of a wall contributes like fluid. The sum is meant for a wall of one
+  // layer; over a wall thick enough for the kernel support it falls short at the layer facing
+  // the fluid (half its neighbourhood is fluid, not wall), which overweights that layer and
+  // leaves the fluid beside it compressed by a few percent at rest: each step the density solve
+  // pushes it off the wall again. So for a thick wall the sum runs over the lattice continued
+  // through the wall, i.e. every boundary particle gets V_b = 1 / sum_lattice W (the volume at
+  // which a fluid particle on the same lattice has rho = rho0); a thinner wall keeps Akinci's sum
+  // over the particles it has, which makes up for the missing layers.
+  const Kernel kernel = mKernel;
+  const double s2 = mSupport * mSupport;
+  if (mParams.boundaryLayers * mDp >= mSupport - 1e-9 * mDp) {
+    for (std::size_t b = 0; b < mBoundaryCount; ++b)
+      mB[b].w = static_cast<float>(mVolume);
+    mBoundaryFactor = 2.0f;
+    return;
+  }
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mBoundaryCount, 256), [&](const auto& r) {
+    for (std::size_t b = r.begin(); b < r.end(); ++b) {
+      const Rec4 pb = mB[b];
+      const float xb[3] = {pb.x, pb.y, pb.z};
+      double sum = 0.0;
+      mGrid.forEachNeighbourRow(mGrid.cellOf(xb), [&](std::uint32_t first, std::uint32_t end) {
+        for (std::uint32_t k = mBStart[first]; k < mBStart[end]; ++k) {
+          const double dx = double(pb.x) - mB[k].x, dy = double(pb.y) - mB[k].y,
+                       dz = double(pb.z) - mB[k].z;
+          const double r2 = dx * dx + dy * dy + dz * dz;
+          if (r2 < s2) sum += kernel.value(std::sqrt(r2));
+        }
+      });
+      mB[b].w = static_cast<float>(1.0 / sum);
+    }
+  });
+}
+
+template <int Dim, class Kernel>
+void DfsphSolver<Dim, Kernel>::sortFluid() {
+  const std::size_t n = fluidCount();
+  mKeys.resize(n);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i)
+      mKeys[i] = mGrid.cellOf(mX[i].data());
+  });
+  mGrid.countingSort(mKeys, mOrder, mFluidStart);
+  const std::size_t kept = mOrder.size();
+  mStats.removedParticles += n - kept;
+  // One permutation for every attribute (the far record of mV stays last).
+  auto permute = [&](auto& values, auto& scratch) {
+    scratch.resize(kept);
+    for (std::size_t k = 0; k < kept; ++k)
+      scratch[k] = values[mOrder[k]];
+    std::copy(scratch.begin(), scratch.end(), values.begin());
+  };
+  std::vector<Eigen::Vector3d> sx;
+  permute(mX, sx);
+  mX.resize(kept);
+  std::vector<Rec4> sv;
+  permute(mV, sv);
+  mV.resize(kept);
+  mV.push_back(Rec4{});
+  std::vector<float> sf;
+  permute(mKappa, sf);
+  mKappa.resize(kept);
+  permute(mKappaV, sf);
+  mKappaV.resize(kept);
+  std::vector<std::uint32_t> si;
+  permute(mId, si);
+  mId.resize(kept);
+  mCell.resize(kept);
+  for (std::size_t k = 0; k < kept; ++k)
+    mCell[k] = mKeys[mOrder[k]];
+  mStats.fluidParticles = kept;
+
+  mRec.resize(kept + 1);
+  for (auto& a : mSoA)
+    a.resize(kept + 16);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, kept, 2048), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      const Eigen::Vector3f x = mX[i].template cast<float>();
+      mRec[i] = Rec4{x[0], x[1], x[2], 0.0f};
+      for (int d = 0; d < 3; ++d)
+        mSoA[d][i] = x[d];
+    }
+  });
+  mRec[kept] = Rec4{kFar, kFar, kFar, 0.0f};
+  mRho.resize(kept);
+  mAlpha.resize(kept);
+  mSb.resize(kept);
+  mVisc.resize(kept);
+  mNeighbours.resize(kept);
+  mListCount.resize(kept);
+  mStep.resize(kept);
+  mDiv.resize(kept);
+}
+
+template <int Dim, class Kernel>
+void DfsphSolver<Dim, Kernel>::computeFactors() {
+  while (!computeFactorsOnce(mStride))
+    mStride = (mStride * 3 / 2 + 8) / 8 * 8;
+}
+
+template <int Dim, class Kernel>
+bool DfsphSolver<Dim, Kernel>::computeFactorsOnce(std::size_t stride) {
+  // The viscosity model is a template parameter of the loop: a model not used costs nothing.
+  switch (mParams.viscosity) {
+    case ViscosityType::Xsph:
+      return computeFactorsWith<ViscosityType::Xsph>(stride);
+    case ViscosityType::Laminar:
+      return computeFactorsWith<ViscosityType::Laminar>(stride);
+    default:
+      return computeFactorsWith<ViscosityType::None>(stride);
+  }
+}
+
+template <int Dim, class Kernel>
+template <ViscosityType Visc>
+bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
+  const std::size_t n = fluidCount();
+  if (mList.size() < n * stride) mList.resize(n * stride);
+  const Kernel kernel = mKernel;
+  const float support2 = static_cast<float>(mSupport * mSupport);
+  const float volume = static_cast<float>(mVolume);
+  const float w0 = static_cast<float>(kernel.value(0.0));
+  // Laminar viscosity of Monaghan (2005) / SPlisHSPlasH "standard": a_i = 2 (d + 2) nu
+  // sum_j V_j (v_ij . x_ij) / (|x_ij|^2 + 0.01 h^2) grad W_ij.
+  const float lamScale = static_cast<float>(2.0 * (Dim + 2) * mParams.laminarViscosity);
+  const float eta2 = static_cast<float>(0.01 * mH * mH);
+  const float xsphScale = static_cast<float>(mParams.xsphEpsilon);
+  const float minDenominator = static_cast<float>(1e-6 / (mH * mH));
+  const float boundaryFactor = mBoundaryFactor;
+  constexpr bool xsph = Visc == ViscosityType::Xsph;
+  constexpr bool laminar = Visc == ViscosityType::Laminar;
+  std::atomic<bool> overflow{false};
+
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 128), [&](const auto& r) {
+    struct Range {
+      std::uint32_t begin, end;
+    };
+    std::vector<std::uint32_t> hits, bhits;
+    std::uint32_t lastCell = NeighborGrid::kOutside;
+    Range fr[9], br[9];
+    int nfr = 0, nbr = 0;
+    std::size_t fTotal = 0, bTotal = 0;
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      const std::uint32_t cell = mCell[i];
+      if (cell != lastCell) {
+        lastCell = cell;
+        nfr = nbr = 0;
+        fTotal = bTotal = 0;
+        mGrid.forEachNeighbourRow(cell, [&](std::uint32_t first, std::uint32_t end) {
+          if (mFluidStart[end] > mFluidStart[first]) {
+            fr[nfr++] = {mFluidStart[first], mFluidStart[end]};
+            fTotal += mFluidStart[end] - mFluidStart[first];
+          }
+          if (mBStart[end] > mBStart[first]) {
+            br[nbr++] = {mBStart[first], mBStart[end]};
+            bTotal += mBStart[end] - mBStart[first];
+          }
+        });
+        hits.resize(fTotal + 32);
+        bhits.resize(bTotal + 32);
+      }
+      const Rec4 pi = mRec[i];
+      auto collect = [&](const Range* ranges, int count,
+                         const std::array<std::vector<float>, 3>& soa, std::uint32_t self,
+                         std::vector<std::uint32_t>& out) {
+        std::size_t found = 0;
+#if defined(__AVX512F__)
+        const __m512 cx = _mm512_set1_ps(pi.x), cy = _mm512_set1_ps(pi.y),
+                     cz = _mm512_set1_ps(pi.z);
+        const __m512 limit = _mm512_set1_ps(support2);
+        const __m512i selfv = _mm512_set1_epi32(static_cast<int>(self));
+        const __m512i lanes =
+            _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        for (int q = 0; q < count; ++q) {
+          for (std::uint32_t j = ranges[q].begin; j < ranges[q].end; j += 16) {
+            const std::uint32_t left = ranges[q].end - j;
+            const __mmask16 valid = left >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << left) - 1u);
+            const __m512 dx = _mm512_sub_ps(cx, _mm512_maskz_loadu_ps(valid, soa[0].data() + j));
+            const __m512 dy = _mm512_sub_ps(cy, _mm512_maskz_loadu_ps(valid, soa[1].data() + j));
+            const __m512 dz = _mm512_sub_ps(cz, _mm512_maskz_loadu_ps(valid, soa[2].data() + j));
+            const __m512 s =
+                _mm512_fmadd_ps(dx, dx, _mm512_fmadd_ps(dy, dy, _mm512_mul_ps(dz, dz)));
+            const __m512i idx = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(j)), lanes);
+            const __mmask16 hit = _mm512_mask_cmp_ps_mask(valid, s, limit, _CMP_LT_OQ) &
+                                  _mm512_cmpneq_epi32_mask(idx, selfv);
+            _mm512_storeu_si512(&out[found], _mm512_maskz_compress_epi32(hit, idx));
+            found += static_cast<std::size_t>(__builtin_popcount(hit));
+          }
+        }
+#else
+        for (int q = 0; q < count; ++q) {
+          for (std::uint32_t j = ranges[q].begin; j < ranges[q].end; ++j) {
+            const float dx = pi.x - soa[0][j], dy = pi.y - soa[1][j], dz = pi.z - soa[2][j];
+            out[found] = j;
+            found += (dx * dx + dy * dy + dz * dz < support2) & (j != self);
+          }
+        }
+#endif
+        return found;
+      };
+      const std::size_t nf = collect(fr, nfr, mSoA, static_cast<std::uint32_t>(i), hits);
+      const std::size_t nb =
+          collect(br, nbr, mBSoA, std::numeric_limits<std::uint32_t>::max(), bhits);
+      const std::size_t padded = (nf + 7) / 8 * 8;
+      if (padded > stride) {
+        overflow.store(true, std::memory_order_relaxed);
+        continue;
+      }
+      std::uint32_t* list = mList.data() + i * stride;
+      std::copy(hits.begin(), hits.begin() + static_cast<std::ptrdiff_t>(nf), list);
+      for (std::size_t k = nf; k < padded; ++k)
+        list[k] = static_cast<std::uint32_t>(n);  // the far record
+      mListCount[i] = static_cast<std::uint32_t>(padded);
+      mNeighbours[i] = static_cast<std::uint16_t>(std::min<std::size_t>(nf + nb, 65535));
+      const std::size_t bpadded = (nb + 7) / 8 * 8;
+      for (std::size_t k = nb; k < bpadded; ++k)
+        bhits[k] = static_cast<std::uint32_t>(mBoundaryCount);
+
+      // Fluid sums.
+      const Rec4 vi = mV[i];
+      const Lane xi(pi.x), yi(pi.y), zi(pi.z), ui(vi.x), vvi(vi.y), wi(vi.z);
+      const Lane zero(0.0f), eta2v(eta2);
+      Lane rho = zero, gx = zero, gy = zero, gz = zero, sq = zero, ax = zero, ay = zero, az = zero;
+      for (std::size_t k = 0; k < padded; k += kLanes) {
+        Lane X, Y, Z, K, U, V, W, unused;
+        gather(mRec.data(), list + k, X, Y, Z, K);
+        const Lane dx = xi - X, dy = yi - Y, dz = zi - Z;
+        const Lane r2 = dx * dx + dy * dy + dz * dz;
+        const Lane rr = laneSqrt(r2);
+        const Lane f = kernel.gradientFactor(rr);
+        rho = rho + kernel.value(rr);
+        gx = gx + f * dx;
+        gy = gy + f * dy;
+        gz = gz + f * dz;
+        sq = sq + f * f * r2;
+        if constexpr (xsph || laminar) {
+          gather(mV.data(), list + k, U, V, W, unused);
+          if constexpr (xsph) {
+            const Lane wk = kernel.value(rr);
+            ax = ax + wk * (U - ui);
+            ay = ay + wk * (V - vvi);
+            az = az + wk * (W - wi);
+          } else {
+            const Lane c = f * ((ui - U) * dx + (vvi - V) * dy + (wi - W) * dz) / (r2 + eta2v);
+            ax = ax + c * dx;
+            ay = ay + c * dy;
+            az = az + c * dz;
+          }
+        }
+      }
+      // Boundary sums (V_b in w).
+      Lane rhoB = zero, bx = zero, by = zero, bz = zero, lx = zero, ly = zero, lz = zero;
+      for (std::size_t k = 0; k < bpadded; k += kLanes) {
+        Lane X, Y, Z, VB;
+        gather(mB.data(), bhits.data() + k, X, Y, Z, VB);
+        const Lane dx = xi - X, dy = yi - Y, dz = zi - Z;
+        const Lane r2 = dx * dx + dy * dy + dz * dz;
+        const Lane rr = laneSqrt(r2);
+        const Lane f = kernel.gradientFactor(rr) * VB;
+        rhoB = rhoB + VB * kernel.value(rr);
+        bx = bx + f * dx;
+        by = by + f * dy;
+        bz = bz + f * dz;
+        if constexpr (laminar) {
+          // Walls at rest: v_ib = v_i.
+          const Lane c = f * (ui * dx + vvi * dy + wi * dz) / (r2 + eta2v);
+          lx = lx + c * dx;
+          ly = ly + c * dy;
+          lz = lz + c * dz;
+        }
+      }
+      mRho[i] = volume * (laneSum(rho) + w0) + laneSum(rhoB);
+      const Eigen::Vector3f sb(laneSum(bx), laneSum(by), laneSum(bz));
+      const Eigen::Vector3f s =
+          volume * Eigen::Vector3f(laneSum(gx), laneSum(gy), laneSum(gz)) + sb;
+      // The own-pressure change of the predicted density: v_i moves by -dt k_i (S_i + (c - 1)
+      // s_i) with c the boundary pressure factor, each neighbour by dt k_i V grad W_ij.
+      const float own = s.dot(s + (boundaryFactor - 1.0f) * sb);
+      const float denominator = std::max(own, 0.0f) + volume * volume * laneSum(sq);
+      // |S|^2 is of order 1/h^2 inside the fluid; an isolated particle gets no pressure.
+      mAlpha[i] = denominator > minDenominator ? 1.0f / denominator : 0.0f;
+      mSb[i] = sb;
+      if constexpr (xsph) {
+        mVisc[i] = xsphScale * volume * Eigen::Vector3f(laneSum(ax), laneSum(ay), laneSum(az));
+      } else if constexpr (laminar) {
+        mVisc[i] = lamScale * (volume * Eigen::Vector3f(laneSum(ax), laneSum(ay), laneSum(az)) +
+                               Eigen::Vector3f(laneSum(lx), laneSum(ly), laneSum(lz)));
+      } else {
+        mVisc[i].setZero();
+      }
+      if constexpr (Dim == 2) {
+        mSb[i][2] = 0.0f;
+        mVisc[i][2] = 0.0f;
+      }
+    }
+  });
+  return !overflow.load();
+}
+
+template <int Dim, class Kernel>
+float DfsphSolver<Dim, Kernel>::divergenceOf(std::size_t i) const {
+  const Kernel kernel = mKernel;
+  const Rec4 pi = mRec[i], vi = mV[i];
+  const Lane xi(pi.x), yi(pi.y), zi(pi.z), ui(vi.x), vvi(vi.y), wi(vi.z);
+  Lane acc(0.0f);
+  const std::uint32_t* list = mList.data() + i * mStride;
+  const std::uint32_t count = mListCount[i];
+  for (std::uint32_t k = 0; k < count; k += kLanes) {
+    Lane X, Y, Z, K, U, V, W, unused;
+    gather(mRec.data(), list + k, X, Y, Z, K);
+    gather(mV.data(), list + k, U, V, W, unused);
+    const Lane dx = xi - X, dy = yi - Y, dz = zi - Z;
+    const Lane f = kernel.gradientFactor(laneSqrt(dx * dx + dy * dy + dz * dz));
+    acc = acc + f * ((ui - U) * dx + (vvi - V) * dy + (wi - W) * dz);
+  }
+  const Eigen::Vector3f& s = mSb[i];
+  return static_cast<float>(mVolume) * laneSum(acc) + vi.x * s[0] + vi.y * s[1] + vi.z * s[2];
+}
+
+template <int Dim, class Kernel>
+void DfsphSolver<Dim, Kernel>::applyPressure(float dt) {
+  const Kernel kernel = mKernel;
+  const float boundaryFactor = mBoundaryFactor;
+  const float volume = static_cast<float>(mVolume);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, fluidCount(), 256), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      const Rec4 pi = mRec[i];
+      const Lane xi(pi.x), yi(pi.y), zi(pi.z), ki(pi.w);
+      Lane gx(0.0f), gy(0.0f), gz(0.0f);
+      const std::uint32_t* list = mList.data() + i * mStride;
+      const std::uint32_t count = mListCount[i];
+      for (std::uint32_t k = 0; k < count; k += kLanes) {
+        Lane X, Y, Z, K;
+        gather(mRec.data(), list + k, X, Y, Z, K);
+        const Lane dx = xi - X, dy = yi - Y, dz = zi - Z;
+        const Lane s = (ki + K) * kernel.gradientFactor(laneSqrt(dx * dx + dy * dy + dz * dz));
+        gx = gx + s * dx;
+        gy = gy + s * dy;
+        gz = gz + s * dz;
+      }
+      const Eigen::Vector3f& sb = mSb[i];
+      Rec4& v = mV[i];
+      const float kb = boundaryFactor * pi.w;
+      v.x -= dt * (volume * laneSum(gx) + kb * sb[0]);
+      v.y -= dt * (volume * laneSum(gy) + kb * sb[1]);
+      if constexpr (Dim == 3) v.z -= dt * (volume * laneSum(gz) + kb * sb[2]);
+    }
+  });
+}
+
+template <int Dim, class Kernel>
+void DfsphSolver<Dim, Kernel>::packPressure(const std::vector<float>& k, std::vector<float>* total,
+                                            float scale) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, fluidCount(), 4096), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      const float ki = scale * k[i];
+      mRec[i].w = ki;
+      if (total) (*total)[i] += ki;
+    }
+  });
+}
+
+template <int Dim, class Kernel>
+typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::densitySolve(double dt) {
+  // Bender & Koschier 2017, Algorithm 3 (constant density), with a warm start from the pressure
+  // of the last step (k is independent of dt: the predicted compression grows as dt^2).
+  const std::size_t n = fluidCount();
+  const DfsphParams& opt = mParams.dfsph;
+  const float dtf = static_cast<float>(dt);
+  const float invDt2 = static_cast<float>(1.0 / (dt * dt));
+  SolveResult result;
+  if (n == 0) return result;
+  if (opt.warmStart) {
+    // As SPlisHSPlasH: half the last pressure, and only where the fluid is being compressed
+    // (a pressure kept where the fluid expands would push it apart step after step).
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i < r.end(); ++i) {
+        const float predicted = mRho[i] + dtf * divergenceOf(i);
+        mStep[i] = predicted > 1.0f ? kWarmStart * mKappa[i] : 0.0f;
+      }
+    });
+    std::fill(mKappa.begin(), mKappa.end(), 0.0f);
+    packPressure(mStep, &mKappa, 1.0f);
+    applyPressure(dtf);
+  } else {
+    std::fill(mKappa.begin(), mKappa.end(), 0.0f);
+  }
+  auto residuals = [&] {
+    return tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, n, 256), ErrorSum{},
+        [&](const auto& r, ErrorSum e) {
+          for (std::size_t i = r.begin(); i < r.end(); ++i) {
+            const float predicted = mRho[i] + dtf * divergenceOf(i);
+            const float residual = std::max(predicted - 1.0f, 0.0f);
+            mStep[i] = residual * mAlpha[i] * invDt2;
+            e.sum += residual;
+            e.max = std::max(e.max, static_cast<double>(residual));
+          }
+          return e;
+        },
+        [](ErrorSum a, const ErrorSum& b) {
+          a.sum += b.sum;
+          a.max = std::max(a.max, b.max);
+          return a;
+        });
+  };
+  ErrorSum e = residuals();
+  result.averageError = e.sum / static_cast<double>(n);
+  result.maxResidual = e.max;
+  while ((result.averageError > opt.maxDensityError || result.iterations < opt.minIterations) &&
+         result.iterations < opt.maxIterations) {
+    packPressure(mStep, &mKappa, 1.0f);
+    applyPressure(dtf);
+    ++result.iterations;
+    e = residuals();
+    result.averageError = e.sum / static_cast<double>(n);
+    result.maxResidual = e.max;
+  }
+  result.converged = result.averageError <= opt.maxDensityError;
+  return result;
+}
+
+template <int Dim, class Kernel>
+typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::divergenceSolve(
+    double dt) {
+  // Bender & Koschier 2017, Algorithm 2 (divergence-free): only compressing flow is corrected,
+  // and free-surface particles (few neighbours) are left free, as in SPlisHSPlasH.
+  const std::size_t n = fluidCount();
+  const DfsphParams& opt = mParams.dfsph;
+  const float dtf = static_cast<float>(dt);
+  const float invDt = static_cast<float>(1.0 / dt);
+  const int surface = mSurfaceNeighbours;
+  SolveResult result;
+  if (n == 0) return result;
+  if (opt.warmStart) {
+    // k of the divergence solve scales as 1/dt: half the last value rescaled to this step, where
+    // the flow compresses (SPlisHSPlasH).
+    const float scale = static_cast<float>(kWarmStart * (mLastDt > 0.0 ? mLastDt / dt : 1.0));
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i < r.end(); ++i) {
+        const bool compressing = mNeighbours[i] >= surface && divergenceOf(i) > 0.0f;
+        mStep[i] = compressing ? scale * mKappaV[i] : 0.0f;
+      }
+    });
+    std::fill(mKappaV.begin(), mKappaV.end(), 0.0f);
+    packPressure(mStep, &mKappaV, 1.0f);
+    applyPressure(dtf);
+  } else {
+    std::fill(mKappaV.begin(), mKappaV.end(), 0.0f);
+  }
+  auto residuals = [&] {
+    return tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, n, 256), ErrorSum{},
+        [&](const auto& r, ErrorSum e) {
+          for (std::size_t i = r.begin(); i < r.end(); ++i) {
+            const float div = mNeighbours[i] < surface ? 0.0f : std::max(divergenceOf(i), 0.0f);
+            mStep[i] = div * mAlpha[i] * invDt;
+            const double err = static_cast<double>(div) * dt;
+            e.sum += err;
+            e.max = std::max(e.max, err);
+          }
+          return e;
+        },
+        [](ErrorSum a, const ErrorSum& b) {
+          a.sum += b.sum;
+          a.max = std::max(a.max, b.max);
+          return a;
+        });
+  };
+  ErrorSum e = residuals();
+  result.averageError = e.sum / static_cast<double>(n);
+  result.maxResidual = e.max;
+  // SPlisHSPlasH iterates at least once.
+  while ((result.averageError > opt.maxDivergenceError || result.iterations < 1) &&
+         result.iterations < opt.maxDivergenceIterations) {
+    packPressure(mStep, &mKappaV, 1.0f);
+    applyPressure(dtf);
+    ++result.iterations;
+    e = residuals();
+    result.averageError = e.sum / static_cast<double>(n);
+    result.maxResidual = e.max;
+  }
+  result.converged = result.averageError <= opt.maxDivergenceError;
+  return result;
+}
+
+template <int Dim, class Kernel>
+void DfsphSolver<Dim, Kernel>::saveState() {
+  mSaveX = mX;
+  mSaveV = mV;
+  mSaveKappa = mKappa;
+  mSaveKappaV = mKappaV;
+  mSaveRho = mRho;
+  mSaveId = mId;
+}
+
+template <int Dim, class Kernel>
+void DfsphSolver<Dim, Kernel>::restoreState() {
+  mX = mSaveX;
+  mV = mSaveV;
+  mKappa = mSaveKappa;
+  mKappaV = mSaveKappaV;
+  mRho = mSaveRho;
+  mId = mSaveId;
+}
+
+template <int Dim, class Kernel>
+void DfsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
+  auto t0 = Clock::now();
+  double dt = mNextDt;
+  // Land exactly on the target; halve the last two steps instead of leaving a sliver.
+  if (dt >= maxDt) {
+    dt = maxDt;
+  } else if (2.0 * dt > maxDt) {
+    dt = 0.5 * maxDt;
+  }
+  if (!(dt > 1e-12) || !std::isfinite(dt)) {
+    Failure f;
+    f.quantity = "time step";
+    f.reason = "collapsed (not a positive finite number above 1e-12 s)";
+    f.value[0] = dt;
+    fail(f);
+  }
+  saveState();
+  const std::size_t n = fluidCount();
+
+  // Non-pressure forces: v* = v + dt g (+ viscosity).
+  const float dtf = static_cast<float>(dt);
+  const bool laminar = mParams.viscosity == ViscosityType::Laminar;
+  const bool xsph = mParams.viscosity == ViscosityType::Xsph;
+  const float viscScale = laminar ? dtf : (xsph ? 1.0f : 0.0f);
+  const Eigen::Vector3f dv = dtf * mGravity;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      Rec4& v = mV[i];
+      v.x += dv[0] + viscScale * mVisc[i][0];
+      v.y += dv[1] + viscScale * mVisc[i][1];
+      v.z += dv[2] + viscScale * mVisc[i][2];
+    }
+  });
+  addStage("integrate", t0);
+
+  t0 = Clock::now();
+  const SolveResult density = densitySolve(dt);
+  addStage("density_solve", t0);
+
+  // Advect, and check everything before the sort can drop a bad particle as "outside".
+  t0 = Clock::now();
+  const double maxSpeed = mMaxSpeed;
+  const Failure bad = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, n, 2048), Failure{},
+      [&](const auto& r, Failure failure) {
+        for (std::size_t i = r.begin(); i < r.end(); ++i) {
+          const Rec4 v = mV[i];
+          const Eigen::Vector3d vd(v.x, v.y, v.z);
+          mX[i] += dt * vd;
+          if (i >= failure.index) continue;
+          const double speed = vd.norm();
+          if (!vd.allFinite() || !(speed <= maxSpeed)) {
+            failure.index = i;
+            failure.quantity = "velocity";
+            failure.components = Dim;
+            if (vd.allFinite())
+              failure.reason = "exceeds max(100 sqrt(2 g H + v0^2), 100 m/s) (blow-up)";
+            for (int d = 0; d < Dim; ++d)
+              failure.value[d] = vd[d];
+          } else if (!mX[i].allFinite()) {
+            failure.index = i;
+            failure.quantity = "position";
+            failure.components = Dim;
+            for (int d = 0; d < Dim; ++d)
+              failure.value[d] = mX[i][d];
+          }
+        }
+        return failure;
+      },
+      [](Failure a, const Failure& b) { return b.index < a.index ? b : a; });
+  if (bad.quantity[0] != '\0') {
+    const std::uint32_t id = mId[bad.index];
+    restoreState();
+    Failure f = bad;
+    f.index = id;
+    fail(f);
+  }
+  addStage("integrate", t0);
+
+  t0 = Clock::now();
+  sortFluid();
+  computeFactors();
+  addStage("neighbours", t0);
+
+  t0 = Clock::now();
+  const SolveResult divergence =
+      mParams.dfsph.divergenceSolve ? divergenceSolve(dt) : SolveResult{};
+  addStage("divergence_solve", t0);
+
+  // Measured compression of the summation density, and the speed for the next step.
+  t0 = Clock::now();
+  struct Final {
+    double compressionSum = 0, compressionMax = 0, vmax2 = 0;
+    std::size_t badIndex = std::numeric_limits<std::size_t>::max();
+  };
+  const std::size_t m = fluidCount();
+  const Final fin = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, m, 4096), Final{},
+      [&](const auto& r, Final f) {
+        for (std::size_t i = r.begin(); i < r.end(); ++i) {
+          const double c = std::max(0.0, static_cast<double>(mRho[i]) - 1.0);
+          f.compressionSum += c;
+          f.compressionMax = std::max(f.compressionMax, c);
+          const Rec4 v = mV[i];
+          const double v2 = double(v.x) * v.x + double(v.y) * v.y + double(v.z) * v.z;
+          if (!std::isfinite(v2) && i < f.badIndex) f.badIndex = i;
+          f.vmax2 = std::max(f.vmax2, v2);
+        }
+        return f;
+      },
+      [](Final a, const Final& b) {
+        a.compressionSum += b.compressionSum;
+        a.compressionMax = std::max(a.compressionMax, b.compressionMax);
+        a.vmax2 = std::max(a.vmax2, b.vmax2);
+        a.badIndex = std::min(a.badIndex, b.badIndex);
+        return a;
+      });
+  if (fin.badIndex != std::numeric_limits<std::size_t>::max()) {
+    Failure f;
+    f.index = mId[fin.badIndex];
+    f.quantity = "velocity";
+    f.reason = "is not finite after the divergence-free solve";
+    f.components = Dim;
+    const Rec4 v = mV[fin.badIndex];
+    f.value[0] = v.x;
+    f.value[1] = v.y;
+    f.value[2] = v.z;
+    restoreState();
+    fail(f);
+  }
+
+  // Statistics.
+  mStats.steps += 1;
+  mStats.time += dt;
+  mStats.lastTimeStep = dt;
+  mStats.minTimeStep = mStats.steps == 1 ? dt : std::min(mStats.minTimeStep, dt);
+  mStats.dfsph.density.add(density.iterations, density.averageError, density.maxResidual,
+                           density.converged);
+  if (mParams.dfsph.divergenceSolve) {
+    mStats.dfsph.divergence.add(divergence.iterations, divergence.averageError,
+                                divergence.maxResidual, divergence.converged);
+  }
+  const double meanCompression = m ? fin.compressionSum / static_cast<double>(m) : 0.0;
+  mCompressionSum += meanCompression;
+  mStats.meanDensityDeviation = mCompressionSum / static_cast<double>(mStats.steps);
+  mStats.maxDensityDeviation = std::max(mStats.maxDensityDeviation, fin.compressionMax);
+  mLastDt = dt;
+
+  // Next step: CFL on the fastest particle after it gains g dt (Bender & Koschier 2017, sec. 5;
+  // SPlisHSPlasH: dt = 0.4 cfl (2 r) / v_max with 2 r = dp), bounded by the maximum step, by the
+  // explicit viscous limit 0.125 h^2 / nu (Morris et al. 1997), and by a cap that halves after a
+  // density solve that missed its bound within the iteration limit and grows back by 25 % a
+  // step while the solves converge: the step grows to what the density error allows.
+  mDtCap = density.converged ? std::min(mParams.dfsph.maxTimeStep, 1.25 * mDtCap) : 0.5 * dt;
+  const double vmax = std::sqrt(fin.vmax2) + mParams.gravity.head<Dim>().norm() * dt;
+  double next = std::min(mParams.dfsph.maxTimeStep, mDtCap);
+  if (vmax > 0.0) next = std::min(next, mParams.cfl * mDp / vmax);
+  if (laminar) next = std::min(next, 0.125 * mH * mH / mParams.laminarViscosity);
+  mNextDt = next;
+  addStage("integrate", t0);
+}
+
+template <int Dim, class Kernel>
+void DfsphSolver<Dim, Kernel>::advanceTo(double t) {
+  mArena.execute([&] {
+    const double start = mStats.time;
+    while (mStats.time < t) {
+      const double remaining = t - mStats.time;
+      if (remaining <= 1e-12 * std::max(1.0, std::abs(t))) break;
+      stepImpl(remaining);
+      if (mStats.lastTimeStep == remaining) break;
+    }
+    if (t > start) mStats.time = t;
+  });
+}
+
+template <int Dim, class Kernel>
+void DfsphSolver<Dim, Kernel>::fail(const Failure& f) {
+  std::ostringstream s;
+  s.precision(9);
+  s << "step " << (mStats.steps + 1) << ", t = " << mStats.time << " s: ";
+  if (f.index == std::numeric_limits<std::size_t>::max()) {
+    s << f.quantity << " " << f.reason << " (" << f.value[0] << ")";
+    throw NumericalError(s.str());
+  }
+  s << "fluid particle " << f.index << " (creation index) " << f.quantity << " " << f.reason
+    << ": ";
+  if (f.components > 1) s << "(";
+  for (int d = 0; d < f.components; ++d)
+    s << (d ? ", " : "") << f.value[d];
+  if (f.components > 1) s << ")";
+  throw NumericalError(s.str());
+}
+
+template <int Dim, class Kernel>
+ParticleFrame DfsphSolver<Dim, Kernel>::frame() const {
+  ParticleFrame f;
+  f.dimension = Dim;
+  f.time = mStats.time;
+  f.spacing = mDp;
+  f.smoothingLength = mH;
+  f.restDensity = mParams.restDensity;
+  f.particleMass = mMass;
+  f.container = mParams.container;
+  const std::size_t n = fluidCount();
+  std::vector<std::uint32_t> byId(mInitialFluid, std::numeric_limits<std::uint32_t>::max());
+  for (std::size_t i = 0; i < n; ++i)
+    byId[mId[i]] = static_cast<std::uint32_t>(i);
+  f.positions.reserve(n);
+  f.velocities.reserve(n);
+  f.densities.reserve(n);
+  f.pressures.reserve(n);
+  const double rho0 = mParams.restDensity;
+  for (std::uint32_t i : byId) {
+    if (i == std::numeric_limits<std::uint32_t>::max()) continue;
+    Eigen::Vector3f x = mX[i].template cast<float>();
+    if constexpr (Dim == 2) x[2] = 0.0f;
+    f.positions.push_back(x);
+    f.velocities.emplace_back(mV[i].x, mV[i].y, Dim == 3 ? mV[i].z : 0.0f);
+    const double rho = mRho.size() == n ? static_cast<double>(mRho[i]) : 1.0;
+    f.densities.push_back(static_cast<float>(rho0 * rho));
+    // k = rho0 p / rho^2 (the pressure term of the symmetric momentum equation), so
+    // p = k rho^2 / rho0 = rho0 k (rho / rho0)^2.
+    f.pressures.push_back(static_cast<float>(rho0 * mKappa[i] * rho * rho));
+  }
+  return f;
+}
+
+template <int Dim, class Kernel>
+void DfsphSolver<Dim, Kernel>::setFluidVelocity(std::size_t index, const Eigen::Vector3d& v) {
+  std::vector<std::uint32_t> byId(mInitialFluid, std::numeric_limits<std::uint32_t>::max());
+  for (std::size_t i = 0; i < fluidCount(); ++i)
+    byId[mId[i]] = static_cast<std::uint32_t>(i);
+  std::size_t seen = 0;
+  for (std::uint32_t i : byId) {
+    if (i == std::numeric_limits<std::uint32_t>::max()) continue;
+    if (seen++ == index) {
+      mV[i].x = static_cast<float>(v[0]);
+      mV[i].y = static_cast<float>(v[1]);
+      mV[i].z = Dim == 3 ? static_cast<float>(v[2]) : 0.0f;
+      return;
+    }
+  }
+  throw InputError("setFluidVelocity: fluid particle index " + std::to_string(index) +
+                   " out of range (" + std::to_string(fluidCount()) + " fluid particles)");
+}
+
+template <int Dim, class Kernel>
+std::size_t DfsphSolver<Dim, Kernel>::memoryBytes() const {
+  std::size_t bytes = 0;
+  auto add = [&](const auto& v) { bytes += v.capacity() * sizeof(v[0]); };
+  add(mB);
+  add(mBStart);
+  for (const auto& a : mBSoA)
+    add(a);
+  add(mX);
+  add(mV);
+  add(mKappa);
+  add(mKappaV);
+  add(mId);
+  add(mRec);
+  for (const auto& a : mSoA)
+    add(a);
+  add(mKeys);
+  add(mOrder);
+  add(mFluidStart);
+  add(mCell);
+  add(mRho);
+  add(mAlpha);
+  add(mSb);
+  add(mVisc);
+  add(mNeighbours);
+  add(mList);
+  add(mListCount);
+  add(mStep);
+  add(mDiv);
+  add(mSaveX);
+  add(mSaveV);
+  add(mSaveKappa);
+  add(mSaveKappaV);
+  add(mSaveRho);
+  add(mSaveId);
+  return bytes;
+}
+
+template <int Dim>
+std::unique_ptr<Simulation> createFor(const SimParams& p) {
+  switch (p.kernel) {
+    case KernelType::CubicSpline:
+      return std::make_unique<DfsphSolver<Dim, CubicSplineKernel<Dim>>>(p);
+    case KernelType::Wendland:
+      return std::make_unique<DfsphSolver<Dim, WendlandC2Kernel<Dim>>>(p);
+    case KernelType::Gaussian:
+      return std::make_unique<DfsphSolver<Dim, GaussianKernel<Dim>>>(p);
+    case KernelType::Quadratic:
+      return std::make_unique<DfsphSolver<Dim, QuadraticKernel<Dim>>>(p);
+  }
+  throw InputError("/solver/kernel: unknown kernel");
+}
+
+}  // namespace
+
+std::unique_ptr<Simulation> createDfsphSimulation(const SimParams& params) {
+  return params.dimension == 2 ? createFor<2>(params) : createFor<3>(params);
+}
+
+}  // namespace sluice::sim
