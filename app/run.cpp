@@ -157,6 +157,25 @@ json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan&
     j["density_deviation"] = {{"max", finiteOrNull(s.maxDensityDeviation)},
                               {"mean", finiteOrNull(s.meanDensityDeviation)}};
     j["sound_speed"] = finiteOrNull(simulation->soundSpeed());
+    j["solver_method"] = s.dfsph.active ? "dfsph" : "wcsph";
+    if (s.dfsph.active) {
+      // Per-step series only for small runs: run.json stays readable.
+      constexpr std::size_t kSeriesSteps = 2000;
+      auto solve = [&](const sim::PressureSolveStats& st, double bound) {
+        json o = {{"bound", bound},
+                  {"solves", st.solves},
+                  {"iterations", {{"mean", st.iterationsMean()}, {"max", st.iterationsMax}}},
+                  {"average_error", {{"mean", st.errorMean()}, {"max", st.errorMax}}},
+                  {"max_error", st.residualMax},
+                  {"unconverged", st.unconverged}};
+        if (st.solves <= kSeriesSteps) {
+          o["per_step"] = {{"iterations", st.iterations}, {"average_error", st.errors}};
+        }
+        return o;
+      };
+      j["dfsph"] = {{"density", solve(s.dfsph.density, s.dfsph.maxDensityError)},
+                    {"divergence", solve(s.dfsph.divergence, s.dfsph.maxDivergenceError)}};
+    }
     json stages = json::object();
     for (const auto& [name, seconds] : s.stageSeconds)
       stages[name] = seconds;
@@ -249,7 +268,13 @@ void checkScene(const Scene& scene, const fs::path& outputDir, std::ostream& out
   std::snprintf(line, sizeof line, "particle mass: %g kg%s\n", frame.particleMass,
                 scene.sim.dimension == 2 ? "/m" : "");
   out << line;
-  std::snprintf(line, sizeof line, "sound speed: %g m/s\n", simulation->soundSpeed());
+  if (scene.sim.method == sim::SolverMethod::Dfsph) {
+    std::snprintf(line, sizeof line,
+                  "solver: dfsph (max average density error %g, max step %g s)\n",
+                  scene.sim.dfsph.maxDensityError, scene.sim.dfsph.maxTimeStep);
+  } else {
+    std::snprintf(line, sizeof line, "sound speed: %g m/s\n", simulation->soundSpeed());
+  }
   out << line;
   std::snprintf(line, sizeof line, "time step (estimated at t = 0): %g s\n", dt);
   out << line;

@@ -485,10 +485,72 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   // Solver (read before the fluid: the spacing checks the blocks).
   bool spacingOk = true;
   with(root, "", "solver", [&](const json& v, const std::string& p) {
-    if (!r.object(v, p,
-                  {"spacing", "smoothing_ratio", "kernel", "cfl", "viscosity", "boundary_layers",
-                   "eos", "integrator", "verlet_euler_every", "density_diffusion"}))
+    if (!r.object(
+            v, p,
+            {"spacing", "smoothing_ratio", "kernel", "cfl", "viscosity", "boundary_layers", "eos",
+             "integrator", "verlet_euler_every", "density_diffusion", "method", "dfsph"}))
       return;
+    // The method first: it decides which of the other keys apply.
+    with(v, p, "method", [&](const json& x, const std::string& q) {
+      if (auto s = r.choice(x, q, {"wcsph", "dfsph"}))
+        sp.method = *s == "dfsph" ? sim::SolverMethod::Dfsph : sim::SolverMethod::Wcsph;
+    });
+    const bool dfsph = sp.method == sim::SolverMethod::Dfsph;
+    if (dfsph) {
+      // Defaults of the incompressible solver (SPlisHSPlasH's dam break): dt = 0.4 dp / v_max
+      // and XSPH; a given key overrides them below.
+      sp.cfl = 0.4;
+      sp.viscosity = sim::ViscosityType::Xsph;
+      for (const char* key : {"eos", "integrator", "verlet_euler_every", "density_diffusion"}) {
+        if (v.contains(key)) {
+          r.error(p + "/" + key,
+                  "does not apply with /solver/method 'dfsph' (an incompressible solver has no "
+                  "equation of state, integrator choice or density diffusion)");
+        }
+      }
+    }
+    with(v, p, "dfsph", [&](const json& x, const std::string& q) {
+      if (!dfsph) {
+        r.error(q, "only applies with /solver/method 'dfsph'");
+        return;
+      }
+      if (!r.object(
+              x, q,
+              {"max_density_error", "max_divergence_error", "min_iterations", "max_iterations",
+               "max_divergence_iterations", "divergence_solve", "warm_start", "max_time_step"}))
+        return;
+      sim::DfsphParams& d = sp.dfsph;
+      for (const char* key : {"max_density_error", "max_divergence_error"}) {
+        with(x, q, key, [&](const json& c, const std::string& cp) {
+          if (auto s = r.number(c, cp); s && r.openClosed(cp, *s, 0.0, 0.1))
+            (std::string(key) == "max_density_error" ? d.maxDensityError : d.maxDivergenceError) =
+                *s;
+        });
+      }
+      with(x, q, "min_iterations", [&](const json& c, const std::string& cp) {
+        if (auto s = r.integer(c, cp); s && r.within(cp, static_cast<double>(*s), 0, 1000))
+          d.minIterations = static_cast<int>(*s);
+      });
+      with(x, q, "max_iterations", [&](const json& c, const std::string& cp) {
+        if (auto s = r.integer(c, cp); s && r.within(cp, static_cast<double>(*s), 1, 10000))
+          d.maxIterations = static_cast<int>(*s);
+      });
+      with(x, q, "max_divergence_iterations", [&](const json& c, const std::string& cp) {
+        if (auto s = r.integer(c, cp); s && r.within(cp, static_cast<double>(*s), 1, 10000))
+          d.maxDivergenceIterations = static_cast<int>(*s);
+      });
+      with(x, q, "divergence_solve", [&](const json& c, const std::string& cp) {
+        if (auto b = r.boolean(c, cp)) d.divergenceSolve = *b;
+      });
+      with(x, q, "warm_start", [&](const json& c, const std::string& cp) {
+        if (auto b = r.boolean(c, cp)) d.warmStart = *b;
+      });
+      with(x, q, "max_time_step", [&](const json& c, const std::string& cp) {
+        if (auto s = r.number(c, cp); s && r.openClosed(cp, *s, 0.0, 1.0)) d.maxTimeStep = *s;
+      });
+      if (d.maxIterations < d.minIterations)
+        r.error(q + "/max_iterations", "must be at least min_iterations");
+    });
     with(v, p, "spacing", [&](const json& x, const std::string& q) {
       auto s = r.number(x, q);
       spacingOk = s && r.greater(q, *s, 0.0);
@@ -539,16 +601,31 @@ Scene parseScene(std::string_view text, const std::string& displayName,
         sp.boundaryLayers = static_cast<int>(*s);
     });
     with(v, p, "viscosity", [&](const json& x, const std::string& q) {
-      if (!r.object(x, q, {"type", "alpha", "beta", "nu"})) return;
+      if (!r.object(x, q, {"type", "alpha", "beta", "nu", "epsilon"})) return;
       with(x, q, "type", [&](const json& t, const std::string& tp) {
-        if (auto s = r.choice(t, tp, {"artificial", "laminar", "none"})) {
+        if (auto s = r.choice(t, tp, {"artificial", "laminar", "xsph", "none"})) {
           sp.viscosity = *s == "none"      ? sim::ViscosityType::None
                          : *s == "laminar" ? sim::ViscosityType::Laminar
+                         : *s == "xsph"    ? sim::ViscosityType::Xsph
                                            : sim::ViscosityType::Artificial;
+          if (dfsph && sp.viscosity == sim::ViscosityType::Artificial) {
+            r.error(tp,
+                    "'artificial' needs a speed of sound and does not apply with "
+                    "/solver/method 'dfsph' (use 'xsph', 'laminar' or 'none')");
+          } else if (!dfsph && sp.viscosity == sim::ViscosityType::Xsph) {
+            r.error(tp, "'xsph' only applies with /solver/method 'dfsph'");
+          }
         }
       });
+      with(x, q, "epsilon", [&](const json& c, const std::string& cp) {
+        if (sp.viscosity != sim::ViscosityType::Xsph) {
+          r.error(cp, "only applies when the viscosity type is 'xsph'");
+          return;
+        }
+        if (auto s = r.number(c, cp); s && r.within(cp, *s, 0.0, 1.0)) sp.xsphEpsilon = *s;
+      });
       with(x, q, "nu", [&](const json& c, const std::string& cp) {
-        if (sp.viscosity != sim::ViscosityType::Laminar && x.contains("type")) {
+        if (sp.viscosity != sim::ViscosityType::Laminar && (x.contains("type") || dfsph)) {
           r.error(cp, "only applies when the viscosity type is 'laminar'");
           return;
         }
@@ -556,9 +633,12 @@ Scene parseScene(std::string_view text, const std::string& displayName,
       });
       for (const char* key : {"alpha", "beta"}) {
         with(x, q, key, [&](const json& c, const std::string& cp) {
-          if (sp.viscosity != sim::ViscosityType::Artificial && x.contains("type")) {
+          if (sp.viscosity != sim::ViscosityType::Artificial && (x.contains("type") || dfsph)) {
             r.error(cp, std::string("does not apply when the viscosity type is '") +
-                            (sp.viscosity == sim::ViscosityType::None ? "none" : "laminar") + "'");
+                            (sp.viscosity == sim::ViscosityType::None      ? "none"
+                             : sp.viscosity == sim::ViscosityType::Laminar ? "laminar"
+                                                                           : "xsph") +
+                            "'");
             return;
           }
           if (auto s = r.number(c, cp); s && r.atLeast(cp, *s, 0.0))
@@ -650,6 +730,12 @@ Scene parseScene(std::string_view text, const std::string& displayName,
     with(v, p, "rest_density", [&](const json& x, const std::string& q) {
       if (auto s = r.number(x, q); s && r.greater(q, *s, 0.0)) sp.restDensity = *s;
     });
+    if (sp.method == sim::SolverMethod::Dfsph) {
+      for (const char* key : {"sound_speed", "sound_speed_factor"}) {
+        if (v.contains(key))
+          r.error(p + "/" + key, "does not apply with /solver/method 'dfsph' (incompressible)");
+      }
+    }
     if (v.contains("sound_speed") && v.contains("sound_speed_factor")) {
       r.error(p, "give either sound_speed or sound_speed_factor, not both");
       return;

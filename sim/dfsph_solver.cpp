@@ -1133,8 +1133,10 @@ ParticleFrame DfsphSolver<Dim, Kernel>::frame() const {
     const double rho = mRho.size() == n ? static_cast<double>(mRho[i]) : 1.0;
     f.densities.push_back(static_cast<float>(rho0 * rho));
     // k = rho0 p / rho^2 (the pressure term of the symmetric momentum equation), so
-    // p = k rho^2 / rho0 = rho0 k (rho / rho0)^2.
-    f.pressures.push_back(static_cast<float>(rho0 * mKappa[i] * rho * rho));
+    // p = k rho^2 / rho0 = rho0 k (rho / rho0)^2. Both solves apply their k as dt grad k over
+    // the step, so the pressure of the step is the sum of the two.
+    const double k = mKappa[i] + (mParams.dfsph.divergenceSolve ? mKappaV[i] : 0.0f);
+    f.pressures.push_back(static_cast<float>(rho0 * k * rho * rho));
   }
   return f;
 }

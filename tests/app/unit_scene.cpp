@@ -268,6 +268,42 @@ TEST(SceneExamples, SolverOptionsLandInSimParams) {
   EXPECT_EQ(errorsOf(a.dump(), "a.json").size(), 1u);
 }
 
+TEST(SceneLoad, DfsphMethodAndItsOptions) {
+  json j = minimalScene();
+  j["solver"]["method"] = "dfsph";
+  Scene s = parseScene(j.dump(), "d.json", "d.json");
+  EXPECT_EQ(s.sim.method, sluice::sim::SolverMethod::Dfsph);
+  // The incompressible defaults: CFL 0.4 on dp / v_max and XSPH.
+  EXPECT_DOUBLE_EQ(s.sim.cfl, 0.4);
+  EXPECT_EQ(s.sim.viscosity, sluice::sim::ViscosityType::Xsph);
+  j["solver"]["cfl"] = 0.3;
+  j["solver"]["viscosity"] = {{"type", "laminar"}, {"nu", 1e-5}};
+  j["solver"]["dfsph"] = {
+      {"max_density_error", 1e-4}, {"max_divergence_error", 2e-3},    {"min_iterations", 1},
+      {"max_iterations", 50},      {"max_divergence_iterations", 20}, {"divergence_solve", false},
+      {"warm_start", false},       {"max_time_step", 0.002}};
+  s = parseScene(j.dump(), "d.json", "d.json");
+  EXPECT_DOUBLE_EQ(s.sim.cfl, 0.3);
+  EXPECT_EQ(s.sim.viscosity, sluice::sim::ViscosityType::Laminar);
+  EXPECT_DOUBLE_EQ(s.sim.laminarViscosity, 1e-5);
+  EXPECT_DOUBLE_EQ(s.sim.dfsph.maxDensityError, 1e-4);
+  EXPECT_DOUBLE_EQ(s.sim.dfsph.maxDivergenceError, 2e-3);
+  EXPECT_EQ(s.sim.dfsph.minIterations, 1);
+  EXPECT_EQ(s.sim.dfsph.maxIterations, 50);
+  EXPECT_EQ(s.sim.dfsph.maxDivergenceIterations, 20);
+  EXPECT_FALSE(s.sim.dfsph.divergenceSolve);
+  EXPECT_FALSE(s.sim.dfsph.warmStart);
+  EXPECT_DOUBLE_EQ(s.sim.dfsph.maxTimeStep, 0.002);
+  // The weakly compressible solver stays the default.
+  EXPECT_EQ(parseScene(minimalScene().dump(), "w.json", "w.json").sim.method,
+            sluice::sim::SolverMethod::Wcsph);
+  json bad = minimalScene();
+  bad["solver"]["method"] = "dfsph";
+  bad["solver"]["dfsph"] = {{"min_iterations", 10}, {"max_iterations", 5}};
+  EXPECT_TRUE(contains(errorsOf(bad.dump(), "b.json"),
+                       "b.json: /solver/dfsph/max_iterations: must be at least min_iterations"));
+}
+
 TEST(SceneDoc, EveryKeyOfTheExampleScenesIsDocumented) {
   std::set<std::string> documented;
   for (const auto& k : documentedKeys())
@@ -282,10 +318,20 @@ TEST(SceneDoc, EveryKeyOfTheExampleScenesIsDocumented) {
   }
 }
 
+/// Keys that only apply with another option get that option first (the scene-format table
+/// says so in their Allowed column): /solver/dfsph/* with method 'dfsph', the XSPH coefficient
+/// with viscosity type 'xsph'.
+void addPrerequisites(json& j, const std::string& pointer) {
+  if (pointer.rfind("/solver/dfsph", 0) == 0 || pointer == "/solver/viscosity/epsilon")
+    j["solver"]["method"] = "dfsph";
+  if (pointer == "/solver/viscosity/epsilon") j["solver"]["viscosity"]["type"] = "xsph";
+}
+
 TEST(SceneDoc, EveryDocumentedKeyIsAcceptedWithItsExampleValue) {
   for (const auto& key : documentedKeys()) {
     SCOPED_TRACE(key.pointer);
     json j = minimalScene();
+    addPrerequisites(j, key.pointer);
     j[json::json_pointer(replaceStars(key.pointer))] = key.example;
     const auto errors = errorsOf(j.dump(), "doc.json");
     EXPECT_TRUE(errors.empty()) << "example value " << key.example.dump() << " rejected:\n"
@@ -301,6 +347,7 @@ TEST(SceneDoc, EveryDocumentedObjectRejectsUnknownKeys) {
     ++objects;
     SCOPED_TRACE(key.pointer);
     json j = minimalScene();
+    addPrerequisites(j, key.pointer);
     const std::string ptr = replaceStars(key.pointer) + (key.type == "object" ? "" : "/0");
     json::json_pointer p(ptr);
     if (!j.contains(p)) j[p] = json::object();
