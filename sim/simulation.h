@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "common/errors.h"
 #include "sim/frame.h"
 #include "sim/params.h"
 
@@ -74,6 +75,12 @@ struct SimStats {
   DfsphStats dfsph;
 };
 
+/// The force of the fluid on the boundary particles inside a box (a wall-force probe).
+struct BoundaryForce {
+  Eigen::Vector3d force = Eigen::Vector3d::Zero();  ///< N (2D: N/m); z = 0 in 2D
+  std::size_t particles = 0;                        ///< boundary particles inside the box
+};
+
 class Simulation {
  public:
   virtual ~Simulation() = default;
@@ -104,6 +111,16 @@ class Simulation {
   /// The state is only committed when a step passes them, so after a NumericalError this is the
   /// state just before the failing step (for app/ to write to disk).
   virtual ParticleFrame lastGoodFrame() const = 0;
+
+  /// Sum over the boundary particles inside `region` of mass times acceleration, the
+  /// acceleration being the pressure and viscous terms of the momentum equation from the fluid
+  /// neighbours (no gravity) at the last force evaluation of the last step. Needs
+  /// SimParams::boundaryForces; throws Error when the solver was created without it or does not
+  /// compute boundary accelerations.
+  virtual BoundaryForce boundaryForce(const Box& region) const {
+    (void)region;
+    throw Error("this solver does not compute boundary-particle accelerations");
+  }
 
   /// Smoothing length h, m (support radius 2h).
   virtual double smoothingLength() const = 0;
