@@ -106,6 +106,7 @@ class DfsphSolver final : public Simulation {
   double estimateTimeStep() const override { return mNextDt; }
   double soundSpeed() const override { return std::numeric_limits<double>::quiet_NaN(); }
   double smoothingLength() const override { return mH; }
+  BoundaryForce boundaryForce(const Box& region) const override;
   std::size_t memoryBytes() const override;
   void setFluidVelocity(std::size_t index, const Eigen::Vector3d& velocity) override;
 
@@ -1158,6 +1159,53 @@ void DfsphSolver<Dim, Kernel>::setFluidVelocity(std::size_t index, const Eigen::
   }
   throw InputError("setFluidVelocity: fluid particle index " + std::to_string(index) +
                    " out of range (" + std::to_string(fluidCount()) + " fluid particles)");
+}
+
+template <int Dim, class Kernel>
+BoundaryForce DfsphSolver<Dim, Kernel>::boundaryForce(const Box& region) const {
+  // The reaction of the boundary pressure term: the fluid particle i feels
+  // a_i = -c k_i V_b grad W_ib from wall particle b, so b feels m c k_i V_b grad W_ib, with k the
+  // pressure of both solves of the last step (each acts as dt grad k), at the current positions.
+  // Computed on request: a run without wall-force probes pays nothing.
+  auto inside = [&](const Rec4& b) {
+    const float x[3] = {b.x, b.y, b.z};
+    for (int d = 0; d < Dim; ++d) {
+      if (x[d] < region.min[d] || x[d] > region.max[d]) return false;
+    }
+    return true;
+  };
+  BoundaryForce out;
+  for (std::size_t b = 0; b < mBoundaryCount; ++b)
+    out.particles += inside(mB[b]) ? 1 : 0;
+  if (out.particles == 0) return out;
+  const Kernel kernel = mKernel;
+  const double s2 = mSupport * mSupport;
+  const bool divergence = mParams.dfsph.divergenceSolve;
+  const Eigen::Vector3d sum = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, fluidCount(), 1024),
+      Eigen::Vector3d(Eigen::Vector3d::Zero()),
+      [&](const auto& r, Eigen::Vector3d f) {
+        for (std::size_t i = r.begin(); i < r.end(); ++i) {
+          const double k = mKappa[i] + (divergence ? mKappaV[i] : 0.0f);
+          if (k == 0.0) continue;
+          const Rec4 pi = mRec[i];
+          mGrid.forEachNeighbourRow(mCell[i], [&](std::uint32_t first, std::uint32_t end) {
+            for (std::uint32_t b = mBStart[first]; b < mBStart[end]; ++b) {
+              const Rec4 pb = mB[b];
+              const Eigen::Vector3d d(double(pi.x) - pb.x, double(pi.y) - pb.y,
+                                      double(pi.z) - pb.z);
+              const double r2 = d.squaredNorm();
+              if (r2 >= s2 || !inside(pb)) continue;
+              f += mMass * mBoundaryFactor * k * pb.w * kernel.gradientFactor(std::sqrt(r2)) * d;
+            }
+          });
+        }
+        return f;
+      },
+      [](Eigen::Vector3d a, const Eigen::Vector3d& b) { return Eigen::Vector3d(a + b); });
+  out.force = sum;
+  if constexpr (Dim == 2) out.force[2] = 0.0;
+  return out;
 }
 
 template <int Dim, class Kernel>

@@ -111,6 +111,8 @@ std::vector<std::string> SimParams::validate() const {
     }
     if (!(d.maxTimeStep > 0.0 && d.maxTimeStep <= 1.0))
       add("/solver/dfsph/max_time_step", "must be in (0, 1] s, got " + fmt(d.maxTimeStep));
+    if (positionJitter != 0.0)
+      add("/solver/method", "the perturbed start (position jitter) is not implemented for 'dfsph'");
     if (viscosity == ViscosityType::Xsph && !(xsphEpsilon >= 0.0 && xsphEpsilon <= 1.0))
       add("/solver/viscosity/epsilon", "must be in [0, 1], got " + fmt(xsphEpsilon));
   } else if (viscosity == ViscosityType::Xsph) {
