@@ -696,10 +696,10 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   // Solver (read before the fluid: the spacing checks the blocks).
   bool spacingOk = true;
   with(root, "", "solver", [&](const json& v, const std::string& p) {
-    if (!r.object(
-            v, p,
-            {"spacing", "smoothing_ratio", "kernel", "cfl", "viscosity", "boundary_layers", "eos",
-             "integrator", "verlet_euler_every", "density_diffusion", "method", "dfsph"}))
+    if (!r.object(v, p,
+                  {"spacing", "smoothing_ratio", "kernel", "cfl", "viscosity", "boundary_layers",
+                   "eos", "integrator", "verlet_euler_every", "density_diffusion", "density_filter",
+                   "kernel_correction", "method", "dfsph"}))
       return;
     // The method first: it decides which of the other keys apply.
     with(v, p, "method", [&](const json& x, const std::string& q) {
@@ -712,7 +712,8 @@ Scene parseScene(std::string_view text, const std::string& displayName,
       // and XSPH; a given key overrides them below.
       sp.cfl = 0.4;
       sp.viscosity = sim::ViscosityType::Xsph;
-      for (const char* key : {"eos", "integrator", "verlet_euler_every", "density_diffusion"}) {
+      for (const char* key : {"eos", "integrator", "verlet_euler_every", "density_diffusion",
+                              "density_filter", "kernel_correction"}) {
         if (v.contains(key)) {
           r.error(p + "/" + key,
                   "does not apply with /solver/method 'dfsph' (an incompressible solver has no "
@@ -779,10 +780,37 @@ Scene parseScene(std::string_view text, const std::string& displayName,
       }
     });
     with(v, p, "density_diffusion", [&](const json& x, const std::string& q) {
-      if (!r.object(x, q, {"delta"})) return;
+      if (!r.object(x, q, {"delta", "form"})) return;
       with(x, q, "delta", [&](const json& c, const std::string& cp) {
         if (auto s = r.number(c, cp); s && r.within(cp, *s, 0.0, 1.0)) sp.densityDiffusion = *s;
       });
+      with(x, q, "form", [&](const json& c, const std::string& cp) {
+        if (auto s = r.choice(c, cp, {"molteni_colagrossi", "fourtakas"})) {
+          sp.densityDiffusionForm = *s == "fourtakas" ? sim::DensityDiffusion::Fourtakas
+                                                      : sim::DensityDiffusion::MolteniColagrossi;
+        }
+      });
+    });
+    with(v, p, "density_filter", [&](const json& x, const std::string& q) {
+      if (!r.object(x, q, {"type", "every"})) return;
+      with(x, q, "type", [&](const json& c, const std::string& cp) {
+        if (auto s = r.choice(c, cp, {"none", "shepard", "mls"})) {
+          sp.densityFilter = *s == "shepard" ? sim::DensityFilter::Shepard
+                             : *s == "mls"   ? sim::DensityFilter::Mls
+                                             : sim::DensityFilter::None;
+        }
+      });
+      with(x, q, "every", [&](const json& c, const std::string& cp) {
+        if (sp.densityFilter == sim::DensityFilter::None && x.contains("type")) {
+          r.error(cp, "only applies with a density filter type 'shepard' or 'mls'");
+          return;
+        }
+        if (auto s = r.integer(c, cp); s && r.within(cp, static_cast<double>(*s), 1, 100000))
+          sp.densityFilterEvery = static_cast<int>(*s);
+      });
+    });
+    with(v, p, "kernel_correction", [&](const json& x, const std::string& q) {
+      if (auto b = r.boolean(x, q)) sp.kernelCorrection = *b;
     });
     with(v, p, "eos", [&](const json& x, const std::string& q) {
       if (auto s = r.choice(x, q, {"tait", "linear"}))
@@ -812,17 +840,23 @@ Scene parseScene(std::string_view text, const std::string& displayName,
         sp.boundaryLayers = static_cast<int>(*s);
     });
     with(v, p, "viscosity", [&](const json& x, const std::string& q) {
-      if (!r.object(x, q, {"type", "alpha", "beta", "nu", "epsilon"})) return;
+      if (!r.object(x, q, {"type", "alpha", "beta", "nu", "smagorinsky", "blin", "epsilon"}))
+        return;
+      std::string typeName = dfsph ? "xsph" : "artificial";
       with(x, q, "type", [&](const json& t, const std::string& tp) {
-        if (auto s = r.choice(t, tp, {"artificial", "laminar", "xsph", "none"})) {
-          sp.viscosity = *s == "none"      ? sim::ViscosityType::None
-                         : *s == "laminar" ? sim::ViscosityType::Laminar
-                         : *s == "xsph"    ? sim::ViscosityType::Xsph
-                                           : sim::ViscosityType::Artificial;
+        if (auto s = r.choice(t, tp, {"artificial", "laminar", "laminar_sps", "xsph", "none"})) {
+          typeName = *s;
+          sp.viscosity = *s == "none"          ? sim::ViscosityType::None
+                         : *s == "laminar"     ? sim::ViscosityType::Laminar
+                         : *s == "laminar_sps" ? sim::ViscosityType::LaminarSps
+                         : *s == "xsph"        ? sim::ViscosityType::Xsph
+                                               : sim::ViscosityType::Artificial;
           if (dfsph && sp.viscosity == sim::ViscosityType::Artificial) {
             r.error(tp,
                     "'artificial' needs a speed of sound and does not apply with "
                     "/solver/method 'dfsph' (use 'xsph', 'laminar' or 'none')");
+          } else if (dfsph && sp.viscosity == sim::ViscosityType::LaminarSps) {
+            r.error(tp, "'laminar_sps' does not apply with /solver/method 'dfsph' (use 'laminar')");
           } else if (!dfsph && sp.viscosity == sim::ViscosityType::Xsph) {
             r.error(tp, "'xsph' only applies with /solver/method 'dfsph'");
           }
@@ -835,21 +869,29 @@ Scene parseScene(std::string_view text, const std::string& displayName,
         }
         if (auto s = r.number(c, cp); s && r.within(cp, *s, 0.0, 1.0)) sp.xsphEpsilon = *s;
       });
+      const bool laminar = sp.viscosity == sim::ViscosityType::Laminar ||
+                           sp.viscosity == sim::ViscosityType::LaminarSps;
       with(x, q, "nu", [&](const json& c, const std::string& cp) {
-        if (sp.viscosity != sim::ViscosityType::Laminar && (x.contains("type") || dfsph)) {
-          r.error(cp, "only applies when the viscosity type is 'laminar'");
+        if (!laminar && (x.contains("type") || dfsph)) {
+          r.error(cp, "only applies when the viscosity type is 'laminar' or 'laminar_sps'");
           return;
         }
         if (auto s = r.number(c, cp); s && r.greater(cp, *s, 0.0)) sp.laminarViscosity = *s;
       });
+      for (const char* key : {"smagorinsky", "blin"}) {
+        with(x, q, key, [&](const json& c, const std::string& cp) {
+          if (sp.viscosity != sim::ViscosityType::LaminarSps && x.contains("type")) {
+            r.error(cp, "only applies when the viscosity type is 'laminar_sps'");
+            return;
+          }
+          if (auto s = r.number(c, cp); s && r.within(cp, *s, 0.0, 1.0))
+            (key[0] == 's' ? sp.spsSmagorinsky : sp.spsBlin) = *s;
+        });
+      }
       for (const char* key : {"alpha", "beta"}) {
         with(x, q, key, [&](const json& c, const std::string& cp) {
           if (sp.viscosity != sim::ViscosityType::Artificial && (x.contains("type") || dfsph)) {
-            r.error(cp, std::string("does not apply when the viscosity type is '") +
-                            (sp.viscosity == sim::ViscosityType::None      ? "none"
-                             : sp.viscosity == sim::ViscosityType::Laminar ? "laminar"
-                                                                           : "xsph") +
-                            "'");
+            r.error(cp, "does not apply when the viscosity type is '" + typeName + "'");
             return;
           }
           if (auto s = r.number(c, cp); s && r.atLeast(cp, *s, 0.0))

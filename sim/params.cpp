@@ -81,7 +81,22 @@ std::vector<std::string> SimParams::validate() const {
     nonNegative("/solver/viscosity/alpha", alpha);
     nonNegative("/solver/viscosity/beta", beta);
   }
-  if (viscosity == ViscosityType::Laminar) positive("/solver/viscosity/nu", laminarViscosity);
+  if (viscosity == ViscosityType::Laminar || viscosity == ViscosityType::LaminarSps) {
+    positive("/solver/viscosity/nu", laminarViscosity);
+  }
+  if (viscosity == ViscosityType::LaminarSps) {
+    if (!(spsSmagorinsky >= 0.0 && spsSmagorinsky <= 1.0)) {
+      add("/solver/viscosity/smagorinsky", "must be in [0, 1], got " + fmt(spsSmagorinsky));
+    }
+    if (!(spsBlin >= 0.0 && spsBlin <= 1.0)) {
+      add("/solver/viscosity/blin", "must be in [0, 1], got " + fmt(spsBlin));
+    }
+  }
+  if (densityFilter != DensityFilter::None &&
+      (densityFilterEvery < 1 || densityFilterEvery > 100000)) {
+    add("/solver/density_filter/every",
+        "must be in [1, 100000], got " + std::to_string(densityFilterEvery));
+  }
   if (method == SolverMethod::Dfsph) {
     // The weakly compressible options have no meaning for the incompressible solver.
     if (viscosity == ViscosityType::Artificial) {
@@ -91,6 +106,14 @@ std::vector<std::string> SimParams::validate() const {
     }
     if (densityDiffusion != 0.0)
       add("/solver/density_diffusion", "does not apply with /solver/method 'dfsph'");
+    if (densityFilter != DensityFilter::None)
+      add("/solver/density_filter", "does not apply with /solver/method 'dfsph'");
+    if (kernelCorrection)
+      add("/solver/kernel_correction", "does not apply with /solver/method 'dfsph'");
+    if (viscosity == ViscosityType::LaminarSps) {
+      add("/solver/viscosity/type",
+          "'laminar_sps' does not apply with /solver/method 'dfsph' (use 'laminar')");
+    }
     const DfsphParams& d = dfsph;
     if (!(d.maxDensityError > 0.0 && d.maxDensityError <= 0.1))
       add("/solver/dfsph/max_density_error", "must be in (0, 0.1], got " + fmt(d.maxDensityError));
