@@ -136,7 +136,7 @@ TEST(DfsphStillTank, ThreeD) {
   EXPECT_TRUE(r.inside) << r.where;
   EXPECT_LE(r.maxAverageError, dfsphBase(3).dfsph.maxDensityError);
   // The 3D floor pressure swings by a few percent between the two solves' shares (measured
-  // -2.3 % over 0.5-1 s, +4.3 % over 1-2 s; docs/validation.md): 5 %, not the 2 % of 2D.
+  // -2.3 % and +4.2 % over 0.5-1 s, +4.3 % over 1-2 s; docs/validation.md): 5 %, not 2 %.
   EXPECT_NEAR(r.floorPressure, r.expected, 0.05 * r.expected);
 }
 
