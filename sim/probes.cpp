@@ -220,6 +220,55 @@ ProbeRecorder::ProbeRecorder(std::vector<ProbeDef> probes, int dimension, Kernel
   }
 }
 
+SolverState ProbeRecorder::saveState() const {
+  SolverState s;
+  s.putScalar<std::uint64_t>("count", mSeries.size());
+  s.putScalar<std::uint64_t>("samples", mSamples);
+  for (std::size_t i = 0; i < mSeries.size(); ++i) {
+    const std::string k = std::to_string(i) + "/";
+    const ProbeSeries& series = mSeries[i];
+    std::vector<double> flat;
+    flat.reserve(series.rows.size() * series.columns.size());
+    for (const auto& row : series.rows)
+      flat.insert(flat.end(), row.begin(), row.end());
+    s.putScalar<std::uint64_t>(k + "next", mNext[i]);
+    s.putScalar<std::uint64_t>(k + "columns", series.columns.size());
+    s.putScalar<std::uint64_t>(k + "boundary_particles", series.boundaryParticles);
+    s.put(k + "rows", flat);
+  }
+  return s;
+}
+
+void ProbeRecorder::restoreState(const SolverState& s) {
+  auto mismatch = [](const std::string& what) {
+    throw InputError("checkpoint does not fit this scene's probes: " + what);
+  };
+  if (s.getScalar<std::uint64_t>("count") != mSeries.size()) mismatch("another probe count");
+  std::vector<std::vector<std::vector<double>>> rows(mSeries.size());
+  std::vector<std::uint64_t> next(mSeries.size()), particles(mSeries.size());
+  for (std::size_t i = 0; i < mSeries.size(); ++i) {
+    const std::string k = std::to_string(i) + "/";
+    const std::size_t columns = mSeries[i].columns.size();
+    if (s.getScalar<std::uint64_t>(k + "columns") != columns) mismatch("another column count");
+    next[i] = s.getScalar<std::uint64_t>(k + "next");
+    particles[i] = s.getScalar<std::uint64_t>(k + "boundary_particles");
+    const std::vector<double> flat = s.get<double>(k + "rows");
+    // At most one row per sample index passed (a late sample covers the periods it passed).
+    const std::size_t count = columns ? flat.size() / columns : 0;
+    if (next[i] > mLast[i] + 1 || count * columns != flat.size() || count > next[i])
+      mismatch("probe '" + mSeries[i].def.name + "' has a schedule that does not fit");
+    for (std::size_t r = 0; r < count; ++r)
+      rows[i].emplace_back(flat.begin() + static_cast<std::ptrdiff_t>(r * columns),
+                           flat.begin() + static_cast<std::ptrdiff_t>((r + 1) * columns));
+  }
+  for (std::size_t i = 0; i < mSeries.size(); ++i) {
+    mSeries[i].rows = std::move(rows[i]);
+    mSeries[i].boundaryParticles = particles[i];
+    mNext[i] = next[i];
+  }
+  mSamples = s.getScalar<std::uint64_t>("samples");
+}
+
 bool ProbeRecorder::needsBoundaryForces() const {
   return std::any_of(mSeries.begin(), mSeries.end(),
                      [](const ProbeSeries& s) { return s.def.kind == ProbeKind::Force; });
