@@ -456,7 +456,22 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   bool containerOk = false;
   if (auto it = root.find("container"); it == root.end()) {
     r.error("/container", "missing (required): {\"min\": [...], \"max\": [...]}");
-  } else if (r.object(*it, "/container", {"min", "max"})) {
+  } else if (r.object(*it, "/container", {"min", "max", "periodic", "lid"})) {
+    with(*it, "/container", "lid", [&](const json& v, const std::string& p) {
+      if (auto b = r.boolean(v, p)) sp.lid = *b;
+    });
+    with(*it, "/container", "periodic", [&](const json& v, const std::string& p) {
+      const std::string expected = n == 0 ? "2 or 3" : std::to_string(n);
+      if (!v.is_array() || (n == 0 && v.size() != 2 && v.size() != 3) ||
+          (n != 0 && v.size() != static_cast<std::size_t>(n))) {
+        r.error(p,
+                "expected a list of " + expected + " booleans (one per axis), got " + describe(v));
+        return;
+      }
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        if (auto b = r.boolean(v[i], p + "/" + std::to_string(i))) sp.periodic[i] = *b;
+      }
+    });
     std::optional<Eigen::Vector3d> lo, hi;
     for (const char* key : {"min", "max"}) {
       const std::string p = std::string("/container/") + key;
@@ -579,7 +594,8 @@ Scene parseScene(std::string_view text, const std::string& displayName,
     for (std::size_t b = 0; b < it->size(); ++b) {
       const json& block = (*it)[b];
       const std::string p = "/fluid/" + std::to_string(b);
-      if (!r.object(block, p, {"min", "max", "velocity"})) continue;
+      if (!r.object(block, p, {"min", "max", "velocity", "lattice", "taylor_green_speed"}))
+        continue;
       std::optional<Eigen::Vector3d> lo, hi;
       for (const char* key : {"min", "max"}) {
         const std::string q = p + "/" + key;
@@ -593,6 +609,15 @@ Scene parseScene(std::string_view text, const std::string& displayName,
       sim::FluidBlock fb;
       with(block, p, "velocity", [&](const json& v, const std::string& q) {
         if (auto u = r.vector(v, q, n)) fb.velocity = *u;
+      });
+      with(block, p, "lattice", [&](const json& v, const std::string& q) {
+        if (auto s = r.choice(v, q, {"simple_cubic", "body_centred_cubic"})) {
+          fb.lattice = *s == "body_centred_cubic" ? sim::Lattice::BodyCentredCubic
+                                                  : sim::Lattice::SimpleCubic;
+        }
+      });
+      with(block, p, "taylor_green_speed", [&](const json& v, const std::string& q) {
+        if (auto s = r.number(v, q); s && r.atLeast(q, *s, 0.0)) fb.taylorGreenSpeed = *s;
       });
       if (!lo || !hi) continue;
       fb.box.min = *lo;
@@ -646,7 +671,16 @@ Scene parseScene(std::string_view text, const std::string& displayName,
 
   // Physics.
   with(root, "", "physics", [&](const json& v, const std::string& p) {
-    if (!r.object(v, p, {"rest_density", "sound_speed", "sound_speed_factor"})) return;
+    if (!r.object(v, p,
+                  {"rest_density", "sound_speed", "sound_speed_factor", "body_force",
+                   "background_pressure"}))
+      return;
+    with(v, p, "body_force", [&](const json& x, const std::string& q) {
+      if (auto f = r.vector(x, q, n)) sp.bodyForce = *f;
+    });
+    with(v, p, "background_pressure", [&](const json& x, const std::string& q) {
+      if (auto s = r.number(x, q); s && r.atLeast(q, *s, 0.0)) sp.backgroundPressure = *s;
+    });
     with(v, p, "rest_density", [&](const json& x, const std::string& q) {
       if (auto s = r.number(x, q); s && r.greater(q, *s, 0.0)) sp.restDensity = *s;
     });

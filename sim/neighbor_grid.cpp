@@ -6,20 +6,34 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+
+#include "common/errors.h"
 
 namespace sluice::sim {
 
 NeighborGrid::NeighborGrid(int dimension, const Eigen::Vector3d& lower,
-                           const Eigen::Vector3d& upper, double cellSize)
-    : mDimension(dimension),
-      mCellSize(cellSize),
-      mInvCellSize(1.0 / cellSize),
-      mLower(lower),
-      mUpper(upper) {
+                           const Eigen::Vector3d& upper, double cellSize,
+                           const PeriodicAxes& periodic)
+    : mDimension(dimension), mCellSize(cellSize), mLower(lower), mUpper(upper) {
   for (int d = 0; d < 3; ++d) {
-    if (d < dimension) {
+    if (d < dimension && periodic[d]) {
+      // Whole cells of at least cellSize tile the period exactly.
+      const double length = upper[d] - lower[d];
+      const int cells = static_cast<int>(std::floor(length / cellSize * (1.0 + 1e-12)));
+      if (cells < 3) {
+        throw InputError("periodic axis " + std::to_string(d) + ": a period of " +
+                         std::to_string(length) + " m holds " + std::to_string(cells) +
+                         " neighbour cells of " + std::to_string(cellSize) +
+                         " m; at least 3 are needed");
+      }
+      mPeriodic[d] = true;
+      mCells[d] = cells;
+      mInvCell[d] = cells / length;
+    } else if (d < dimension) {
+      mInvCell[d] = 1.0 / cellSize;
       const int interior =
-          std::max(1, static_cast<int>(std::ceil((upper[d] - lower[d]) * mInvCellSize)));
+          std::max(1, static_cast<int>(std::ceil((upper[d] - lower[d]) * mInvCell[d])));
       mCells[d] = interior + 2;
     } else {
       mCells[d] = 1;
@@ -88,16 +102,14 @@ std::vector<std::vector<std::uint32_t>> bruteForceNeighbours(
   return result;
 }
 
-std::vector<std::vector<std::uint32_t>> gridNeighbours(const std::vector<Eigen::Vector3d>& points,
-                                                       double radius, int dimension) {
+namespace {
+
+/// Neighbour lists through a grid, comparing each row piece against the centre moved by the
+/// row's image offset.
+std::vector<std::vector<std::uint32_t>> searchGrid(const NeighborGrid& grid,
+                                                   const std::vector<Eigen::Vector3d>& points,
+                                                   double radius, int dimension) {
   std::vector<std::vector<std::uint32_t>> result(points.size());
-  if (points.empty()) return result;
-  Eigen::Vector3d lower = points[0], upper = points[0];
-  for (const auto& p : points) {
-    lower = lower.cwiseMin(p);
-    upper = upper.cwiseMax(p);
-  }
-  const NeighborGrid grid(dimension, lower, upper, radius);
   std::vector<std::uint32_t> keys(points.size()), order, cellStart;
   for (std::size_t i = 0; i < points.size(); ++i)
     keys[i] = grid.cellOf(points[i].data());
@@ -106,18 +118,70 @@ std::vector<std::vector<std::uint32_t>> gridNeighbours(const std::vector<Eigen::
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size()), [&](const auto& range) {
     for (std::size_t i = range.begin(); i < range.end(); ++i) {
       auto& list = result[i];
-      grid.forEachNeighbourRow(keys[i], [&](std::uint32_t first, std::uint32_t end) {
-        for (std::uint32_t k = cellStart[first]; k < cellStart[end]; ++k) {
-          const std::uint32_t j = order[k];
-          if (j != i && (points[i] - points[j]).head(dimension).squaredNorm() < r2) {
-            list.push_back(j);
-          }
-        }
-      });
+      if (keys[i] == NeighborGrid::kOutside) continue;
+      grid.forEachNeighbourRowImage(
+          keys[i], [&](std::uint32_t first, std::uint32_t end, const std::array<int, 3>& image) {
+            double centre[3];
+            for (int d = 0; d < 3; ++d)
+              centre[d] = points[i][d] - (d < dimension ? image[d] * grid.period(d) : 0.0);
+            for (std::uint32_t k = cellStart[first]; k < cellStart[end]; ++k) {
+              const std::uint32_t j = order[k];
+              double s = 0.0;
+              for (int d = 0; d < dimension; ++d) {
+                const double dx = centre[d] - points[j][d];
+                s += dx * dx;
+              }
+              if (j != i && s < r2) list.push_back(j);
+            }
+          });
       std::sort(list.begin(), list.end());
     }
   });
   return result;
+}
+
+}  // namespace
+
+std::vector<std::vector<std::uint32_t>> gridNeighbours(const std::vector<Eigen::Vector3d>& points,
+                                                       double radius, int dimension) {
+  if (points.empty()) return {};
+  Eigen::Vector3d lower = points[0], upper = points[0];
+  for (const auto& p : points) {
+    lower = lower.cwiseMin(p);
+    upper = upper.cwiseMax(p);
+  }
+  return searchGrid(NeighborGrid(dimension, lower, upper, radius), points, radius, dimension);
+}
+
+std::vector<std::vector<std::uint32_t>> bruteForceNeighbours(
+    const std::vector<Eigen::Vector3d>& points, double radius, int dimension, const Box& domain,
+    const PeriodicAxes& periodic) {
+  std::vector<std::vector<std::uint32_t>> result(points.size());
+  const double r2 = radius * radius;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    for (std::size_t j = 0; j < points.size(); ++j) {
+      if (i == j) continue;
+      double s = 0.0;
+      for (int d = 0; d < dimension; ++d) {
+        double dx = points[i][d] - points[j][d];
+        if (periodic[d]) {
+          const double length = domain.max[d] - domain.min[d];
+          dx -= length * std::round(dx / length);  // the nearest image
+        }
+        s += dx * dx;
+      }
+      if (s < r2) result[i].push_back(static_cast<std::uint32_t>(j));
+    }
+  }
+  return result;
+}
+
+std::vector<std::vector<std::uint32_t>> gridNeighbours(const std::vector<Eigen::Vector3d>& points,
+                                                       double radius, int dimension,
+                                                       const Box& domain,
+                                                       const PeriodicAxes& periodic) {
+  return searchGrid(NeighborGrid(dimension, domain.min, domain.max, radius, periodic), points,
+                    radius, dimension);
 }
 
 }  // namespace sluice::sim

@@ -48,6 +48,9 @@ std::vector<std::string> SimParams::validate() const {
   const int dim = dimensionOk ? dimension : 3;
 
   if (!finite(gravity, dim)) add("/gravity", "must be finite, got " + fmtVec(gravity, dim));
+  if (!finite(bodyForce, dim)) {
+    add("/physics/body_force", "must be finite, got " + fmtVec(bodyForce, dim));
+  }
 
   bool containerOk = finite(container.min, dim) && finite(container.max, dim);
   if (!containerOk) {
@@ -63,12 +66,29 @@ std::vector<std::string> SimParams::validate() const {
   }
 
   const bool spacingOk = spacing > 0.0 && std::isfinite(spacing);
+  static constexpr const char* kAxis = "xyz";
+  for (int d = dim; d < 3; ++d) {
+    if (periodic[d]) add("/container/periodic", std::string("axis ") + kAxis[d] + " in 2D");
+  }
+  if (containerOk && spacingOk && smoothingRatio >= 1.0 && smoothingRatio <= 3.0) {
+    // Three neighbour cells per period: distinct neighbour rows and a unique nearest image.
+    const double support = (kernel == KernelType::Gaussian ? 3.0 : 2.0) * smoothingRatio * spacing;
+    for (int d = 0; d < dim; ++d) {
+      const double length = container.max[d] - container.min[d];
+      if (periodic[d] && length < 3.0 * support) {
+        add("/container/periodic", std::string("the period along ") + kAxis[d] + " (" +
+                                       fmt(length) + " m) must be at least 3 kernel supports (" +
+                                       fmt(3.0 * support) + " m)");
+      }
+    }
+  }
   positive("/solver/spacing", spacing);
   if (!(smoothingRatio >= 1.0 && smoothingRatio <= 3.0)) {
     add("/solver/smoothing_ratio", "must be in [1, 3], got " + fmt(smoothingRatio));
   }
   positive("/physics/rest_density", restDensity);
   nonNegative("/physics/sound_speed", soundSpeed);
+  nonNegative("/physics/background_pressure", backgroundPressure);
   if (!(taitGamma >= 1.0 && taitGamma <= 10.0)) {
     add("/physics/tait_gamma", "must be in [1, 10], got " + fmt(taitGamma));
   }
@@ -102,6 +122,24 @@ std::vector<std::string> SimParams::validate() const {
       continue;
     }
     if (!finite(fluid[i].velocity, dim)) add(path + "/velocity", "must be finite");
+    const double tg = fluid[i].taylorGreenSpeed;
+    if (!(tg >= 0.0) || !std::isfinite(tg)) {
+      add(path + "/taylor_green_speed", "must be >= 0, got " + fmt(tg));
+    } else if (tg > 0.0 && containerOk) {
+      const double lx = container.max[0] - container.min[0];
+      const double ly = container.max[1] - container.min[1];
+      const double tol = 1e-9 * std::max(lx, ly);
+      if (!periodic[0] || !periodic[1] || std::abs(lx - ly) > tol) {
+        add(path + "/taylor_green_speed",
+            "needs /container/periodic in x and y with equal periods (got " + fmt(lx) + " x " +
+                fmt(ly) + " m)");
+      } else if (std::abs(b.min[0] - container.min[0]) > tol ||
+                 std::abs(b.max[0] - container.max[0]) > tol ||
+                 std::abs(b.min[1] - container.min[1]) > tol ||
+                 std::abs(b.max[1] - container.max[1]) > tol) {
+        add(path + "/taylor_green_speed", "needs the block to fill the container in x and y");
+      }
+    }
     bool ordered = true;
     for (int d = 0; d < dim; ++d)
       ordered = ordered && b.max[d] > b.min[d];
@@ -130,9 +168,9 @@ std::vector<std::string> SimParams::validate() const {
         if (n < 1.0) {
           add(path + "/max", "block is thinner than one spacing (" + fmt(spacing) + " m)");
         }
-        count *= n;
+        count *= std::max(1.0, n);
       }
-      particles += count;
+      particles += count;  // the same for both lattices: each particle fills dp^dim
     }
     for (std::size_t j = 0; j < i; ++j) {
       const Box& o = fluid[j].box;

@@ -5,6 +5,7 @@
 /// returns every problem at once, each prefixed with the scene-format JSON path of the field.
 
 #include <Eigen/Core>
+#include <array>
 #include <string>
 #include <vector>
 
@@ -21,26 +22,47 @@ enum class Integrator { Symplectic, PredictorCorrector, Verlet, Beeman };
 /// Viscosity model; scene key /solver/viscosity/type.
 enum class ViscosityType { None, Artificial, Laminar };
 
-/// A block of fluid particles filling the box [min, max] on a simple cubic lattice.
+/// Initial particle lattice of a fluid block; scene key /fluid/*/lattice.
+enum class Lattice {
+  SimpleCubic,      ///< one particle per cube of side dp
+  BodyCentredCubic  ///< cubes of side 2^(1/d) dp with a particle at a corner and at the centre
+};
+
+/// A block of fluid particles filling the box [min, max] on a lattice. Each axis holds a whole
+/// number of lattice cells (the nearest to extent / cell side, at least one), stretched to fill
+/// the extent exactly, and every particle has mass rho0 * volume / count, so that the block's
+/// mass is rho0 times its volume.
 struct FluidBlock {
   Box box;                                             ///< m
   Eigen::Vector3d velocity = Eigen::Vector3d::Zero();  ///< m/s, initial velocity
+  Lattice lattice = Lattice::SimpleCubic;
+  /// m/s; > 0 adds the Taylor-Green vortex of this speed U to the initial state (velocity and
+  /// pressure, docs/solver.md). Needs x and y periodic with equal periods, the block filling both.
+  double taylorGreenSpeed = 0.0;
 };
 
 struct SimParams {
-  int dimension = 3;                         ///< 2 or 3
-  Eigen::Vector3d gravity{0.0, -9.81, 0.0};  ///< m/s^2 (y is up)
-  Box container;                             ///< m, interior of the tank (open top)
-  std::vector<FluidBlock> fluid;             ///< at least one block
-  double spacing = 0.02;                     ///< m, particle spacing dp
-  double smoothingRatio = 1.3;               ///< h / dp (dimensionless)
-  double restDensity = 1000.0;               ///< kg/m^3
-  double soundSpeed = 0.0;                   ///< m/s; 0: soundSpeedFactor * sqrt(2 g H)
+  int dimension = 3;                                    ///< 2 or 3
+  Eigen::Vector3d gravity{0.0, -9.81, 0.0};             ///< m/s^2 (y is up)
+  Eigen::Vector3d bodyForce = Eigen::Vector3d::Zero();  ///< m/s^2, constant, added to gravity
+  Box container;                                        ///< m, interior of the tank (open top)
+  bool lid = false;  ///< a top wall of boundary particles at container.max.y (closed channel)
+  /// Periodic axes (x, y, z): no walls there; the container's extent is the period.
+  std::array<bool, 3> periodic{false, false, false};
+  std::vector<FluidBlock> fluid;   ///< at least one block
+  double spacing = 0.02;           ///< m, particle spacing dp
+  double smoothingRatio = 1.3;     ///< h / dp (dimensionless)
+  double restDensity = 1000.0;     ///< kg/m^3
+  double soundSpeed = 0.0;         ///< m/s; 0: soundSpeedFactor * sqrt(2 g H)
   double soundSpeedFactor = 10.0;  ///< c0 / sqrt(2 g H), H = highest fluid top above the floor
   double cfl = 0.2;                ///< Courant number (dimensionless)
   KernelType kernel = KernelType::CubicSpline;
   EquationOfState eos = EquationOfState::Tait;
   double taitGamma = 7.0;  ///< Tait exponent (dimensionless)
+  /// Pa, constant added to the pressure in the momentum equation only (a uniform pressure exerts
+  /// no force, but with SPH's symmetric gradient it keeps particles ordered where the pressure
+  /// would turn negative: the tensile instability); 0: off.
+  double backgroundPressure = 0.0;
   Integrator integrator = Integrator::Symplectic;
   int verletEulerEvery = 40;  ///< Verlet: an Euler step every N steps (SPHysics uses 40)
   ViscosityType viscosity = ViscosityType::Artificial;

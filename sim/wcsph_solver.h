@@ -12,6 +12,11 @@
 /// - dynamic boundary particles (Crespo et al. 2007): fixed particles whose density follows the
 ///   continuity equation and whose pressure follows the EOS; their density is kept >= rho0 as
 ///   in DualSPHysics, so that walls never pull fluid in
+/// - periodic axes (minimum image): the neighbour search compares against the image of each row
+///   of cells (NeighborGrid), the pair loops wrap r_ab to the nearest image, and positions wrap
+///   into the container after every step; a compile-time flag, so scenes without periodicity
+///   pay nothing
+/// - constant body force added to gravity
 /// - symplectic position-Verlet time stepping (Leimkuhler 1996, as in DualSPHysics) with the
 ///   variable time step of Monaghan & Kos (1999):
 ///     dt = CFL min(min_a sqrt(h/|f_a|), h / (c0 + max_ab |h v_ab.r_ab/(r_ab^2+eta^2)|)).
@@ -26,9 +31,11 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <sstream>
 
 #include "common/errors.h"
@@ -116,7 +123,6 @@ class WcsphSolver final : public Simulation {
   void stepImpl(double maxDt);
   void sortFluid();
   void findActiveCells();
-  void buildNeighbourLists();
   void packFluid(const std::vector<VecD>& x, const std::vector<VecF>& v,
                  const std::vector<float>& rho);
   void packBoundary(const std::vector<float>& rho);
@@ -124,15 +130,45 @@ class WcsphSolver final : public Simulation {
   /// The fluid pair loop, dispatched once per call on the viscosity model and on density
   /// diffusion, so that an unused term costs nothing per pair.
   Rates interactFluid() {
+    if (mGrid.anyPeriodic()) return interactFluidPeriodic<true>();
+    return interactFluidPeriodic<false>();
+  }
+  template <bool Periodic>
+  Rates interactFluidPeriodic() {
     const bool laminar = mParams.viscosity == ViscosityType::Laminar;
     const bool diffusion = mParams.densityDiffusion > 0.0;
-    if (diffusion)
-      return laminar ? interactFluidWith<true, true>() : interactFluidWith<false, true>();
-    return laminar ? interactFluidWith<true, false>() : interactFluidWith<false, false>();
+    if (diffusion) {
+      return laminar ? interactFluidWith<true, true, Periodic>()
+                     : interactFluidWith<false, true, Periodic>();
+    }
+    return laminar ? interactFluidWith<true, false, Periodic>()
+                   : interactFluidWith<false, false, Periodic>();
   }
-  template <bool Laminar, bool Diffusion>
+  template <bool Laminar, bool Diffusion, bool Periodic>
   Rates interactFluidWith();
-  void interactBoundary();
+  void interactBoundary() {
+    if (mGrid.anyPeriodic())
+      interactBoundaryWith<true>();
+    else
+      interactBoundaryWith<false>();
+  }
+  template <bool Periodic>
+  void interactBoundaryWith();
+  void buildNeighbourLists() {
+    if (mGrid.anyPeriodic())
+      buildNeighbourListsWith<true>();
+    else
+      buildNeighbourListsWith<false>();
+  }
+  template <bool Periodic>
+  void buildNeighbourListsWith();
+  /// Wraps the fluid positions on the periodic axes into [container min, max).
+  void wrapPositions();
+  /// r_ab to its nearest image on the periodic axes (the identity on the others).
+  void minimumImage(float* dx) const {
+    for (int d = 0; d < Dim; ++d)
+      dx[d] -= mPeriod[d] * std::nearbyint(dx[d] * mInvPeriod[d]);
+  }
   /// Sort, neighbour lists and rates (accelerations, density rates) at the current state; sets
   /// the time step estimate.
   Rates evaluateAtCurrentState();
@@ -152,6 +188,8 @@ class WcsphSolver final : public Simulation {
   double mDp = 0, mH = 0, mMass = 0;
   float mEta2 = 0;
   NeighborGrid mGrid;
+  float mPeriod[Dim] = {};     ///< m, period per axis; 0 on non-periodic axes
+  float mInvPeriod[Dim] = {};  ///< 1/m; 0 on non-periodic axes
   tbb::task_arena mArena;
 
   ParticleSet<Dim> mSet;
@@ -210,16 +248,25 @@ WcsphSolver<Dim, Kernel>::WcsphSolver(const SimParams& params)
   // reaches four container heights above the top, since run-up jets rise far above the walls
   // and come back (the 2D dam break at 5 mm throws a thin jet to 3.6 times the column height).
   // Empty cells up there cost a few bytes each.
+  // A periodic axis spans exactly the container: one period, no walls.
   const double support = mKernel.supportRadius();
   const double pad = params.boundaryLayers * mDp + support;
   Eigen::Vector3d lower = params.container.min, upper = params.container.max;
   for (int d = 0; d < Dim; ++d) {
+    if (params.periodic[d]) continue;
     lower[d] -= pad;
     upper[d] += pad;
   }
-  upper[1] =
-      params.container.max[1] + 4.0 * (params.container.max[1] - params.container.min[1]) + pad;
-  mGrid = NeighborGrid(Dim, lower, upper, support);
+  if (!params.periodic[1]) {
+    upper[1] =
+        params.container.max[1] + 4.0 * (params.container.max[1] - params.container.min[1]) + pad;
+  }
+  mGrid = NeighborGrid(Dim, lower, upper, support, params.periodic);
+  for (int d = 0; d < Dim; ++d) {
+    if (!params.periodic[d]) continue;
+    mPeriod[d] = static_cast<float>(mGrid.period(d));
+    mInvPeriod[d] = static_cast<float>(1.0 / mGrid.period(d));
+  }
 
   mArena.execute([&] {
     createParticles();
@@ -266,11 +313,12 @@ void WcsphSolver<Dim, Kernel>::createParticles() {
   for (int d = 0; d < Dim; ++d) {
     const int inside = std::max(1, static_cast<int>(std::lround((c.max[d] - c.min[d]) / mDp)));
     const double step = (c.max[d] - c.min[d]) / inside;  // = dp when the box is a multiple of it
-    for (int k = layers - 1; k >= 0; --k)
+    // A periodic axis has no walls: the interior lattice alone, which tiles the period.
+    for (int k = layers - 1; k >= 0 && !p.periodic[d]; --k)
       axis[d].push_back(c.min[d] - (k + 0.5) * mDp);
     for (int i = 0; i < inside; ++i)
       axis[d].push_back(c.min[d] + (i + 0.5) * step);
-    if (d != 1) {
+    if ((d != 1 || p.lid) && !p.periodic[d]) {
       for (int k = 0; k < layers; ++k)
         axis[d].push_back(c.max[d] + (k + 0.5) * mDp);
     }
@@ -278,7 +326,7 @@ void WcsphSolver<Dim, Kernel>::createParticles() {
   std::vector<VecD> boundary;
   auto outside = [&](const VecD& x) {
     for (int d = 0; d < Dim; ++d) {
-      if (x[d] < c.min[d] || x[d] > c.max[d]) return true;
+      if (!p.periodic[d] && (x[d] < c.min[d] || x[d] > c.max[d])) return true;
     }
     return false;
   };
@@ -313,22 +361,59 @@ void WcsphSolver<Dim, Kernel>::createParticles() {
     mSet.boundaryCount = mSet.size();
   }
 
-  // Fluid: each block on a lattice at min + (i + 1/2) dp.
+  // Fluid: each block on its lattice, n whole cells per axis stretched to fill the extent, so
+  // that the block's mass is rho0 times its volume (and a block that fills a periodic axis tiles
+  // it). Simple cubic: one particle per cell at its centre; body-centred cubic: cells of side
+  // 2^(1/d) dp (the same volume dp^d per particle) with particles at (i + 1/4) and (i + 3/4).
   std::uint32_t fluidId = 0;
   for (const auto& block : p.fluid) {
+    const bool bcc = block.lattice == Lattice::BodyCentredCubic;
+    const double side = bcc ? mDp * std::pow(2.0, 1.0 / Dim) : mDp;
     std::array<int, 3> n{1, 1, 1};
+    VecD step;
+    bool whole = true;
     for (int d = 0; d < Dim; ++d) {
-      n[d] = static_cast<int>(std::floor((block.box.max[d] - block.box.min[d]) / mDp + 1e-6));
+      const double cells = (block.box.max[d] - block.box.min[d]) / side;
+      n[d] = std::max(1, static_cast<int>(std::lround(cells)));
+      // A whole number of cells keeps the side exact (bit for bit the lattice of before).
+      whole = whole && std::abs(cells - n[d]) < 1e-6;
+      step[d] = std::abs(cells - n[d]) < 1e-6 ? side : (block.box.max[d] - block.box.min[d]) / n[d];
     }
+    const int perCell = bcc ? 2 : 1;
+    double volume = 1.0;
+    for (int d = 0; d < Dim; ++d)
+      volume *= step[d] * n[d];
+    const std::size_t count = static_cast<std::size_t>(n[0]) * n[1] * n[2] * perCell;
+    const float mass = static_cast<float>(
+        whole && !bcc ? mMass : p.restDensity * volume / static_cast<double>(count));
     const VecF v = block.velocity.head<Dim>().template cast<float>();
-    for (int k = 0; k < n[2]; ++k) {
-      for (int j = 0; j < n[1]; ++j) {
-        for (int i = 0; i < n[0]; ++i) {
-          VecD x;
-          const int idx[3] = {i, j, k};
-          for (int d = 0; d < Dim; ++d)
-            x[d] = block.box.min[d] + (idx[d] + 0.5) * mDp;
-          mSet.add(x, v, hydrostatic(x), static_cast<float>(mMass), fluidId++);
+    // Taylor-Green vortex (Taylor & Green 1937) of period L in x and y, z-independent in 3D:
+    //   u = -U cos(k x) sin(k y), v = U sin(k x) cos(k y),
+    //   p = -rho0 U^2 / 4 (cos(2 k x) + cos(2 k y)),  k = 2 pi / L,
+    // the density from the equation of state, so the start carries no pressure wave.
+    const double tg = block.taylorGreenSpeed;
+    const double k = 2.0 * std::numbers::pi / (c.max[0] - c.min[0]);
+    for (int sub = 0; sub < perCell; ++sub) {
+      const double offset = bcc ? 0.25 + 0.5 * sub : 0.5;
+      for (int kz = 0; kz < n[2]; ++kz) {
+        for (int j = 0; j < n[1]; ++j) {
+          for (int i = 0; i < n[0]; ++i) {
+            VecD x;
+            const int idx[3] = {i, j, kz};
+            for (int d = 0; d < Dim; ++d)
+              x[d] = block.box.min[d] + (idx[d] + offset) * step[d];
+            if (tg > 0.0) {
+              const double kx = k * (x[0] - c.min[0]), ky = k * (x[1] - c.min[1]);
+              VecF u = v;
+              u[0] += static_cast<float>(-tg * std::cos(kx) * std::sin(ky));
+              u[1] += static_cast<float>(tg * std::sin(kx) * std::cos(ky));
+              const double pressure =
+                  -0.25 * p.restDensity * tg * tg * (std::cos(2.0 * kx) + std::cos(2.0 * ky));
+              mSet.add(x, u, static_cast<float>(mEos.density(pressure)), mass, fluidId++);
+            } else {
+              mSet.add(x, v, hydrostatic(x), mass, fluidId++);
+            }
+          }
         }
       }
     }
@@ -414,11 +499,13 @@ void WcsphSolver<Dim, Kernel>::findActiveCells() {
 }
 
 template <int Dim, class Kernel>
-void WcsphSolver<Dim, Kernel>::buildNeighbourLists() {
+template <bool Periodic>
+void WcsphSolver<Dim, Kernel>::buildNeighbourListsWith() {
   const float support2 = static_cast<float>(mKernel.supportRadius() * mKernel.supportRadius());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mActiveCells.size(), 8), [&](const auto& r) {
     struct Range {
       std::uint32_t begin, end;
+      float shift[Dim];  ///< the centre minus this is compared with the range (periodic images)
     };
     std::vector<std::uint32_t> hits;
     std::vector<std::uint32_t> blockMask, blockStart;
@@ -426,16 +513,22 @@ void WcsphSolver<Dim, Kernel>::buildNeighbourLists() {
       const std::uint32_t cell = mActiveCells[k];
       // Candidate runs: the fluid rows first, then the boundary rows, straight from the sorted
       // SoA positions (no copy).
-      Range ranges[18];
+      // 9 rows, of up to two pieces where a periodic x axis wraps, for fluid and boundary.
+      Range ranges[Periodic ? 36 : 18];
       int fluidRanges = 0, allRanges = 0;
       std::size_t total = 0;
       auto collectRanges = [&](const std::vector<std::uint32_t>& start) {
-        mGrid.forEachNeighbourRow(cell, [&](std::uint32_t first, std::uint32_t end) {
-          if (start[end] > start[first]) {
-            ranges[allRanges++] = {start[first], start[end]};
-            total += start[end] - start[first];
-          }
-        });
+        mGrid.forEachNeighbourRowImage(
+            cell, [&](std::uint32_t first, std::uint32_t end, const std::array<int, 3>& image) {
+              if (start[end] > start[first]) {
+                Range& range = ranges[allRanges++];
+                range.begin = start[first];
+                range.end = start[end];
+                for (int d = 0; d < Dim; ++d)
+                  range.shift[d] = static_cast<float>(image[d]) * mPeriod[d];
+                total += start[end] - start[first];
+              }
+            });
       };
       collectRanges(mFluidStart);
       fluidRanges = allRanges;
@@ -463,6 +556,10 @@ void WcsphSolver<Dim, Kernel>::buildNeighbourLists() {
         std::size_t blocks = 0;
         for (int q = 0; q < rangeCount; ++q) {
           const Range range = ranges[q];
+          if constexpr (Periodic) {
+            for (int d = 0; d < Dim; ++d)
+              centre[d] = _mm512_set1_ps(pa.x[d] - range.shift[d]);
+          }
           for (std::uint32_t j = range.begin; j < range.end; j += 16) {
             const std::uint32_t left = range.end - j;
             const __mmask16 valid = left >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << left) - 1u);
@@ -489,10 +586,13 @@ void WcsphSolver<Dim, Kernel>::buildNeighbourLists() {
         }
 #else
         for (int q = 0; q < rangeCount; ++q) {
+          float centre[Dim];
+          for (int d = 0; d < Dim; ++d)
+            centre[d] = Periodic ? pa.x[d] - ranges[q].shift[d] : pa.x[d];
           for (std::uint32_t j = ranges[q].begin; j < ranges[q].end; ++j) {
             float s = 0.0f;
             for (int d = 0; d < Dim; ++d) {
-              const float dx = pa.x[d] - mSoA[d][j];
+              const float dx = centre[d] - mSoA[d][j];
               s += dx * dx;
             }
             hits[found] = j;
@@ -521,6 +621,7 @@ void WcsphSolver<Dim, Kernel>::packFluid(const std::vector<VecD>& x, const std::
                                          const std::vector<float>& rho) {
   const std::size_t nb = mSet.boundaryCount;
   const Eos eos = mEos;
+  const float pb = static_cast<float>(mParams.backgroundPressure);
   // x, v are per fluid particle when their size is the fluid count, else global.
   const std::size_t offset = x.size() == mSet.size() ? nb : 0;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(nb, mSet.size(), 2048), [&](const auto& r) {
@@ -533,7 +634,7 @@ void WcsphSolver<Dim, Kernel>::packFluid(const std::vector<VecD>& x, const std::
         mSoA[k][i] = d.x[k];
       }
       d.rho = rho[i];
-      d.pTerm = eos.pressure(d.rho) / (d.rho * d.rho);
+      d.pTerm = (eos.pressure(d.rho) + pb) / (d.rho * d.rho);
       if constexpr (Dim == 2) d.mass = mSet.mass[i];
     }
   });
@@ -542,6 +643,7 @@ void WcsphSolver<Dim, Kernel>::packFluid(const std::vector<VecD>& x, const std::
 template <int Dim, class Kernel>
 void WcsphSolver<Dim, Kernel>::packBoundary(const std::vector<float>& rho) {
   const Eos eos = mEos;
+  const float pb = static_cast<float>(mParams.backgroundPressure);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mActiveCells.size(), 64),
                     [&](const auto& r) {
                       for (std::size_t k = r.begin(); k < r.end(); ++k) {
@@ -549,14 +651,14 @@ void WcsphSolver<Dim, Kernel>::packBoundary(const std::vector<float>& rho) {
                         for (std::uint32_t i = mBoundaryStart[c]; i < mBoundaryStart[c + 1]; ++i) {
                           PairData& d = mPair[i];
                           d.rho = rho[i];
-                          d.pTerm = eos.pressure(d.rho) / (d.rho * d.rho);
+                          d.pTerm = (eos.pressure(d.rho) + pb) / (d.rho * d.rho);
                         }
                       }
                     });
 }
 
 template <int Dim, class Kernel>
-template <bool Laminar, bool Diffusion>
+template <bool Laminar, bool Diffusion, bool Periodic>
 typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluidWith() {
   const Kernel kernel = mKernel;
   // Delta-SPH density diffusion of Molteni & Colagrossi (2009), fluid-fluid pairs only:
@@ -574,7 +676,12 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
       static_cast<float>(mParams.viscosity == ViscosityType::Artificial ? mParams.beta : 0.0);
   VecF g;
   for (int d = 0; d < Dim; ++d)
-    g[d] = static_cast<float>(mParams.gravity[d]);
+    g[d] = static_cast<float>(mParams.gravity[d] + mParams.bodyForce[d]);
+  float period[3] = {0.0f, 0.0f, 0.0f}, invPeriod[3] = {0.0f, 0.0f, 0.0f};
+  for (int d = 0; d < Dim; ++d) {
+    period[d] = mPeriod[d];
+    invPeriod[d] = mInvPeriod[d];
+  }
   const std::size_t nb = mSet.boundaryCount;
   const float* mass = mSet.mass.data();
   const PairData* pd = mPair.data();
@@ -622,8 +729,19 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
                 const Float8 rhoB = rec[2 * Dim], pTermB = rec[2 * Dim + 1];
                 dx = xa - rec[0];
                 dy = ya - rec[1];
+                if constexpr (Periodic) {
+                  // The nearest image: r_ab - L round(r_ab / L) (0 on non-periodic axes).
+                  auto image = [](Float8 rab, float l, float invL) {
+                    const __m256 n = _mm256_round_ps(_mm256_mul_ps(rab.v, _mm256_set1_ps(invL)),
+                                                     _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+                    return Float8(_mm256_fnmadd_ps(n, _mm256_set1_ps(l), rab.v));
+                  };
+                  dx = image(dx, period[0], invPeriod[0]);
+                  dy = image(dy, period[1], invPeriod[1]);
+                  if constexpr (Dim == 3) dz = image(za - rec[2], period[2], invPeriod[2]);
+                }
                 if constexpr (Dim == 3) {
-                  dz = za - rec[2];
+                  if constexpr (!Periodic) dz = za - rec[2];
                   vdotr = (ua - rec[3]) * dx + (va - rec[4]) * dy + (wa - rec[5]) * dz;
                   mb = _mm256_i32gather_ps(
                       mass, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(idx)), 4);
@@ -679,6 +797,7 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
               float r2 = 0.0f, vdotr = 0.0f;
               for (int d = 0; d < Dim; ++d) {
                 dx[d] = pa.x[d] - pb.x[d];
+                if constexpr (Periodic) dx[d] -= period[d] * std::nearbyint(dx[d] * invPeriod[d]);
                 r2 += dx[d] * dx[d];
                 vdotr += (pa.v[d] - pb.v[d]) * dx[d];
               }
@@ -727,7 +846,8 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
 }
 
 template <int Dim, class Kernel>
-void WcsphSolver<Dim, Kernel>::interactBoundary() {
+template <bool Periodic>
+void WcsphSolver<Dim, Kernel>::interactBoundaryWith() {
   const Kernel kernel = mKernel;
   const float* mass = mSet.mass.data();
   const PairData* pd = mPair.data();
@@ -744,7 +864,8 @@ void WcsphSolver<Dim, Kernel>::interactBoundary() {
               const PairData& pb = pd[b];
               float r2 = 0.0f, vdotr = 0.0f;
               for (int d = 0; d < Dim; ++d) {
-                const float dx = pa.x[d] - pb.x[d];
+                float dx = pa.x[d] - pb.x[d];
+                if constexpr (Periodic) dx -= mPeriod[d] * std::nearbyint(dx * mInvPeriod[d]);
                 r2 += dx * dx;
                 vdotr -= pb.v[d] * dx;  // v_a = 0
               }
@@ -761,9 +882,11 @@ double WcsphSolver<Dim, Kernel>::timeStepFrom(const Rates& r) const {
   const double acc = std::sqrt(static_cast<double>(r.maxAcc2));
   const double dtForce = acc > 0.0 ? std::sqrt(mH / acc) : std::numeric_limits<double>::infinity();
   const double dtCv = mH / (mEos.c0 + static_cast<double>(r.maxMu));
-  // Laminar viscosity: the explicit diffusion limit 0.125 h^2 / nu (Morris et al. 1997).
+  // Laminar viscosity: the explicit diffusion limit 0.125 h^2 / nu (Morris et al. 1997), a
+  // stability bound in itself (not scaled by the CFL number; 5 times it grows a layer-by-layer
+  // oscillation at no-slip walls within a few hundred steps).
   const double dtVisc = mParams.viscosity == ViscosityType::Laminar
-                            ? 0.125 * mH * mH / mParams.laminarViscosity / mParams.cfl
+                            ? 0.125 * mH * mH / mParams.laminarViscosity
                             : std::numeric_limits<double>::infinity();
   return std::min(mParams.cfl * std::min(dtForce, dtCv), dtVisc);
 }
@@ -812,6 +935,7 @@ void WcsphSolver<Dim, Kernel>::evaluateStage(FluidStage fluidStage, BoundaryStag
   const std::size_t nb = mSet.boundaryCount;
   const float rho0 = static_cast<float>(mParams.restDensity);
   const Eos eos = mEos;
+  const float pb = static_cast<float>(mParams.backgroundPressure);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(nb, mSet.size(), 2048), [&](const auto& r) {
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       PairData& d = mPair[i];
@@ -821,7 +945,7 @@ void WcsphSolver<Dim, Kernel>::evaluateStage(FluidStage fluidStage, BoundaryStag
         d.v[k] = s.v[k];
       }
       d.rho = s.rho;
-      d.pTerm = eos.pressure(d.rho) / (d.rho * d.rho);
+      d.pTerm = (eos.pressure(d.rho) + pb) / (d.rho * d.rho);
       if constexpr (Dim == 2) d.mass = mSet.mass[i];
       mRhoHalf[i] = d.rho;
     }
@@ -833,7 +957,7 @@ void WcsphSolver<Dim, Kernel>::evaluateStage(FluidStage fluidStage, BoundaryStag
                         for (std::uint32_t i = mBoundaryStart[c]; i < mBoundaryStart[c + 1]; ++i) {
                           PairData& d = mPair[i];
                           d.rho = std::max(rho0, static_cast<float>(boundaryStage(i)));
-                          d.pTerm = eos.pressure(d.rho) / (d.rho * d.rho);
+                          d.pTerm = (eos.pressure(d.rho) + pb) / (d.rho * d.rho);
                           mRhoHalf[i] = d.rho;
                         }
                       }
@@ -945,6 +1069,7 @@ typename WcsphSolver<Dim, Kernel>::Check WcsphSolver<Dim, Kernel>::correctAndCom
     }
   }
   std::copy(mNewPosition.begin(), mNewPosition.end(), mSet.position.begin() + fluidBegin);
+  if (mGrid.anyPeriodic()) wrapPositions();
   std::copy(mNewVelocity.begin(), mNewVelocity.end(), mSet.velocity.begin() + fluidBegin);
   std::copy(mNewDensity.begin(), mNewDensity.end(), mSet.density.begin() + fluidBegin);
   for (std::uint32_t c : mActiveCells) {
@@ -953,6 +1078,25 @@ typename WcsphSolver<Dim, Kernel>::Check WcsphSolver<Dim, Kernel>::correctAndCom
     }
   }
   return fluidCheck;
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::wrapPositions() {
+  const Box& c = mParams.container;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(mSet.boundaryCount, mSet.size(), 4096),
+                    [&](const auto& r) {
+                      for (std::size_t i = r.begin(); i < r.end(); ++i) {
+                        VecD& x = mSet.position[i];
+                        for (int d = 0; d < Dim; ++d) {
+                          if (!mParams.periodic[d]) continue;
+                          const double length = c.max[d] - c.min[d];
+                          // A step moves a particle far less than a period: one shift is enough;
+                          // floor covers the rest (and lands x = max on min).
+                          x[d] -= length * std::floor((x[d] - c.min[d]) / length);
+                          if (x[d] >= c.max[d]) x[d] = c.min[d];
+                        }
+                      }
+                    });
 }
 
 template <int Dim, class Kernel>

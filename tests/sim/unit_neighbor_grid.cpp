@@ -4,6 +4,7 @@
 
 #include <random>
 
+#include "common/errors.h"
 #include "sim/neighbor_grid.h"
 
 namespace {
@@ -11,6 +12,7 @@ namespace {
 using sluice::sim::bruteForceNeighbours;
 using sluice::sim::gridNeighbours;
 using sluice::sim::NeighborGrid;
+using sluice::sim::PeriodicAxes;
 
 std::vector<Eigen::Vector3d> randomPoints(int dim, std::size_t n, double extent, unsigned seed) {
   std::mt19937 rng(seed);
@@ -92,6 +94,54 @@ TEST(NeighborGrid, CountingSortIsStableDropsOutsideAndIgnoresThreadCount) {
       }
     }
   }
+}
+
+TEST(NeighborGrid, PeriodicMatchesBruteForceWithTheNearestImage) {
+  // Random points in [0, 1) x [0, 0.8) (x [0, 0.9)), every combination of periodic axes, radii
+  // from many cells down to the 3-cell minimum; a quarter of the points sit within one radius of
+  // a seam, so that most lists cross one.
+  const sluice::sim::Box domain{{0.0, 0.0, 0.0}, {1.0, 0.8, 0.9}};
+  for (int dim : {2, 3}) {
+    std::mt19937 rng(11u + dim);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::vector<Eigen::Vector3d> points(dim == 2 ? 1500 : 2500);
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      for (int d = 0; d < dim; ++d) {
+        double t = u(rng);
+        if (i % 4 == 0) t = t < 0.5 ? 0.02 * t : 1.0 - 0.02 * t;  // close to a seam
+        points[i][d] = domain.min[d] + t * (domain.max[d] - domain.min[d]);
+      }
+      if (dim == 2) points[i][2] = 0.0;
+    }
+    points.push_back(Eigen::Vector3d(0.0, 0.0, 0.0));  // exactly on the lower corner
+    const int combos = dim == 2 ? 4 : 8;
+    for (int mask = 1; mask < combos; ++mask) {
+      const PeriodicAxes periodic{(mask & 1) != 0, (mask & 2) != 0, (mask & 4) != 0};
+      for (double radius : {0.05, 0.11, 0.26}) {
+        const auto expected = bruteForceNeighbours(points, radius, dim, domain, periodic);
+        const auto got = gridNeighbours(points, radius, dim, domain, periodic);
+        ASSERT_EQ(got, expected) << "dim " << dim << ", axes mask " << mask << ", radius "
+                                 << radius;
+        // The seam must matter: more pairs than without periodicity.
+        EXPECT_GT(totalPairs(expected), totalPairs(bruteForceNeighbours(points, radius, dim)))
+            << "dim " << dim << ", axes mask " << mask << ", radius " << radius;
+      }
+    }
+  }
+}
+
+TEST(NeighborGrid, PeriodicAxisNeedsThreeCells) {
+  const PeriodicAxes x{true, false, false};
+  EXPECT_THROW(NeighborGrid(2, Eigen::Vector3d::Zero(), Eigen::Vector3d(0.5, 1.0, 0.0), 0.2, x),
+               sluice::InputError);
+  const NeighborGrid grid(2, Eigen::Vector3d::Zero(), Eigen::Vector3d(0.7, 1.0, 0.0), 0.2, x);
+  EXPECT_EQ(grid.cellsPerAxis()[0], 3);  // cells of 0.7/3 >= 0.2, no padding
+  EXPECT_EQ(grid.cellsPerAxis()[1], 7);  // 5 + 2 padding
+  // x = upper is x = lower, the seam: inside (in the first or the last cell, both beside it).
+  const double upper[2] = {0.7, 0.5};
+  const std::uint32_t seam = grid.cellOf(upper);
+  ASSERT_NE(seam, NeighborGrid::kOutside);
+  EXPECT_TRUE(grid.cellCoords(seam)[0] == 0 || grid.cellCoords(seam)[0] == 2);
 }
 
 }  // namespace

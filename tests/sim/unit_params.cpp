@@ -126,7 +126,8 @@ TEST(SimParams, CreateReportsSoundSpeedAndTimeStep) {
   const double h = 1.3 * 0.02;
   EXPECT_NEAR(sim->estimateTimeStep(), 0.2 * h / sim->soundSpeed(),
               1e-3 * 0.2 * h / sim->soundSpeed());
-  EXPECT_EQ(sim->stats().fluidParticles, 12u * 25u);
+  // 0.25 m / 0.02 m = 12.5 columns: the nearest whole number, 13, stretched to fill the block.
+  EXPECT_EQ(sim->stats().fluidParticles, 13u * 25u);
   p.soundSpeed = 50.0;
   EXPECT_DOUBLE_EQ(sluice::sim::Simulation::create(p)->soundSpeed(), 50.0);
 }

@@ -30,12 +30,13 @@ struct Result {
   std::size_t removed = 0;
 };
 
-Result settle(SimParams p) {
+Result settle(SimParams p, sluice::sim::Lattice lattice = sluice::sim::Lattice::SimpleCubic) {
   const double width = 0.4, height = 0.3, dp = p.spacing;
   p.dimension = 2;
   p.alpha = 0.05;
   p.container = Box{{0, 0, 0}, {width, 0.45, 0}};
   p.fluid = {{Box{{0, 0, 0}, {width, height, 0}}, Eigen::Vector3d::Zero()}};
+  p.fluid[0].lattice = lattice;
   const auto sim = Simulation::create(p);
   sim->advanceTo(1.5);
   const auto f = sim->frame();
@@ -88,6 +89,15 @@ TEST(Hydrostatic, WendlandVerletLinear2D) {
   p.integrator = sluice::sim::Integrator::Verlet;
   p.eos = sluice::sim::EquationOfState::Linear;
   expectHydrostatic(settle(p), "Wendland, linear, Verlet, artificial");
+}
+
+TEST(Hydrostatic, BodyCentredLattice2D) {
+  // The bcc block's particle mass (rho0 * volume / count) sets the pressure gradient the column
+  // settles to: a wrong mass would scale the pressure profile by the same factor.
+  SimParams p;
+  p.spacing = 0.01;
+  expectHydrostatic(settle(p, sluice::sim::Lattice::BodyCentredCubic),
+                    "bcc lattice, cubic spline, Tait, symplectic, artificial");
 }
 
 }  // namespace
