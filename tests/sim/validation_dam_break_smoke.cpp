@@ -6,7 +6,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <limits>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "common/errors.h"
 #include "sim/simulation.h"
@@ -160,6 +166,115 @@ TEST(DamBreakSmoke, AbsurdParametersBlowUpIntoNumericalError) {
     EXPECT_NE(m.find("fluid particle "), std::string::npos) << m;
   }
   EXPECT_LT(sim->stats().time, 1.0);
+}
+
+/// (T, Z) rows of a Martin & Moyce table in ../shared/data (comment lines start with '#').
+std::vector<std::pair<double, double>> readTable(const std::string& name) {
+  std::ifstream in(std::string(SLUICE_SHARED_DATA_DIR) + "/" + name);
+  EXPECT_TRUE(in.good()) << name;
+  std::vector<std::pair<double, double>> rows;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line[0] == 'T' || line[0] == 't') continue;
+    std::stringstream ss(line);
+    double a = 0, b = 0;
+    char comma = 0;
+    if (ss >> a >> comma >> b) rows.emplace_back(a, b);
+  }
+  return rows;
+}
+
+// Residual column height at the back wall: the highest fluid particle within two spacings of
+// the wall x = 0 (the column's top there).
+double columnHeight(const ParticleFrame& f) {
+  double top = 0.0;
+  for (const auto& x : f.positions) {
+    if (x.x() < 2.0 * f.spacing) top = std::max(top, static_cast<double>(x.y()));
+  }
+  return top;
+}
+
+TEST(DamBreak, FollowsMartinAndMoyce1952) {
+  // Martin & Moyce (1952), Phil. Trans. R. Soc. A 244:312, tables 2 and 6 (column of width a and
+  // height 2a; ../shared/data/README.md), against the geometry of scenes/dam_break_2d.json:
+  // a = 0.25 m in a 1 m tank, dp = a / 40 (the scene's spacing), default options. The front is
+  // the toe (surgeFront(): the largest x among particles within two spacings of the floor); the
+  // height is the top of the fluid within two spacings of the back wall, plus half a spacing
+  // (particles are centres; the free surface lies about dp/2 above the top centres). Each
+  // experimental time is compared with the simulation at that time, shifted once by the gate
+  // delay (README: the experiment lags an instantaneous release); the shift is fitted once over
+  // the front data (a scan of 0 .. 0.1 s in 2.5 ms steps), not per point. The height is compared
+  // without a shift.
+  const double a = 0.25, g = 9.81, dp = a / 40.0;
+  SimParams p = damBreak();
+  p.spacing = dp;
+  const auto sim = Simulation::create(p);
+  const auto front = readTable("martin_moyce_1952_front_n2_2.csv");
+  const auto height = readTable("martin_moyce_1952_height_n2_2.csv");
+  ASSERT_GE(front.size(), 10u);
+  ASSERT_GE(height.size(), 10u);
+  // Sample the simulation every 2.5 ms up to T = 3.4 (front) / tau = 4.2 (height).
+  const double tEnd = 4.2 / std::sqrt(g / a);
+  std::vector<double> ts, fronts, heights;
+  for (double t = 0.0; t <= tEnd + 1e-9; t += 0.0025) {
+    sim->advanceTo(t);
+    const ParticleFrame f = sim->frame();
+    ts.push_back(t);
+    fronts.push_back(surgeFront(f) / a);
+    heights.push_back((columnHeight(f) + 0.5 * dp) / (2.0 * a));
+  }
+  auto at = [&](const std::vector<double>& v, double t) {
+    if (t <= 0) return v.front();
+    const double k = t / 0.0025;
+    const std::size_t i = std::min(static_cast<std::size_t>(k), ts.size() - 2);
+    const double w = k - static_cast<double>(i);
+    return (1 - w) * v[i] + w * v[i + 1];
+  };
+  // The front before it reaches the far wall at Z = 4 (x = 1 m): Z from 1.1 to 3.67.
+  auto frontError = [&](double shift, bool print) {
+    double worst = 0;
+    for (const auto& [T, Z] : front) {
+      if (Z > 3.7) continue;
+      const double t = T / std::sqrt(2.0 * g / a) - shift;
+      const double z = at(fronts, t);
+      if (print) std::printf("front T %.2f: Z exp %.2f sim %.3f\n", T, Z, z);
+      worst = std::max(worst, std::abs(z - Z));
+    }
+    return worst;
+  };
+  double bestShift = 0, best = frontError(0, false);
+  for (double shift = 0.0; shift <= 0.1 + 1e-12; shift += 0.0025) {
+    const double e = frontError(shift, false);
+    if (e < best) {
+      best = e;
+      bestShift = shift;
+    }
+  }
+  const double unshifted = frontError(0, true);
+  double worstHeight = 0, worstHeightUnshifted = 0;
+  for (const auto& [tau, H] : height) {
+    if (tau > 4.2 + 1e-9) continue;  // the end of the sampled span
+    const double t = tau / std::sqrt(g / a);
+    const double h = at(heights, t - bestShift);
+    std::printf("height tau %.2f: H exp %.2f sim %.3f (unshifted %.3f)\n", tau, H, h,
+                at(heights, t));
+    worstHeight = std::max(worstHeight, std::abs(h - H));
+    worstHeightUnshifted = std::max(worstHeightUnshifted, std::abs(at(heights, t) - H));
+  }
+  std::printf(
+      "front: worst |Z - Z_exp| %.3f unshifted, %.3f with the fitted shift %.4f s; "
+      "height: worst |H - H_exp| %.3f unshifted, %.3f shifted\n",
+      unshifted, best, bestShift, worstHeightUnshifted, worstHeight);
+  EXPECT_EQ(sim->stats().removedParticles, 0u);
+  // Tolerances (docs/validation.md): the ideal release runs ahead of the experiment, most
+  // at the start; after the one fitted shift the front stays within 0.15 a of the measurements
+  // (reached 0.08 a at a shift of 0.020 s), without it within 0.35 a (reached 0.28 a). The
+  // column height needs no shift: within 0.08 (of 2a) unshifted (reached 0.06).
+  EXPECT_LT(best, 0.15);
+  EXPECT_LT(unshifted, 0.35);
+  EXPECT_GT(bestShift, 0.0) << "the experiment lags the ideal release";
+  EXPECT_LT(bestShift, 0.06);
+  EXPECT_LT(worstHeightUnshifted, 0.08);
 }
 
 }  // namespace
