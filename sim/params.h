@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <array>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -77,6 +78,11 @@ struct SimParams {
   /// every force evaluation, for wall-force probes (probes.h). Off: the boundary loop computes
   /// densities only, at no extra cost.
   bool boundaryForces = false;
+
+  /// Perturbed start (stress tests, not a scene key): each fluid particle starts displaced by a
+  /// uniform random offset in [-j dp, j dp] per axis, j = positionJitter (dimensionless).
+  double positionJitter = 0.0;
+  std::uint64_t jitterSeed = 1;  ///< seed of the jitter (std::mt19937_64): runs are reproducible
 
   /// Every problem found, as "<json path>: <what is wrong>". Empty when valid.
   std::vector<std::string> validate() const;
