@@ -688,7 +688,22 @@ Scene parseScene(std::string_view text, const std::string& displayName,
   bool containerOk = false;
   if (auto it = root.find("container"); it == root.end()) {
     r.error("/container", "missing (required): {\"min\": [...], \"max\": [...]}");
-  } else if (r.object(*it, "/container", {"min", "max"})) {
+  } else if (r.object(*it, "/container", {"min", "max", "periodic", "lid"})) {
+    with(*it, "/container", "lid", [&](const json& v, const std::string& p) {
+      if (auto b = r.boolean(v, p)) sp.lid = *b;
+    });
+    with(*it, "/container", "periodic", [&](const json& v, const std::string& p) {
+      const std::string expected = n == 0 ? "2 or 3" : std::to_string(n);
+      if (!v.is_array() || (n == 0 && v.size() != 2 && v.size() != 3) ||
+          (n != 0 && v.size() != static_cast<std::size_t>(n))) {
+        r.error(p,
+                "expected a list of " + expected + " booleans (one per axis), got " + describe(v));
+        return;
+      }
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        if (auto b = r.boolean(v[i], p + "/" + std::to_string(i))) sp.periodic[i] = *b;
+      }
+    });
     std::optional<Eigen::Vector3d> lo, hi;
     for (const char* key : {"min", "max"}) {
       const std::string p = std::string("/container/") + key;
@@ -720,8 +735,70 @@ Scene parseScene(std::string_view text, const std::string& displayName,
     if (!r.object(v, p,
                   {"spacing", "smoothing_ratio", "kernel", "cfl", "viscosity", "boundary_layers",
                    "eos", "integrator", "verlet_euler_every", "density_diffusion", "density_filter",
-                   "kernel_correction", "boundary_type", "repulsive_strength"}))
+                   "kernel_correction", "boundary_type", "repulsive_strength", "method", "dfsph"}))
       return;
+    // The method first: it decides which of the other keys apply.
+    with(v, p, "method", [&](const json& x, const std::string& q) {
+      if (auto s = r.choice(x, q, {"wcsph", "dfsph"}))
+        sp.method = *s == "dfsph" ? sim::SolverMethod::Dfsph : sim::SolverMethod::Wcsph;
+    });
+    const bool dfsph = sp.method == sim::SolverMethod::Dfsph;
+    if (dfsph) {
+      // Defaults of the incompressible solver (SPlisHSPlasH's dam break): dt = 0.4 dp / v_max
+      // and XSPH; a given key overrides them below.
+      sp.cfl = 0.4;
+      sp.viscosity = sim::ViscosityType::Xsph;
+      for (const char* key : {"eos", "integrator", "verlet_euler_every", "density_diffusion",
+                              "density_filter", "kernel_correction"}) {
+        if (v.contains(key)) {
+          r.error(p + "/" + key,
+                  "does not apply with /solver/method 'dfsph' (an incompressible solver has no "
+                  "equation of state, integrator choice or density diffusion)");
+        }
+      }
+    }
+    with(v, p, "dfsph", [&](const json& x, const std::string& q) {
+      if (!dfsph) {
+        r.error(q, "only applies with /solver/method 'dfsph'");
+        return;
+      }
+      if (!r.object(
+              x, q,
+              {"max_density_error", "max_divergence_error", "min_iterations", "max_iterations",
+               "max_divergence_iterations", "divergence_solve", "warm_start", "max_time_step"}))
+        return;
+      sim::DfsphParams& d = sp.dfsph;
+      for (const char* key : {"max_density_error", "max_divergence_error"}) {
+        with(x, q, key, [&](const json& c, const std::string& cp) {
+          if (auto s = r.number(c, cp); s && r.openClosed(cp, *s, 0.0, 0.1))
+            (std::string(key) == "max_density_error" ? d.maxDensityError : d.maxDivergenceError) =
+                *s;
+        });
+      }
+      with(x, q, "min_iterations", [&](const json& c, const std::string& cp) {
+        if (auto s = r.integer(c, cp); s && r.within(cp, static_cast<double>(*s), 0, 1000))
+          d.minIterations = static_cast<int>(*s);
+      });
+      with(x, q, "max_iterations", [&](const json& c, const std::string& cp) {
+        if (auto s = r.integer(c, cp); s && r.within(cp, static_cast<double>(*s), 1, 10000))
+          d.maxIterations = static_cast<int>(*s);
+      });
+      with(x, q, "max_divergence_iterations", [&](const json& c, const std::string& cp) {
+        if (auto s = r.integer(c, cp); s && r.within(cp, static_cast<double>(*s), 1, 10000))
+          d.maxDivergenceIterations = static_cast<int>(*s);
+      });
+      with(x, q, "divergence_solve", [&](const json& c, const std::string& cp) {
+        if (auto b = r.boolean(c, cp)) d.divergenceSolve = *b;
+      });
+      with(x, q, "warm_start", [&](const json& c, const std::string& cp) {
+        if (auto b = r.boolean(c, cp)) d.warmStart = *b;
+      });
+      with(x, q, "max_time_step", [&](const json& c, const std::string& cp) {
+        if (auto s = r.number(c, cp); s && r.openClosed(cp, *s, 0.0, 1.0)) d.maxTimeStep = *s;
+      });
+      if (d.maxIterations < d.minIterations)
+        r.error(q + "/max_iterations", "must be at least min_iterations");
+    });
     with(v, p, "boundary_type", [&](const json& x, const std::string& q) {
       if (auto s = r.choice(x, q, {"dynamic", "repulsive"}))
         sp.boundaryType =
@@ -811,21 +888,39 @@ Scene parseScene(std::string_view text, const std::string& displayName,
         sp.boundaryLayers = static_cast<int>(*s);
     });
     with(v, p, "viscosity", [&](const json& x, const std::string& q) {
-      if (!r.object(x, q, {"type", "alpha", "beta", "nu", "smagorinsky", "blin"})) return;
-      std::string typeName = "artificial";
+      if (!r.object(x, q, {"type", "alpha", "beta", "nu", "smagorinsky", "blin", "epsilon"}))
+        return;
+      std::string typeName = dfsph ? "xsph" : "artificial";
       with(x, q, "type", [&](const json& t, const std::string& tp) {
-        if (auto s = r.choice(t, tp, {"artificial", "laminar", "laminar_sps", "none"})) {
+        if (auto s = r.choice(t, tp, {"artificial", "laminar", "laminar_sps", "xsph", "none"})) {
           typeName = *s;
           sp.viscosity = *s == "none"          ? sim::ViscosityType::None
                          : *s == "laminar"     ? sim::ViscosityType::Laminar
                          : *s == "laminar_sps" ? sim::ViscosityType::LaminarSps
+                         : *s == "xsph"        ? sim::ViscosityType::Xsph
                                                : sim::ViscosityType::Artificial;
+          if (dfsph && sp.viscosity == sim::ViscosityType::Artificial) {
+            r.error(tp,
+                    "'artificial' needs a speed of sound and does not apply with "
+                    "/solver/method 'dfsph' (use 'xsph', 'laminar' or 'none')");
+          } else if (dfsph && sp.viscosity == sim::ViscosityType::LaminarSps) {
+            r.error(tp, "'laminar_sps' does not apply with /solver/method 'dfsph' (use 'laminar')");
+          } else if (!dfsph && sp.viscosity == sim::ViscosityType::Xsph) {
+            r.error(tp, "'xsph' only applies with /solver/method 'dfsph'");
+          }
         }
+      });
+      with(x, q, "epsilon", [&](const json& c, const std::string& cp) {
+        if (sp.viscosity != sim::ViscosityType::Xsph) {
+          r.error(cp, "only applies when the viscosity type is 'xsph'");
+          return;
+        }
+        if (auto s = r.number(c, cp); s && r.within(cp, *s, 0.0, 1.0)) sp.xsphEpsilon = *s;
       });
       const bool laminar = sp.viscosity == sim::ViscosityType::Laminar ||
                            sp.viscosity == sim::ViscosityType::LaminarSps;
       with(x, q, "nu", [&](const json& c, const std::string& cp) {
-        if (!laminar && x.contains("type")) {
+        if (!laminar && (x.contains("type") || dfsph)) {
           r.error(cp, "only applies when the viscosity type is 'laminar' or 'laminar_sps'");
           return;
         }
@@ -843,7 +938,7 @@ Scene parseScene(std::string_view text, const std::string& displayName,
       }
       for (const char* key : {"alpha", "beta"}) {
         with(x, q, key, [&](const json& c, const std::string& cp) {
-          if (sp.viscosity != sim::ViscosityType::Artificial && x.contains("type")) {
+          if (sp.viscosity != sim::ViscosityType::Artificial && (x.contains("type") || dfsph)) {
             r.error(cp, "does not apply when the viscosity type is '" + typeName + "'");
             return;
           }
@@ -865,7 +960,8 @@ Scene parseScene(std::string_view text, const std::string& displayName,
     for (std::size_t b = 0; b < it->size(); ++b) {
       const json& block = (*it)[b];
       const std::string p = "/fluid/" + std::to_string(b);
-      if (!r.object(block, p, {"min", "max", "velocity"})) continue;
+      if (!r.object(block, p, {"min", "max", "velocity", "lattice", "taylor_green_speed"}))
+        continue;
       std::optional<Eigen::Vector3d> lo, hi;
       for (const char* key : {"min", "max"}) {
         const std::string q = p + "/" + key;
@@ -879,6 +975,15 @@ Scene parseScene(std::string_view text, const std::string& displayName,
       sim::FluidBlock fb;
       with(block, p, "velocity", [&](const json& v, const std::string& q) {
         if (auto u = r.vector(v, q, n)) fb.velocity = *u;
+      });
+      with(block, p, "lattice", [&](const json& v, const std::string& q) {
+        if (auto s = r.choice(v, q, {"simple_cubic", "body_centred_cubic"})) {
+          fb.lattice = *s == "body_centred_cubic" ? sim::Lattice::BodyCentredCubic
+                                                  : sim::Lattice::SimpleCubic;
+        }
+      });
+      with(block, p, "taylor_green_speed", [&](const json& v, const std::string& q) {
+        if (auto s = r.number(v, q); s && r.atLeast(q, *s, 0.0)) fb.taylorGreenSpeed = *s;
       });
       if (!lo || !hi) continue;
       fb.box.min = *lo;
@@ -1159,10 +1264,25 @@ Scene parseScene(std::string_view text, const std::string& displayName,
 
   // Physics.
   with(root, "", "physics", [&](const json& v, const std::string& p) {
-    if (!r.object(v, p, {"rest_density", "sound_speed", "sound_speed_factor"})) return;
+    if (!r.object(v, p,
+                  {"rest_density", "sound_speed", "sound_speed_factor", "body_force",
+                   "background_pressure"}))
+      return;
+    with(v, p, "body_force", [&](const json& x, const std::string& q) {
+      if (auto f = r.vector(x, q, n)) sp.bodyForce = *f;
+    });
+    with(v, p, "background_pressure", [&](const json& x, const std::string& q) {
+      if (auto s = r.number(x, q); s && r.atLeast(q, *s, 0.0)) sp.backgroundPressure = *s;
+    });
     with(v, p, "rest_density", [&](const json& x, const std::string& q) {
       if (auto s = r.number(x, q); s && r.greater(q, *s, 0.0)) sp.restDensity = *s;
     });
+    if (sp.method == sim::SolverMethod::Dfsph) {
+      for (const char* key : {"sound_speed", "sound_speed_factor"}) {
+        if (v.contains(key))
+          r.error(p + "/" + key, "does not apply with /solver/method 'dfsph' (incompressible)");
+      }
+    }
     if (v.contains("sound_speed") && v.contains("sound_speed_factor")) {
       r.error(p, "give either sound_speed or sound_speed_factor, not both");
       return;
