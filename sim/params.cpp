@@ -134,6 +134,14 @@ std::vector<std::string> SimParams::validate() const {
       add("/solver/viscosity/type",
           "'laminar_sps' does not apply with /solver/method 'dfsph' (use 'laminar')");
     }
+    // Not built for the incompressible solver yet (docs/solver.md): refused, not ignored.
+    if (!obstacles.empty())
+      add("/obstacles",
+          "obstacles and moving bodies are not supported with /solver/method 'dfsph'");
+    if (boundaryType == BoundaryType::Repulsive)
+      add("/solver/boundary_type", "'repulsive' does not apply with /solver/method 'dfsph'");
+    if (periodic[0] || periodic[1] || periodic[2])
+      add("/container/periodic", "periodic axes are not supported with /solver/method 'dfsph'");
     const DfsphParams& d = dfsph;
     if (!(d.maxDensityError > 0.0 && d.maxDensityError <= 0.1))
       add("/solver/dfsph/max_density_error", "must be in (0, 0.1], got " + fmt(d.maxDensityError));
