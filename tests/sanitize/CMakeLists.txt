@@ -1,0 +1,141 @@
+# Sanitizer and fuzz builds of Sluice's light translation units (docs/robustness.md).
+#
+# A project of its own, configured by scripts/test into build-asan/ and build-tsan/ with clang:
+#   cmake -S tests/sanitize -B build-asan -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DSLUICE_SANITIZER=address
+#   cmake -S tests/sanitize -B build-tsan -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DSLUICE_SANITIZER=thread
+# It compiles a named list of sources instead of the main tree's libraries: under a sanitizer
+# the OpenVDB translation units and the solver's kernel x dimension instantiations take many
+# minutes each, and the code they hold is exercised by the Release suite. What runs here is what
+# handles untrusted bytes (the scene loader, the cache reader: ASan + UBSan + libFuzzer) and
+# what runs in parallel (the neighbour search and the solver's stage loop: TSan).
+cmake_minimum_required(VERSION 3.25)
+project(sluice_sanitize LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(SLUICE_SANITIZER "address" CACHE STRING "address (ASan + UBSan + libFuzzer) or thread (TSan)")
+set_property(CACHE SLUICE_SANITIZER PROPERTY STRINGS address thread)
+set(SLUICE_FUZZ_SECONDS 45 CACHE STRING "Seconds each fuzzer runs in its CTest (address only)")
+
+if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR "tests/sanitize needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
+endif()
+
+get_filename_component(SLUICE_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/../.. ABSOLUTE)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(TBB REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(GTest REQUIRED)
+find_package(Threads REQUIRED)
+include(GoogleTest)
+enable_testing()
+
+# -O1 keeps the tests fast enough and the reports exact; line tables suffice for symbolised
+# stacks and cost far less than full debug info. Every sanitizer report aborts (no recovery),
+# so a report fails its test.
+if(SLUICE_SANITIZER STREQUAL "address")
+  set(sanitize -fsanitize=address,undefined -fno-sanitize-recover=all)
+  # libFuzzer's coverage instrumentation, linked by the fuzzers only (fuzzer-no-link).
+  set(library_flags ${sanitize} -fsanitize=fuzzer-no-link)
+elseif(SLUICE_SANITIZER STREQUAL "thread")
+  set(sanitize -fsanitize=thread)
+  set(library_flags ${sanitize})
+  # oneTBB's headers then announce every task hand-over (spawn, steal, join) through the ITT API,
+  # which tsan_itt_bridge.cpp turns into TSan happens-before edges; without them TSan, blind to
+  # the uninstrumented libtbb.so, reports every parallel loop as a race.
+  add_compile_definitions(TBB_USE_PROFILING_TOOLS=2)
+else()
+  message(FATAL_ERROR "SLUICE_SANITIZER must be address or thread, got '${SLUICE_SANITIZER}'")
+endif()
+add_compile_options(-O1 -gline-tables-only -fno-omit-frame-pointer)
+add_link_options(${sanitize})
+
+configure_file(${SLUICE_ROOT}/common/version.h.in
+               ${CMAKE_CURRENT_BINARY_DIR}/generated/common/version.h @ONLY)
+
+# The light translation units: scene loader, cache reader and what they call; the neighbour
+# search. No OpenVDB, no GL, no solver instantiation.
+add_library(sluice_light STATIC
+            ${SLUICE_ROOT}/app/cache.cpp
+            ${SLUICE_ROOT}/app/obstacle_shapes.cpp
+            ${SLUICE_ROOT}/app/scene.cpp
+            ${SLUICE_ROOT}/app/sha256.cpp
+            ${SLUICE_ROOT}/render/surface/surface_params.cpp
+            ${SLUICE_ROOT}/render/surface/tagging.cpp
+            ${SLUICE_ROOT}/sim/boundary.cpp
+            ${SLUICE_ROOT}/sim/neighbor_grid.cpp
+            ${SLUICE_ROOT}/sim/params.cpp
+            ${SLUICE_ROOT}/sim/probes.cpp)
+target_include_directories(sluice_light PUBLIC ${SLUICE_ROOT} ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(sluice_light PUBLIC Eigen3::Eigen TBB::tbb nlohmann_json::nlohmann_json
+                                          Threads::Threads)
+target_compile_options(sluice_light PRIVATE ${library_flags} -fno-math-errno)
+
+set(SLUICE_TEST_DEFINITIONS SLUICE_SOURCE_DIR="${SLUICE_ROOT}"
+                            SLUICE_SHARED_DATA_DIR="${SLUICE_ROOT}/../shared/data")
+
+# A tsan executable: the ITT bridge named, the suppressions and options set (tsan_support.cpp).
+function(sluice_tsan_support name)
+  target_sources(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tsan_support.cpp)
+  target_compile_definitions(
+    ${name} PRIVATE SLUICE_TSAN_ITT_BRIDGE="$<TARGET_FILE:sluice_tsan_itt_bridge>"
+                    SLUICE_TSAN_SUPPRESSIONS="${CMAKE_CURRENT_SOURCE_DIR}/tsan.supp")
+  add_dependencies(${name} sluice_tsan_itt_bridge)
+endfunction()
+
+# One of the main suite's unit test files, built here against the light units. The label says
+# which sanitizer ran it (asan, tsan), so `ctest -L asan` picks them.
+# Extra arguments go to gtest_discover_tests (e.g. TEST_FILTER).
+function(sluice_sanitized_test source)
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${SLUICE_ROOT}/${source})
+  target_link_libraries(${name} PRIVATE sluice_light GTest::gtest GTest::gtest_main)
+  target_compile_options(${name} PRIVATE ${sanitize})
+  target_compile_definitions(${name} PRIVATE ${SLUICE_TEST_DEFINITIONS})
+  if(SLUICE_SANITIZER STREQUAL "thread")
+    sluice_tsan_support(${name})
+  endif()
+  gtest_discover_tests(${name} PROPERTIES LABELS ${SLUICE_LABEL} DISCOVERY_TIMEOUT 120
+                       WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} ${ARGN})
+endfunction()
+
+# The solver's stage loop on 1 and 2 threads, one kernel per dimension (see the file). Compiled
+# as the main build compiles the solver (sim/CMakeLists.txt): the same AVX2 pair-loop path.
+include(CheckCXXCompilerFlag)
+check_cxx_compiler_flag(-march=native SLUICE_HAVE_MARCH_NATIVE)
+function(sluice_solver_test)
+  sluice_sanitized_test(tests/sanitize/solver_threads.cpp ${ARGN})
+  target_compile_options(solver_threads PRIVATE -fno-math-errno -fopenmp-simd
+                                                $<$<BOOL:${SLUICE_HAVE_MARCH_NATIVE}>:-march=native>)
+endfunction()
+
+if(SLUICE_SANITIZER STREQUAL "address")
+  set(SLUICE_LABEL asan)
+  foreach(t tests/app/unit_cache.cpp tests/app/unit_scene.cpp tests/app/unit_sha256.cpp
+            tests/sim/unit_kernels.cpp tests/sim/unit_integrators.cpp
+            tests/sim/unit_neighbor_grid.cpp)
+    sluice_sanitized_test(${t})
+  endforeach()
+  sluice_solver_test()
+  add_subdirectory(${SLUICE_ROOT}/tests/fuzz ${CMAKE_CURRENT_BINARY_DIR}/fuzz)
+else()
+  set(SLUICE_LABEL tsan)
+  # The ITT collector libtbb loads (see tsan_itt_bridge.cpp); not instrumented itself, it calls
+  # the TSan runtime of the test executable that loads it.
+  add_library(sluice_tsan_itt_bridge MODULE tsan_itt_bridge.cpp)
+  # The neighbour search's parallel passes (counting sort, active cells, lists); the serial
+  # brute-force comparisons are ASan's part (TSan runs them 5-15 times slower for nothing).
+  sluice_sanitized_test(tests/sim/unit_neighbor_grid.cpp TEST_FILTER
+                        "NeighborGrid.MatchesBruteForce*:NeighborGrid.CountingSort*")
+  sluice_solver_test()
+  # The setup must still see a race in code that oneTBB runs (see the file).
+  add_executable(tsan_canary tsan_canary.cpp)
+  target_link_libraries(tsan_canary PRIVATE TBB::tbb)
+  target_compile_options(tsan_canary PRIVATE ${sanitize})
+  sluice_tsan_support(tsan_canary)
+  add_test(NAME tsan_canary COMMAND tsan_canary)
+  set_tests_properties(tsan_canary PROPERTIES LABELS tsan PASS_REGULAR_EXPRESSION
+                       "SUMMARY: ThreadSanitizer: data race [^ ]*tsan_canary.cpp")
+endif()
