@@ -84,6 +84,27 @@ std::string quotedList(const std::vector<std::string>& words) {
   return out;
 }
 
+/// `text` with control characters written as \xNN: messages quote keys and values from the
+/// file, and a NUL, an escape sequence or a line break from a hostile scene must neither reach
+/// the terminal nor split one message into several lines. `nonAscii` escapes bytes >= 0x80 too
+/// (for the parser's "last read" excerpts, which may hold invalid UTF-8).
+std::string printable(const std::string& text, bool nonAscii = false) {
+  std::string out;
+  out.reserve(text.size());
+  for (const char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u == 0x7f || (nonAscii && u >= 0x80)) {
+      static constexpr char kHex[] = "0123456789abcdef";
+      out += "\\x";
+      out += kHex[u >> 4];
+      out += kHex[u & 15];
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
 /// Collects every problem of one file; each message names the file and the JSON path.
 class Reader {
  public:
@@ -92,7 +113,7 @@ class Reader {
   void error(const std::string& ptr, const std::string& message) {
     const std::string where = ptr.empty() ? "/" : ptr;
     mPaths.insert(where);
-    mErrors.push_back(mFile + ": " + where + ": " + message);
+    mErrors.push_back(printable(mFile + ": " + where + ": " + message));
   }
   /// True when a loader message already names `ptr`, a parent or a child of it (a broken
   /// value leaves its parent incomplete, so the modules' checks would report it again).
@@ -112,7 +133,7 @@ class Reader {
   void addExternal(const std::vector<std::string>& messages) {
     for (const auto& m : messages) {
       const std::string path = m.substr(0, m.find(": "));
-      if (!reported(path)) mErrors.push_back(mFile + ": " + m);
+      if (!reported(path)) mErrors.push_back(printable(mFile + ": " + m));
     }
   }
   const std::vector<std::string>& errors() const { return mErrors; }
@@ -626,12 +647,13 @@ Scene parseScene(std::string_view text, const std::string& displayName,
     root = json::parse(text.begin(), text.end(), std::ref(duplicates), /*allow_exceptions=*/true,
                        /*ignore_comments=*/true);
   } catch (const json::parse_error& e) {
-    throw InputError(displayName + ": " + syntaxMessage(e));
+    throw InputError(printable(displayName) + ": " + printable(syntaxMessage(e), true));
   } catch (const json::exception& e) {
     // out_of_range.406: a number literal too large for a double (e.g. 1e400).
     std::string what = e.what();
     if (auto at = what.find("] "); at != std::string::npos) what = what.substr(at + 2);
-    throw InputError(displayName + ": " + what + " (numbers must fit a double)");
+    throw InputError(printable(displayName) + ": " + printable(what, true) +
+                     " (numbers must fit a double)");
   }
   for (const auto& ptr : duplicates.duplicates())
     r.error(ptr, "duplicate key (a second value would silently replace the first)");

@@ -496,7 +496,9 @@ TEST(SceneErrors, MissingFileNamesThePath) {
 }
 
 // Each file in tests/app/bad_scenes/ states its expected messages in "// expect: ..." lines and
-// the exact number of messages in "// expect-count: N".
+// the exact number of messages in "// expect-count: N". A file marked "// expect-cli-only" is
+// refused by the CLI for what the scene's text alone cannot show (a referenced file that is not
+// there, the machine's memory): the loader must accept it (cli_bad_scenes checks the refusal).
 TEST(SceneErrors, BadSceneCorpus) {
   int files = 0;
   for (const auto& entry : fs::directory_iterator(kSource / "tests" / "app" / "bad_scenes")) {
@@ -513,6 +515,10 @@ TEST(SceneErrors, BadSceneCorpus) {
       if (line.rfind("// expect-count: ", 0) == 0) expectedCount = std::stoi(line.substr(17));
     }
     ASSERT_FALSE(expected.empty()) << "corpus file without an expect line";
+    if (text.find("\n// expect-cli-only") != std::string::npos) {
+      EXPECT_NO_THROW(loadScene(entry.path()));
+      continue;
+    }
     std::vector<std::string> errors;
     try {
       loadScene(entry.path());
