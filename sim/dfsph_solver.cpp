@@ -10,11 +10,24 @@
 //   divergence solve: k_i = max(div_i, 0) alpha_i / dt,  div_i = V sum_j v_ij.grad W_ij + v_i.s_i
 // Every pair loop reads the neighbour lists built once per step: the solves iterate many times
 // over the same neighbours.
+// Determinism: results are bit-identical from run to run and for any thread count. Every loop
+// over particles runs on the fixed ranges of forRanges() and every sum over particles is a
+// tbb::parallel_deterministic_reduce (a split tree fixed by the range and the grain). With
+// TBB's default partitioner the range boundaries followed the scheduler, and the compiler
+// builds a particle's update differently at a range's start than in its body (unrolled copies
+// contract multiply-adds differently), so the velocities differed in the last bit from run to
+// run; the average density error then stopped a solve an iteration earlier or later, and a
+// still tank's floor pressure varied by several percent.
+// Determinism: every sum over particles is a tbb::parallel_deterministic_reduce (a split tree
+// fixed by the range and grain, not by scheduling or the thread count). The average density
+// error decides when a solve stops, so a sum whose rounding followed the scheduler made one more
+// or one fewer iteration now and then, and a still tank drifted apart from run to run.
 #include "sim/dfsph_solver.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
+#include <tbb/partitioner.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -24,6 +37,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <utility>
 
 #include "common/errors.h"
 #include "sim/kernels.h"
@@ -90,6 +104,15 @@ inline void gather(const Rec4* base, const std::uint32_t* idx, Lane& x, Lane& y,
 #endif
 
 using Clock = std::chrono::steady_clock;
+
+/// body(blocked_range) over [0, n) in ranges that depend on n and grain only (the simple
+/// partitioner splits to at most `grain`, in halves, whatever the scheduling): see the
+/// determinism note at the top.
+template <class F>
+void forRanges(std::size_t n, std::size_t grain, F&& body) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain), std::forward<F>(body),
+                    tbb::simple_partitioner());
+}
 
 template <int Dim, class Kernel>
 class DfsphSolver final : public Simulation {
@@ -421,7 +444,7 @@ void DfsphSolver<Dim, Kernel>::computeBoundaryVolumes() {
     mBoundaryFactor = 2.0f;
     return;
   }
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mBoundaryCount, 256), [&](const auto& r) {
+  forRanges(mBoundaryCount, 256, [&](const auto& r) {
     for (std::size_t b = r.begin(); b < r.end(); ++b) {
       const Rec4 pb = mB[b];
       const float xb[3] = {pb.x, pb.y, pb.z};
@@ -443,7 +466,7 @@ template <int Dim, class Kernel>
 void DfsphSolver<Dim, Kernel>::sortFluid() {
   const std::size_t n = fluidCount();
   mKeys.resize(n);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
+  forRanges(n, 2048, [&](const auto& r) {
     for (std::size_t i = r.begin(); i < r.end(); ++i)
       mKeys[i] = mGrid.cellOf(mX[i].data());
   });
@@ -480,7 +503,7 @@ void DfsphSolver<Dim, Kernel>::sortFluid() {
   mRec.resize(kept + 1);
   for (auto& a : mSoA)
     a.resize(kept + 16);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, kept, 2048), [&](const auto& r) {
+  forRanges(kept, 2048, [&](const auto& r) {
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       const Eigen::Vector3f x = mX[i].template cast<float>();
       mRec[i] = Rec4{x[0], x[1], x[2], 0.0f};
@@ -538,7 +561,7 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
   constexpr bool laminar = Visc == ViscosityType::Laminar;
   std::atomic<bool> overflow{false};
 
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 128), [&](const auto& r) {
+  forRanges(n, 128, [&](const auto& r) {
     struct Range {
       std::uint32_t begin, end;
     };
@@ -729,7 +752,7 @@ void DfsphSolver<Dim, Kernel>::applyPressure(float dt) {
   const Kernel kernel = mKernel;
   const float boundaryFactor = mBoundaryFactor;
   const float volume = static_cast<float>(mVolume);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, fluidCount(), 256), [&](const auto& r) {
+  forRanges(fluidCount(), 256, [&](const auto& r) {
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       const Rec4 pi = mRec[i];
       const Lane xi(pi.x), yi(pi.y), zi(pi.z), ki(pi.w);
@@ -758,7 +781,7 @@ void DfsphSolver<Dim, Kernel>::applyPressure(float dt) {
 template <int Dim, class Kernel>
 void DfsphSolver<Dim, Kernel>::packPressure(const std::vector<float>& k, std::vector<float>* total,
                                             float scale) {
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, fluidCount(), 4096), [&](const auto& r) {
+  forRanges(fluidCount(), 4096, [&](const auto& r) {
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       const float ki = scale * k[i];
       mRec[i].w = ki;
@@ -780,7 +803,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
   if (opt.warmStart) {
     // As SPlisHSPlasH: half the last pressure, and only where the fluid is being compressed
     // (a pressure kept where the fluid expands would push it apart step after step).
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& r) {
+    forRanges(n, 256, [&](const auto& r) {
       for (std::size_t i = r.begin(); i < r.end(); ++i) {
         const float predicted = mRho[i] + dtf * divergenceOf(i);
         mStep[i] = predicted > 1.0f ? kWarmStart * mKappa[i] : 0.0f;
@@ -793,7 +816,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
     std::fill(mKappa.begin(), mKappa.end(), 0.0f);
   }
   auto residuals = [&] {
-    return tbb::parallel_reduce(
+    return tbb::parallel_deterministic_reduce(
         tbb::blocked_range<std::size_t>(0, n, 256), ErrorSum{},
         [&](const auto& r, ErrorSum e) {
           for (std::size_t i = r.begin(); i < r.end(); ++i) {
@@ -843,7 +866,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::diverge
     // k of the divergence solve scales as 1/dt: half the last value rescaled to this step, where
     // the flow compresses (SPlisHSPlasH).
     const float scale = static_cast<float>(kWarmStart * (mLastDt > 0.0 ? mLastDt / dt : 1.0));
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& r) {
+    forRanges(n, 256, [&](const auto& r) {
       for (std::size_t i = r.begin(); i < r.end(); ++i) {
         const bool compressing = mNeighbours[i] >= surface && divergenceOf(i) > 0.0f;
         mStep[i] = compressing ? scale * mKappaV[i] : 0.0f;
@@ -856,7 +879,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::diverge
     std::fill(mKappaV.begin(), mKappaV.end(), 0.0f);
   }
   auto residuals = [&] {
-    return tbb::parallel_reduce(
+    return tbb::parallel_deterministic_reduce(
         tbb::blocked_range<std::size_t>(0, n, 256), ErrorSum{},
         [&](const auto& r, ErrorSum e) {
           for (std::size_t i = r.begin(); i < r.end(); ++i) {
@@ -937,7 +960,7 @@ void DfsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
   const bool xsph = mParams.viscosity == ViscosityType::Xsph;
   const float viscScale = laminar ? dtf : (xsph ? 1.0f : 0.0f);
   const Eigen::Vector3f dv = dtf * mGravity;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
+  forRanges(n, 4096, [&](const auto& r) {
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       Rec4& v = mV[i];
       v.x += dv[0] + viscScale * mVisc[i][0];
@@ -954,7 +977,7 @@ void DfsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
   // Advect, and check everything before the sort can drop a bad particle as "outside".
   t0 = Clock::now();
   const double maxSpeed = mMaxSpeed;
-  const Failure bad = tbb::parallel_reduce(
+  const Failure bad = tbb::parallel_deterministic_reduce(
       tbb::blocked_range<std::size_t>(0, n, 2048), Failure{},
       [&](const auto& r, Failure failure) {
         for (std::size_t i = r.begin(); i < r.end(); ++i) {
@@ -1008,7 +1031,7 @@ void DfsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
     std::size_t badIndex = std::numeric_limits<std::size_t>::max();
   };
   const std::size_t m = fluidCount();
-  const Final fin = tbb::parallel_reduce(
+  const Final fin = tbb::parallel_deterministic_reduce(
       tbb::blocked_range<std::size_t>(0, m, 4096), Final{},
       [&](const auto& r, Final f) {
         for (std::size_t i = r.begin(); i < r.end(); ++i) {
@@ -1181,7 +1204,7 @@ BoundaryForce DfsphSolver<Dim, Kernel>::boundaryForce(const Box& region) const {
   const Kernel kernel = mKernel;
   const double s2 = mSupport * mSupport;
   const bool divergence = mParams.dfsph.divergenceSolve;
-  const Eigen::Vector3d sum = tbb::parallel_reduce(
+  const Eigen::Vector3d sum = tbb::parallel_deterministic_reduce(
       tbb::blocked_range<std::size_t>(0, fluidCount(), 1024),
       Eigen::Vector3d(Eigen::Vector3d::Zero()),
       [&](const auto& r, Eigen::Vector3d f) {

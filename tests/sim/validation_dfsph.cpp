@@ -146,10 +146,9 @@ TEST(DfsphStillTank, ThreeD) {
   const TankResult r = stillTank(3, 0.01, 0.15, 1.0);
   EXPECT_TRUE(r.inside) << r.where;
   EXPECT_LE(r.maxAverageError, dfsphBase(3).dfsph.maxDensityError);
-  // The 3D floor pressure is NOT checked: the 3D DFSPH solve is not deterministic from run to
-  // run yet, and the measured floor pressure of the same binary ranged from -0.1 % to +9.8 %
-  // of rho0 g H (the floor force over the floor area: -3.7 % to -7.7 %); docs/validation.md.
-  // The 2 % is met in 2D only (TwoD above). Printed above for the record.
+  // The 3D floor pressure is not checked yet: the solve is deterministic now (unit_dfsph_state)
+  // and measures +1.84 % of rho0 g H (floor force over the floor area -5.0 %), too close to the
+  // issue's 2 % to hold as a tolerance; docs/validation.md. Printed above for the record.
 }
 
 // ---- 2D dam break against Martin & Moyce (1952) -------------------------------------------------
