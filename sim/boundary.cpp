@@ -1,5 +1,7 @@
 #include "sim/boundary.h"
 
+#include "sim/format.h"
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
@@ -15,17 +17,11 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 
 std::string fmt(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
+  return formatNumber(v);
 }
 
 std::string fmtVec(const Eigen::Vector3d& v, int dim) {
-  std::string out = "[";
-  for (int d = 0; d < dim; ++d)
-    out += (d ? ", " : "") + fmt(v[d]);
-  return out + "]";
+  return formatVector(v, dim);
 }
 
 /// The ramp factor (1 - cos(pi t / T)) / 2 on [0, T] and its derivative.

@@ -2,23 +2,18 @@
 #include <sstream>
 #include <string>
 
+#include "sim/format.h"
 #include "sim/params.h"
 
 namespace sluice::sim {
 namespace {
 
 std::string fmt(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
+  return formatNumber(v);
 }
 
 std::string fmtVec(const Eigen::Vector3d& v, int dim) {
-  std::string out = "[";
-  for (int d = 0; d < dim; ++d)
-    out += (d ? ", " : "") + fmt(v[d]);
-  return out + "]";
+  return formatVector(v, dim);
 }
 
 bool finite(const Eigen::Vector3d& v, int dim) {
