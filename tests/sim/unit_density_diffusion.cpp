@@ -7,6 +7,7 @@
 #include <cmath>
 #include <random>
 
+#include "noisy_patch.h"
 #include "sim/simulation.h"
 
 namespace {
@@ -21,37 +22,16 @@ struct Noise {
 };
 
 Noise run(double delta) {
-  SimParams p;
-  p.dimension = 2;
-  p.gravity = Eigen::Vector3d::Zero();
-  p.soundSpeed = 10.0;
-  p.spacing = 0.01;
+  SimParams p = sluice::test::noisyPatchParams();
   p.densityDiffusion = delta;
-  p.container = Box{{0, 0, 0}, {1, 1, 0}};
-  p.fluid.push_back({Box{{0.3, 0.3, 0}, {0.7, 0.7, 0}}, Eigen::Vector3d::Zero()});
-  const auto sim = Simulation::create(p);
-  std::mt19937 rng(3);
-  std::uniform_real_distribution<double> u(-0.3, 0.3);
-  for (std::size_t i = 0; i < sim->stats().fluidParticles; ++i)
-    sim->setFluidVelocity(i, Eigen::Vector3d(u(rng), u(rng), 0.0));
+  const auto sim = sluice::test::noisyPatch(p);
   for (int i = 0; i < 60; ++i)
     sim->step();
   const auto f = sim->frame();
-  // Density noise of the interior (4 h from the free edges, whose kernel deficit is not noise).
-  double sum = 0, sum2 = 0;
-  int n = 0;
   Noise out;
-  for (std::size_t i = 0; i < f.positions.size(); ++i) {
+  for (std::size_t i = 0; i < f.positions.size(); ++i)
     out.momentum += f.particleMass * f.velocities[i].head<2>().cast<double>();
-    const Eigen::Vector3f x = f.positions[i];
-    const double m = 4 * 1.3 * p.spacing;
-    if (x.x() < 0.3 + m || x.x() > 0.7 - m || x.y() < 0.3 + m || x.y() > 0.7 - m) continue;
-    sum += f.densities[i];
-    sum2 += static_cast<double>(f.densities[i]) * f.densities[i];
-    ++n;
-  }
-  const double mean = sum / n;
-  out.densityStd = std::sqrt(std::max(0.0, sum2 / n - mean * mean));
+  out.densityStd = sluice::test::interiorDensityStd(f, p.spacing);
   return out;
 }
 

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <random>
 
+#include "noisy_patch.h"
 #include "sim/density_filter.h"
 #include "sim/kernels.h"
 #include "sim/neighbor_grid.h"
@@ -102,37 +103,15 @@ TEST(DensityFilter, ShepardIsOnlyZerothOrder) {
 }
 
 double interiorDensityStd(sluice::sim::DensityFilter filter) {
-  SimParams p;
-  p.dimension = 2;
-  p.gravity = Eigen::Vector3d::Zero();
-  p.soundSpeed = 10.0;
-  p.spacing = 0.01;
+  SimParams p = sluice::test::noisyPatchParams();
   p.densityFilter = filter;
   p.densityFilterEvery = 10;
-  p.container = Box{{0, 0, 0}, {1, 1, 0}};
-  p.fluid.push_back({Box{{0.3, 0.3, 0}, {0.7, 0.7, 0}}, Eigen::Vector3d::Zero()});
-  const auto sim = Simulation::create(p);
-  std::mt19937 rng(3);
-  std::uniform_real_distribution<double> u(-0.3, 0.3);
-  for (std::size_t i = 0; i < sim->stats().fluidParticles; ++i)
-    sim->setFluidVelocity(i, Eigen::Vector3d(u(rng), u(rng), 0.0));
+  const auto sim = sluice::test::noisyPatch(p);
   // 61 steps: the filter ran at steps 10, ..., 60, the last one just before the final step.
   for (int i = 0; i < 61; ++i)
     sim->step();
   EXPECT_GT(sim->stats().stageSeconds.count("density"), 0u);
-  const auto f = sim->frame();
-  double sum = 0, sum2 = 0;
-  int n = 0;
-  for (std::size_t i = 0; i < f.positions.size(); ++i) {
-    const Eigen::Vector3f x = f.positions[i];
-    const double m = 4 * 1.3 * p.spacing;
-    if (x.x() < 0.3 + m || x.x() > 0.7 - m || x.y() < 0.3 + m || x.y() > 0.7 - m) continue;
-    sum += f.densities[i];
-    sum2 += static_cast<double>(f.densities[i]) * f.densities[i];
-    ++n;
-  }
-  const double mean = sum / n;
-  return std::sqrt(std::max(0.0, sum2 / n - mean * mean));
+  return sluice::test::interiorDensityStd(sim->frame(), p.spacing);
 }
 
 TEST(DensityFilter, SolverFiltersDampDensityNoise) {
