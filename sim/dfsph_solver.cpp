@@ -132,6 +132,8 @@ class DfsphSolver final : public Simulation {
   BoundaryForce boundaryForce(const Box& region) const override;
   std::size_t memoryBytes() const override;
   void setFluidVelocity(std::size_t index, const Eigen::Vector3d& velocity) override;
+  SolverState saveState() const override;
+  void restoreState(const SolverState& state) override;
 
  private:
   struct Failure {
@@ -177,8 +179,9 @@ class DfsphSolver final : public Simulation {
   SolveResult densitySolve(double dt);
   SolveResult divergenceSolve(double dt);
   void stepImpl(double maxDt);
-  void saveState();
-  void restoreState();
+  /// Keeps the state at the start of a step, to roll a failed step back (fail() reports it).
+  void keepStepStart();
+  void rollBack();
   [[noreturn]] void fail(const Failure& f);
 
   SimParams mParams;
@@ -233,7 +236,6 @@ class DfsphSolver final : public Simulation {
   double mDtCap = 0;
   double mLastDt = 0;
   double mCompressionSum = 0;  ///< sum over steps of the mean measured compression
-  double mLastMeanCompression = 0, mLastMaxCompression = 0;
 };
 
 // ------------------------------------------------------------------------------------------------
@@ -915,7 +917,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::diverge
 }
 
 template <int Dim, class Kernel>
-void DfsphSolver<Dim, Kernel>::saveState() {
+void DfsphSolver<Dim, Kernel>::keepStepStart() {
   mSaveX = mX;
   mSaveV = mV;
   mSaveKappa = mKappa;
@@ -925,7 +927,7 @@ void DfsphSolver<Dim, Kernel>::saveState() {
 }
 
 template <int Dim, class Kernel>
-void DfsphSolver<Dim, Kernel>::restoreState() {
+void DfsphSolver<Dim, Kernel>::rollBack() {
   mX = mSaveX;
   mV = mSaveV;
   mKappa = mSaveKappa;
@@ -951,7 +953,7 @@ void DfsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
     f.value[0] = dt;
     fail(f);
   }
-  saveState();
+  keepStepStart();
   const std::size_t n = fluidCount();
 
   // Non-pressure forces: v* = v + dt g (+ viscosity).
@@ -1007,7 +1009,7 @@ void DfsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
       [](Failure a, const Failure& b) { return b.index < a.index ? b : a; });
   if (bad.quantity[0] != '\0') {
     const std::uint32_t id = mId[bad.index];
-    restoreState();
+    rollBack();
     Failure f = bad;
     f.index = id;
     fail(f);
@@ -1062,7 +1064,7 @@ void DfsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
     f.value[0] = v.x;
     f.value[1] = v.y;
     f.value[2] = v.z;
-    restoreState();
+    rollBack();
     fail(f);
   }
 
@@ -1182,6 +1184,152 @@ void DfsphSolver<Dim, Kernel>::setFluidVelocity(std::size_t index, const Eigen::
   }
   throw InputError("setFluidVelocity: fluid particle index " + std::to_string(index) +
                    " out of range (" + std::to_string(fluidCount()) + " fluid particles)");
+}
+
+// A checkpoint holds what the next step reads and cannot recompute: positions, velocities, both
+// pressures and ids in the internal (cell-sorted) order, the viscous term (computed from the
+// velocities before the divergence solve changed them), the step-size controller and the
+// statistics. The neighbour lists, densities, alpha and s_i follow from the positions: restore
+// re-sorts (the identity on sorted positions) and recomputes them exactly as the saving run did.
+template <int Dim, class Kernel>
+SolverState DfsphSolver<Dim, Kernel>::saveState() const {
+  const std::size_t n = fluidCount();
+  SolverState s;
+  s.putScalar<std::uint32_t>("dfsph", 1);
+  s.putScalar<std::uint32_t>("dimension", Dim);
+  s.putScalar<std::uint64_t>("boundary_count", mBoundaryCount);
+  s.putScalar<std::uint64_t>("initial_fluid", mInitialFluid);
+  s.put("position", mX.empty() ? nullptr : mX[0].data(), 3 * n);
+  std::vector<float> v(3 * n), visc(3 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    v[3 * i] = mV[i].x;
+    v[3 * i + 1] = mV[i].y;
+    v[3 * i + 2] = mV[i].z;
+    for (int d = 0; d < 3; ++d)
+      visc[3 * i + d] = mVisc[i][d];
+  }
+  s.put("velocity", v);
+  s.put("viscosity_term", visc);
+  s.put("density_pressure", mKappa);
+  s.put("divergence_pressure", mKappaV);
+  s.put("id", mId);
+  s.putScalar<std::uint64_t>("steps", mStats.steps);
+  s.putScalar<std::uint64_t>("removed_particles", mStats.removedParticles);
+  s.putScalar("time", mStats.time);
+  s.putScalar("last_time_step", mStats.lastTimeStep);
+  s.putScalar("min_time_step", mStats.minTimeStep);
+  s.putScalar("max_density_deviation", mStats.maxDensityDeviation);
+  s.putScalar("mean_density_deviation", mStats.meanDensityDeviation);
+  s.putScalar("compression_sum", mCompressionSum);
+  s.putScalar("next_time_step", mNextDt);
+  s.putScalar("time_step_cap", mDtCap);
+  s.putScalar("solve_time_step", mLastDt);
+  auto putSolve = [&](const std::string& name, const PressureSolveStats& st) {
+    s.putScalar<std::uint64_t>(name + "_solves", st.solves);
+    s.putScalar<std::uint64_t>(name + "_iterations_total", st.iterationsTotal);
+    s.putScalar<std::uint64_t>(name + "_iterations_max",
+                               static_cast<std::uint64_t>(st.iterationsMax));
+    s.putScalar<std::uint64_t>(name + "_unconverged", st.unconverged);
+    s.putScalar(name + "_error_sum", st.errorSum);
+    s.putScalar(name + "_error_max", st.errorMax);
+    s.putScalar(name + "_residual_max", st.residualMax);
+    s.put(name + "_iteration_series",
+          std::vector<std::uint32_t>(st.iterations.begin(), st.iterations.end()));
+    s.put(name + "_error_series", st.errors);
+  };
+  putSolve("density_solve", mStats.dfsph.density);
+  putSolve("divergence_solve", mStats.dfsph.divergence);
+  return s;
+}
+
+template <int Dim, class Kernel>
+void DfsphSolver<Dim, Kernel>::restoreState(const SolverState& s) {
+  auto mismatch = [](const std::string& what) {
+    throw InputError("checkpoint does not fit this scene: " + what);
+  };
+  if (!s.find("dfsph")) mismatch("not a DFSPH state (another solver method)");
+  if (s.getScalar<std::uint32_t>("dimension") != Dim) mismatch("another dimension");
+  if (s.getScalar<std::uint64_t>("boundary_count") != mBoundaryCount)
+    mismatch("another boundary count (container, spacing or layers changed)");
+  if (s.getScalar<std::uint64_t>("initial_fluid") != mInitialFluid)
+    mismatch("another initial fluid particle count");
+  const StateArray* positions = s.find("position");
+  if (!positions || positions->count % 3 != 0) mismatch("no whole position array");
+  const std::size_t n = positions->count / 3;
+  if (n > mInitialFluid) mismatch("a particle count out of range");
+
+  std::vector<Eigen::Vector3d> x(n);
+  s.get("position", n ? x[0].data() : nullptr, 3 * n);
+  std::vector<float> v(3 * n), visc(3 * n), kappa(n), kappaV(n);
+  std::vector<std::uint32_t> id(n);
+  s.get("velocity", v.data(), 3 * n);
+  s.get("viscosity_term", visc.data(), 3 * n);
+  s.get("density_pressure", kappa.data(), n);
+  s.get("divergence_pressure", kappaV.data(), n);
+  s.get("id", id.data(), n);
+  // frame() indexes by fluid id: each must be a distinct creation index.
+  std::vector<std::uint8_t> seen(mInitialFluid, 0);
+  for (std::uint32_t i : id) {
+    if (i >= mInitialFluid || seen[i]++) mismatch("a bad fluid particle id");
+  }
+  for (const Eigen::Vector3d& p : x) {
+    if (mGrid.cellOf(p.data()) == NeighborGrid::kOutside) mismatch("a particle outside the domain");
+  }
+  PressureSolveStats solves[2];
+  const char* names[2] = {"density_solve", "divergence_solve"};
+  for (int k = 0; k < 2; ++k) {
+    const std::string name = names[k];
+    PressureSolveStats& st = solves[k];
+    st.solves = s.getScalar<std::uint64_t>(name + "_solves");
+    st.iterationsTotal = s.getScalar<std::uint64_t>(name + "_iterations_total");
+    st.iterationsMax = static_cast<int>(s.getScalar<std::uint64_t>(name + "_iterations_max"));
+    st.unconverged = s.getScalar<std::uint64_t>(name + "_unconverged");
+    st.errorSum = s.getScalar<double>(name + "_error_sum");
+    st.errorMax = s.getScalar<double>(name + "_error_max");
+    st.residualMax = s.getScalar<double>(name + "_residual_max");
+    const StateArray* series = s.find(name + "_iteration_series");
+    const std::size_t count = series ? series->count : 0;
+    std::vector<std::uint32_t> iterations(count);
+    s.get(name + "_iteration_series", iterations.data(), count);
+    st.iterations.assign(iterations.begin(), iterations.end());
+    st.errors.resize(count);
+    s.get(name + "_error_series", st.errors.data(), count);
+  }
+
+  mX = std::move(x);
+  mV.resize(n + 1);
+  mVisc.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    mV[i] = Rec4{v[3 * i], v[3 * i + 1], v[3 * i + 2], 0.0f};
+    mVisc[i] = Eigen::Vector3f(visc[3 * i], visc[3 * i + 1], visc[3 * i + 2]);
+  }
+  mV[n] = Rec4{};
+  mKappa = std::move(kappa);
+  mKappaV = std::move(kappaV);
+  mId = std::move(id);
+  // The saved order is cell-sorted, so the sort keeps it; the factors are those of the saving
+  // run after its last sort. The viscous term is the saved one (from the velocities before
+  // that step's divergence solve).
+  std::vector<Eigen::Vector3f> keptVisc = mVisc;
+  mArena.execute([&] {
+    sortFluid();
+    computeFactors();
+  });
+  mVisc = std::move(keptVisc);
+  mStats.steps = s.getScalar<std::uint64_t>("steps");
+  mStats.removedParticles = s.getScalar<std::uint64_t>("removed_particles");
+  mStats.time = s.getScalar<double>("time");
+  mStats.lastTimeStep = s.getScalar<double>("last_time_step");
+  mStats.minTimeStep = s.getScalar<double>("min_time_step");
+  mStats.maxDensityDeviation = s.getScalar<double>("max_density_deviation");
+  mStats.meanDensityDeviation = s.getScalar<double>("mean_density_deviation");
+  mStats.fluidParticles = n;
+  mStats.dfsph.density = std::move(solves[0]);
+  mStats.dfsph.divergence = std::move(solves[1]);
+  mCompressionSum = s.getScalar<double>("compression_sum");
+  mNextDt = s.getScalar<double>("next_time_step");
+  mDtCap = s.getScalar<double>("time_step_cap");
+  mLastDt = s.getScalar<double>("solve_time_step");
 }
 
 template <int Dim, class Kernel>

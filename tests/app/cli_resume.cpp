@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <thread>
 #include <vector>
@@ -439,6 +440,54 @@ TEST(ResumeWithProbes, ProbeSeriesAndExportsContinueWhereTheCheckpointLeftThem) 
     }
   }
   EXPECT_GE(compared, 6 + 11);  // six probe CSVs, five frames of vtu and csv and the pvd
+}
+
+/// The DFSPH solver checkpoints too: a 2D DFSPH run cut after a checkpoint and resumed on
+/// another thread count caches the particles of the uninterrupted run, bit for bit.
+TEST(ResumeWithDfsph, ACutRunResumesToTheCachedParticlesOfAnUninterruptedOne) {
+  TempDir tmp("resume_dfsph");
+  const fs::path scene = tmp.path() / "dfsph_2d.json";
+  {
+    std::ofstream out(scene);
+    out << R"({
+  "name": "resume_dfsph_2d",
+  "dimension": 2,
+  "container": { "min": [0.0, 0.0], "max": [0.4, 0.3] },
+  "fluid": [ { "min": [0.0, 0.0], "max": [0.1, 0.2] } ],
+  "solver": { "method": "dfsph", "spacing": 0.01, "smoothing_ratio": 1.3, "boundary_layers": 3,
+              "viscosity": { "type": "laminar", "nu": 1e-5 } },
+  "time": { "end": 0.25, "fps": 20 },
+  "output": { "frames": false }
+})";
+  }
+  const fs::path ref = tmp.path() / "ref";
+  Result r = runSluice("run -q " + quote(scene.string()) + " -o " + quote(ref.string()) +
+                           " --checkpoint-every 2 --threads 2",
+                       tmp.path());
+  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_TRUE(fs::exists(ref / "cache" / app::checkpointName(3)));
+
+  // As after a kill right after frame 3's checkpoint: the later frames and run.json gone.
+  const fs::path dir = tmp.path() / "cut";
+  fs::copy(ref, dir, fs::copy_options::recursive);
+  fs::remove(dir / "run.json");
+  for (int i = 4; i <= 5; ++i)
+    fs::remove(dir / "cache" / app::cacheFrameName(i));
+  r = runSluice(
+      "run -q " + quote(scene.string()) + " -o " + quote(dir.string()) + " --resume --threads 1",
+      tmp.path());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const json j = json::parse(readFile(dir / "run.json"));
+  EXPECT_EQ(j["resumed_from"]["frame"], 3);
+  const json ref_j = json::parse(readFile(ref / "run.json"));
+  EXPECT_EQ(j["steps"], ref_j["steps"]);
+  EXPECT_GT(j["steps"].get<int>(), 0);
+  for (int i = 0; i <= 5; ++i) {
+    const std::string name = app::cacheFrameName(i);
+    ASSERT_TRUE(fs::exists(dir / "cache" / name)) << name;
+    EXPECT_TRUE(readFile(ref / "cache" / name) == readFile(dir / "cache" / name))
+        << name << " differs";
+  }
 }
 
 }  // namespace

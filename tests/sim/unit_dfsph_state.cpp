@@ -1,11 +1,17 @@
 // DFSPH (sim/dfsph_solver.cpp) run state: two runs of one scene give the same particles bit for
 // bit, on one thread and on two (every sum over particles has a fixed reduction order, and the
-// average density error of such a sum decides when a solve stops).
+// average density error of such a sum decides when a solve stops); and a run saved after k steps
+// (Simulation::saveState) and continued in a fresh Simulation on another thread count takes
+// exactly the steps of the uninterrupted run, while a state of other parameters is refused.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstdio>
+#include <cstring>
+#include <functional>
+#include <string>
 
+#include "common/errors.h"
 #include "sim/simulation.h"
 
 namespace {
@@ -15,6 +21,7 @@ using sluice::sim::ParticleFrame;
 using sluice::sim::SimParams;
 using sluice::sim::Simulation;
 using sluice::sim::SolverMethod;
+using sluice::sim::SolverState;
 using sluice::sim::ViscosityType;
 
 /// A small 3D dam break with the options of scenes/dam_break_3d_dfsph.json (h = dp, XSPH): the
@@ -69,6 +76,103 @@ TEST(DfsphDeterminism, RepeatedRunsAreBitIdentical) {
 TEST(DfsphDeterminism, OneAndTwoThreadsAreBitIdentical) {
   const SimParams p = damBreak3d();
   expectSameFrame(run(p, 1, 0.3), run(p, 2, 0.3));
+}
+
+/// Byte-equal states: every array's name, type, count and bytes.
+void expectSameState(const SolverState& a, const SolverState& b) {
+  ASSERT_EQ(a.arrays.size(), b.arrays.size());
+  for (std::size_t i = 0; i < a.arrays.size(); ++i) {
+    const auto& x = a.arrays[i];
+    const auto& y = b.arrays[i];
+    EXPECT_EQ(x.name, y.name);
+    EXPECT_EQ(x.type, y.type) << x.name;
+    EXPECT_EQ(x.count, y.count) << x.name;
+    EXPECT_TRUE(x.bytes == y.bytes) << x.name << " differs";
+  }
+}
+
+TEST(DfsphCheckpoint, ContinuationIsBitIdentical) {
+  SimParams p = damBreak3d();
+  // 60 steps (about 0.1 s: the column is falling and particles change cells), then 40 more.
+  constexpr int kBefore = 60, kAfter = 40;
+  p.threads = 2;
+  const auto whole = Simulation::create(p);
+  for (int s = 0; s < kBefore + kAfter; ++s)
+    whole->step();
+
+  const auto first = Simulation::create(p);
+  for (int s = 0; s < kBefore; ++s)
+    first->step();
+  const SolverState saved = first->saveState();
+
+  // The continuation runs on one thread.
+  p.threads = 1;
+  const auto second = Simulation::create(p);
+  second->restoreState(saved);
+  EXPECT_EQ(second->stats().steps, static_cast<std::uint64_t>(kBefore));
+  EXPECT_EQ(second->stats().time, first->stats().time);
+  EXPECT_EQ(second->estimateTimeStep(), first->estimateTimeStep());
+  expectSameFrame(first->frame(), second->frame());
+  // A wall-force probe sampled right after the restore sees what the saving run saw.
+  const Box all{{-1, -1, -1}, {1, 1, 1}};
+  const auto before = first->boundaryForce(all), after = second->boundaryForce(all);
+  EXPECT_EQ(before.particles, after.particles);
+  EXPECT_EQ(before.force, after.force);
+  EXPECT_GT(before.force.norm(), 0.0);
+  for (int s = 0; s < kAfter; ++s)
+    second->step();
+
+  expectSameState(whole->saveState(), second->saveState());
+  expectSameFrame(whole->frame(), second->frame());
+  const auto &a = whole->stats().dfsph, &b = second->stats().dfsph;
+  EXPECT_EQ(a.density.iterationsTotal, b.density.iterationsTotal);
+  EXPECT_EQ(a.divergence.iterations, b.divergence.iterations);
+  EXPECT_EQ(whole->stats().meanDensityDeviation, second->stats().meanDensityDeviation);
+  // The column fell: the saved internal order is not the creation order any more.
+  const SolverState initial = Simulation::create(p)->saveState();
+  EXPECT_FALSE(initial.find("id")->bytes == saved.find("id")->bytes);
+}
+
+std::string messageOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const sluice::InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(DfsphCheckpoint, RefusesAStateOfOtherParameters) {
+  const auto sim = Simulation::create(damBreak3d());
+  sim->step();
+  const SolverState saved = sim->saveState();
+
+  SimParams wider = damBreak3d();
+  wider.container.max.x() = 0.5;
+  EXPECT_NE(messageOf([&] { Simulation::create(wider)->restoreState(saved); }).find("boundary"),
+            std::string::npos);
+  SimParams wcsph = damBreak3d();
+  wcsph.method = SolverMethod::Wcsph;
+  wcsph.viscosity = ViscosityType::Artificial;
+  EXPECT_NE(
+      messageOf([&] {
+        Simulation::create(damBreak3d())->restoreState(Simulation::create(wcsph)->saveState());
+      }).find("another solver method"),
+      std::string::npos);
+  EXPECT_NE(messageOf([&] { Simulation::create(wcsph)->restoreState(saved); }), "");
+  SolverState badId = saved;
+  for (auto& a : badId.arrays) {
+    if (a.name == "id") std::memcpy(a.bytes.data() + 4, a.bytes.data(), 4);
+  }
+  EXPECT_NE(messageOf([&] {
+              Simulation::create(damBreak3d())->restoreState(badId);
+            }).find("fluid particle id"),
+            std::string::npos);
+  SolverState missing = saved;
+  missing.arrays.erase(missing.arrays.begin() + 6);  // viscosity_term
+  EXPECT_NE(
+      messageOf([&] { Simulation::create(damBreak3d())->restoreState(missing); }).find("missing"),
+      std::string::npos);
 }
 
 }  // namespace
