@@ -5,7 +5,8 @@
 //   (surge front) and Table 6 (residual column height), from ../shared/data/: DFSPH meets the
 //   tolerance the weakly compressible solver meets on the same geometry and resolution, which
 //   this file measures too;
-// - the large step: at the step DFSPH takes, weakly compressible SPH blows up.
+// - the large step: the weakly compressible solver at its largest Courant number (1.0) blows up
+//   on that dam break, DFSPH at longer steps runs it through.
 // Tolerances are justified in docs/validation.md.
 #include <gtest/gtest.h>
 
@@ -246,6 +247,84 @@ TEST(DfsphDamBreak, SurgeFrontFollowsMartinMoyceAsWellAsWcsph) {
   EXPECT_LT(dfsph.max, 0.4);
   // The point of DFSPH: far fewer steps.
   EXPECT_LT(10 * dfsph.steps, wcsph.steps);
+}
+
+// ---- stability at a large step ------------------------------------------------------------------
+
+struct StabilityResult {
+  bool blewUp = false;
+  bool inside = true;      ///< none below the floor
+  std::size_t beside = 0;  ///< outside the side walls (over their tops)
+  std::size_t particles = 0;
+  double maxAverageError = 0.0;
+  std::string error;
+  std::uint64_t steps = 0;
+  double meanStep = 0.0;
+  double time = 0.0;
+};
+
+StabilityResult runDamBreak(const SimParams& p, double end) {
+  const auto sim = Simulation::create(p);
+  StabilityResult r;
+  try {
+    sim->advanceTo(end);
+  } catch (const sluice::NumericalError& e) {
+    r.blewUp = true;
+    r.error = e.what();
+  }
+  r.steps = sim->stats().steps;
+  r.time = sim->stats().time;
+  r.maxAverageError = sim->stats().dfsph.density.errorMax;
+  const double tol = 0.5 * p.spacing;
+  // None through the floor; beside the side walls only spray that went over their tops.
+  const auto f = sim->frame();
+  r.particles = f.size();
+  for (const auto& x : f.positions) {
+    r.inside = r.inside && x.y() >= p.container.min.y() - tol;
+    if (x.x() < p.container.min.x() - tol || x.x() > p.container.max.x() + tol) ++r.beside;
+  }
+  r.meanStep = r.steps ? r.time / static_cast<double>(r.steps) : 0.0;
+  return r;
+}
+
+// The issue: DFSPH stays stable where default-step WCSPH blew up (SPlisHSPlasH's dam break).
+// Sluice's WCSPH is stable at its default Courant number (0.2, stress_cfl); at the largest the
+// scene format allows (1.0, five times its default step) the 2D dam break of the Martin & Moyce
+// test blows up when the surge hits the far wall (NumericalError, exit 3 from the CLI), while
+// DFSPH runs the same second with steps several times longer still.
+TEST(DfsphStability, StableWhereWcsphAtItsLargestStepBlowsUp) {
+  constexpr double kSpacing = 0.00625;
+  SimParams w;
+  w.threads = 2;
+  w.cfl = 1.0;
+  // Walls of 1.2 m: the run-up at the far wall (about 0.9 m) stays inside.
+  auto tall = [&](SimParams p) {
+    p = damBreak2d(p, kSpacing);
+    p.container.max.y() = 1.2;
+    return p;
+  };
+  const StabilityResult wcsph = runDamBreak(tall(w), 1.0);
+  SimParams d = dfsphBase(2);
+  d.laminarViscosity = 1e-5;
+  d.threads = 2;
+  const StabilityResult dfsph = runDamBreak(tall(d), 1.0);
+  std::printf("WCSPH cfl 1: %s after %llu steps at t = %.4f s (mean step %.3g s): %s\n",
+              wcsph.blewUp ? "blew up" : "stable", static_cast<unsigned long long>(wcsph.steps),
+              wcsph.time, wcsph.meanStep, wcsph.error.c_str());
+  std::printf(
+      "DFSPH: %s, %llu steps (mean step %.3g s), %zu of %zu particles beside the walls %s\n",
+      dfsph.blewUp ? "blew up" : "stable", static_cast<unsigned long long>(dfsph.steps),
+      dfsph.meanStep, dfsph.beside, dfsph.particles, dfsph.error.c_str());
+  EXPECT_TRUE(wcsph.blewUp);
+  EXPECT_FALSE(dfsph.blewUp) << dfsph.error;
+  EXPECT_EQ(dfsph.time, 1.0);
+  EXPECT_TRUE(dfsph.inside);
+  // The far-wall jet throws spray over the 1.2 m walls (measured at 1 s: 1 of 3199 particles
+  // beside them, 1 more left the domain; docs/validation.md): a handful, not a leak.
+  EXPECT_LT(dfsph.beside, dfsph.particles / 200);
+  EXPECT_LE(dfsph.maxAverageError, d.dfsph.maxDensityError);
+  // Longer steps than the WCSPH run that blew up (measured 6.3x).
+  EXPECT_GT(dfsph.meanStep, 3.0 * wcsph.meanStep);
 }
 
 }  // namespace
