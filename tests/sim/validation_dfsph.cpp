@@ -18,6 +18,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/errors.h"
@@ -66,6 +67,28 @@ struct TankResult {
 // The pressure at the floor from the bottom particle layer: p_k + rho0 g y_k (the hydrostatic
 // extrapolation over half a spacing), averaged over the middle half of the floor, away from the
 // corners.
+/// Least-squares line p = a + b y through the middle columns' particles between the bottom layer
+/// and two spacings below the surface: a is the floor pressure, b the hydrostatic gradient.
+std::pair<double, double> pressureLine(const ParticleFrame& f, const SimParams& p, double width,
+                                       double height) {
+  double n = 0, sy = 0, sp = 0, syy = 0, syp = 0;
+  for (std::size_t k = 0; k < f.size(); ++k) {
+    const auto& x = f.positions[k];
+    bool interior = x.y() > p.spacing && x.y() < height - 2.0 * p.spacing;
+    for (int d = 0; d < p.dimension; d += 2)
+      interior = interior && x[d] > 0.25 * width && x[d] < 0.75 * width;
+    if (!interior) continue;
+    const double y = x.y(), q = f.pressures[k];
+    n += 1;
+    sy += y;
+    sp += q;
+    syy += y * y;
+    syp += y * q;
+  }
+  const double b = (n * syp - sy * sp) / (n * syy - sy * sy);
+  return {(sp - b * sy) / n, b};
+}
+
 double floorPressure(const ParticleFrame& f, const SimParams& p, double width) {
   double sum = 0;
   int count = 0;
@@ -93,7 +116,7 @@ TankResult stillTank(int dim, double spacing, double height, double end) {
   TankResult r;
   const double tol = 0.5 * spacing;
   double floorSum = 0.0;
-  double forceSum = 0.0;
+  double forceSum = 0.0, lineSum = 0.0, slopeSum = 0.0;
   int floorFrames = 0;
   // The floor's boundary particles (below y = 0, inside the walls' inner faces): the force the
   // fluid exerts on them over the floor area is the mean floor pressure.
@@ -104,6 +127,9 @@ TankResult stillTank(int dim, double spacing, double height, double end) {
     const ParticleFrame f = sim->frame();
     if (t > 0.5 * end) {
       floorSum += floorPressure(f, p, width);
+      const auto line = pressureLine(f, p, width, height);
+      lineSum += line.first;
+      slopeSum += line.second;
       forceSum += std::abs(sim->boundaryForce(floorBox).force.y()) / floorArea;
       ++floorFrames;
     }
@@ -123,6 +149,10 @@ TankResult stillTank(int dim, double spacing, double height, double end) {
   r.maxAverageError = st.density.errorMax;
   r.floorPressure = floorSum / std::max(1, floorFrames);
   r.floorForcePressure = forceSum / std::max(1, floorFrames);
+  std::printf(
+      "line fit: floor %.1f Pa (%.2f %%), gradient %.1f Pa/m (%.2f %%)\n", lineSum / floorFrames,
+      100.0 * (lineSum / floorFrames / (p.restDensity * 9.81 * height) - 1.0),
+      slopeSum / floorFrames, 100.0 * (-slopeSum / floorFrames / (p.restDensity * 9.81) - 1.0));
   r.expected = p.restDensity * 9.81 * height;
   std::printf(
       "tank %dD: %zu particles, %llu steps, density iterations mean %.2f max %d, "
@@ -147,9 +177,12 @@ TEST(DfsphStillTank, ThreeD) {
   const TankResult r = stillTank(3, 0.01, 0.15, 1.0);
   EXPECT_TRUE(r.inside) << r.where;
   EXPECT_LE(r.maxAverageError, dfsphBase(3).dfsph.maxDensityError);
-  // The 3D floor pressure is not checked yet: the solve is deterministic now (unit_dfsph_state)
-  // and measures +1.84 % of rho0 g H (floor force over the floor area -5.0 %), too close to the
-  // issue's 2 % to hold as a tolerance; docs/validation.md. Printed above for the record.
+  // The 2 % is not met in 3D as a steady state: the solve is deterministic now
+  // (unit_dfsph_state), and over 0.5-1 s the bottom-layer floor pressure is +1.84 % of
+  // rho0 g H, but it drifts up (+5.9 % over 1-2 s; the line fit through the interior shows a
+  // gradient 3.6 % and then 7 % steeper than rho0 g), so a 2 % bound at 1 s would hold by the
+  // choice of window. 5 % holds the measured window against regressions; docs/validation.md.
+  EXPECT_NEAR(r.floorPressure, r.expected, 0.05 * r.expected);
 }
 
 // ---- 2D dam break against Martin & Moyce (1952) -------------------------------------------------
