@@ -4,7 +4,8 @@
 // obstacle), the same with 4x/2x/no MSAA instead of FXAA, and with the effects off; the particle
 // view of 1M particles (3D sphere impostors and 2D discs); 2D discs; PNG writing; the vorticity
 // estimate. Usage:
-//   bench_render [--frames N] [--out DIR] [--only mesh|particles|discs]
+//   bench_render [--frames N] [--out DIR] [--only mesh|effects|particles|discs]
+//   (--only effects: just the all-effects FXAA mesh frame, for A/B comparisons and profiling)
 //   (DIR receives one PNG of each scene)
 // Results and the machine they were measured on: docs/rendering.md.
 
@@ -159,7 +160,7 @@ void particleBlock(int n, std::vector<Eigen::Vector3f>& centres, std::vector<flo
 int main(int argc, char** argv) {
   int frames = 5;
   std::filesystem::path out;
-  std::string only;  // "mesh", "particles" or "discs": run only that group
+  std::string only;  // "mesh", "effects", "particles" or "discs": run only that group
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "--frames" && i + 1 < argc) {
@@ -170,7 +171,8 @@ int main(int argc, char** argv) {
       only = argv[++i];
     } else {
       std::fprintf(stderr,
-                   "usage: bench_render [--frames N] [--out DIR] [--only mesh|particles|discs]\n");
+                   "usage: bench_render [--frames N] [--out DIR] [--only "
+                   "mesh|effects|particles|discs]\n");
       return 1;
     }
   }
@@ -185,7 +187,7 @@ int main(int argc, char** argv) {
 
   Image image;
   Timing t;
-  if (only.empty() || only == "mesh") {
+  if (only.empty() || only == "mesh" || only == "effects") {
     const Mesh slab = waterSlab(707);
     View all = mesh3dView();
     all.obstacles.push_back({{0.75f, 0.0f, 0.3f}, {0.9f, 0.25f, 0.45f}, {0.6f, 0.35f, 0.2f}});
@@ -201,6 +203,7 @@ int main(int argc, char** argv) {
     std::printf("mesh %zu tris, every effect, FXAA %8.1f ms (%.1f) cpu %.0f ms\n",
                 slab.triangles.size(), 1e3 * t.median, 1e3 * t.min, 1e3 * t.cpu);
     if (!out.empty()) sluice::render::writePng(out / "bench_mesh.png", image);
+    if (only == "effects") return 0;
     for (int samples : {4, 2, 1}) {
       View fewer = all;
       fewer.antialias =

@@ -35,10 +35,11 @@ GLuint compileShader(GLenum type, const std::string& source, const char* name) {
 
 }  // namespace
 
-GLuint linkProgram(const char* vertex, const char* fragment, const char* name) {
+GLuint linkProgram(const char* vertex, const char* fragment, const char* name,
+                   const char* fragmentVersion) {
   const GLuint vs = compileShader(GL_VERTEX_SHADER, vertex, name);
   const std::string fs_source =
-      std::string("#version 330 core\n") + shaders::kEncodeSrgb + fragment;
+      std::string("#version ") + fragmentVersion + "\n" + shaders::kEncodeSrgb + fragment;
   GLuint fs = 0;
   try {
     fs = compileShader(GL_FRAGMENT_SHADER, fs_source, name);

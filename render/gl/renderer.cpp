@@ -183,6 +183,9 @@ struct Renderer::Impl {
   int mTargetWidth = 0;
   int mTargetHeight = 0;
   int mShadowSize = 0;
+  /// GL 4.4 or later (image atomics, glClearTexImage): single-sampled mesh frames shade the
+  /// water deferred (see renderMesh).
+  bool mDeferred = false;
 
   GLuint mDrawFbo = 0;
   GLuint mDrawColor = 0;
@@ -196,6 +199,13 @@ struct Renderer::Impl {
   GLuint mBackgroundDepth = 0;
   GLuint mBackDepthFbo = 0;
   GLuint mBackDepthTexture = 0;
+  // Deferred water (single-sampled targets): the nearest water surface's position + window
+  // depth and normal + coverage flag (RGBA32F each), and the farthest water depth's bits (R32UI,
+  // written by atomics). Share the depth buffer of mDrawFbo and mBackgroundFbo.
+  GLuint mGbufferFbo = 0;
+  GLuint mGPosition = 0;
+  GLuint mGNormal = 0;
+  GLuint mFarDepth = 0;
   GLuint mShadowFbo = 0;
   GLuint mShadowTexture = 0;  ///< opaque casters (obstacles), compare mode
   GLuint mWaterShadowFbo = 0;
@@ -208,6 +218,8 @@ struct Renderer::Impl {
   GLuint mDepthProgram = 0;
   GLuint mDepthSpanProgram = 0;
   GLuint mParticleProgram = 0;
+  GLuint mWaterGbufferProgram = 0;
+  GLuint mWaterResolveProgram = 0;
 
   GLuint mEmptyVao = 0;
   GLuint mLitVao = 0;
@@ -256,6 +268,10 @@ struct Renderer::Impl {
     mRendererString = std::string(renderer ? renderer : "unknown renderer") + "; OpenGL " +
                       (version ? version : "unknown version");
     glGetIntegerv(GL_MAX_SAMPLES, &mMaxSamples);
+    GLint major = 0, minor = 0;
+    glGetIntegerv(GL_MAJOR_VERSION, &major);
+    glGetIntegerv(GL_MINOR_VERSION, &minor);
+    mDeferred = major > 4 || (major == 4 && minor >= 4);
     GLfloat pointSizes[2] = {1.0f, 1.0f};
     glGetFloatv(GL_POINT_SIZE_RANGE, pointSizes);
     mMaxPointSize = pointSizes[1];
@@ -286,6 +302,19 @@ struct Renderer::Impl {
       glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_COMPARE_MODE, GL_COMPARE_REF_TO_TEXTURE);
       glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_COMPARE_FUNC, GL_LEQUAL);
     }
+    return t;
+  }
+
+  static GLuint colorTexture(int width, int height, GLenum internalFormat, GLenum format,
+                             GLenum type) {
+    GLuint t = 0;
+    glGenTextures(1, &t);
+    glBindTexture(GL_TEXTURE_2D, t);
+    glTexImage2D(GL_TEXTURE_2D, 0, internalFormat, width, height, 0, format, type, nullptr);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
     return t;
   }
 
@@ -325,16 +354,39 @@ struct Renderer::Impl {
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
-    glGenRenderbuffers(1, &mBackgroundDepth);
-    glBindRenderbuffer(GL_RENDERBUFFER, mBackgroundDepth);
-    glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, width, height);
+    // Single-sampled, the background shares the frame's depth buffer: the deferred water is
+    // depth-tested against the solids drawn there.
+    const bool shareDepth = msaa == 0;
+    if (!shareDepth) {
+      glGenRenderbuffers(1, &mBackgroundDepth);
+      glBindRenderbuffer(GL_RENDERBUFFER, mBackgroundDepth);
+      glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, width, height);
+    }
     glGenFramebuffers(1, &mBackgroundFbo);
     glBindFramebuffer(GL_FRAMEBUFFER, mBackgroundFbo);
     glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, mBackgroundColor,
                            0);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER,
-                              mBackgroundDepth);
+                              shareDepth ? mDrawDepth : mBackgroundDepth);
     requireComplete("background");
+
+    if (shareDepth && mDeferred) {
+      mGPosition = colorTexture(width, height, GL_RGBA32F, GL_RGBA, GL_FLOAT);
+      mGNormal = colorTexture(width, height, GL_RGBA32F, GL_RGBA, GL_FLOAT);
+      mFarDepth = colorTexture(width, height, GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT);
+      // The position target is read only where the normal target's flag is set in the same
+      // frame; cleared once so no uninitialised memory is ever fetched.
+      const GLfloat zero[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+      glClearTexImage(mGPosition, 0, GL_RGBA, GL_FLOAT, zero);
+      glGenFramebuffers(1, &mGbufferFbo);
+      glBindFramebuffer(GL_FRAMEBUFFER, mGbufferFbo);
+      glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, mGPosition, 0);
+      glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D, mGNormal, 0);
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, mDrawDepth);
+      const GLenum buffers[] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
+      glDrawBuffers(2, buffers);
+      requireComplete("water g-buffer");
+    }
 
     mBackDepthTexture = depthTexture(width, height, false);
     glGenFramebuffers(1, &mBackDepthFbo);
@@ -380,7 +432,7 @@ struct Renderer::Impl {
   }
 
   void destroyTargets() {
-    const GLuint fbos[] = {mDrawFbo, mResolveFbo, mBackgroundFbo, mBackDepthFbo};
+    const GLuint fbos[] = {mDrawFbo, mResolveFbo, mBackgroundFbo, mBackDepthFbo, mGbufferFbo};
     for (GLuint f : fbos) {
       if (f) glDeleteFramebuffers(1, &f);
     }
@@ -388,13 +440,14 @@ struct Renderer::Impl {
     for (GLuint b : buffers) {
       if (b) glDeleteRenderbuffers(1, &b);
     }
-    const GLuint textures[] = {mBackgroundColor, mBackDepthTexture};
+    const GLuint textures[] = {mBackgroundColor, mBackDepthTexture, mGPosition, mGNormal,
+                               mFarDepth};
     for (GLuint t : textures) {
       if (t) glDeleteTextures(1, &t);
     }
-    mDrawFbo = mResolveFbo = mBackgroundFbo = mBackDepthFbo = 0;
+    mDrawFbo = mResolveFbo = mBackgroundFbo = mBackDepthFbo = mGbufferFbo = 0;
     mDrawColor = mDrawDepth = mResolveColor = mBackgroundDepth = 0;
-    mBackgroundColor = mBackDepthTexture = 0;
+    mBackgroundColor = mBackDepthTexture = mGPosition = mGNormal = mFarDepth = 0;
   }
 
   static void litLayout() {
@@ -407,7 +460,7 @@ struct Renderer::Impl {
 
   void createPrograms() {
     mSkyProgram = linkProgram(shaders::kSkyVertex, shaders::kSkyFragment, "sky");
-    mLitProgram = linkProgram(shaders::kLitVertex, shaders::kLitFragment, "lit");
+    mLitProgram = linkProgram(shaders::kLitVertex, shaders::litFragment().c_str(), "lit");
     mFlatProgram = linkProgram(shaders::kFlatVertex, shaders::kFlatFragment, "flat");
     mDiscProgram = linkProgram(shaders::kDiscVertex, shaders::kDiscFragment, "disc");
     mDepthProgram = linkProgram(shaders::kDepthVertex, shaders::kDepthFragment, "depth");
@@ -415,6 +468,12 @@ struct Renderer::Impl {
         linkProgram(shaders::kDepthVertex, shaders::kDepthSpanFragment, "depth span");
     mParticleProgram =
         linkProgram(shaders::kParticleVertex, shaders::kParticleFragment, "particle");
+    if (mDeferred) {
+      mWaterGbufferProgram = linkProgram(shaders::kLitVertex, shaders::kWaterGbufferFragment,
+                                         "water g-buffer", "430 core");
+      mWaterResolveProgram = linkProgram(shaders::kSkyVertex,
+                                         shaders::waterResolveFragment().c_str(), "water resolve");
+    }
 
     glGenVertexArrays(1, &mEmptyVao);
 
@@ -466,6 +525,15 @@ struct Renderer::Impl {
     glUniform1i(glGetUniformLocation(mLitProgram, "uBackground"), 1);
     glUniform1i(glGetUniformLocation(mLitProgram, "uBackDepth"), 2);
     glUniform1i(glGetUniformLocation(mLitProgram, "uWaterShadowMap"), 3);
+    if (mDeferred) {
+      glUseProgram(mWaterResolveProgram);
+      glUniform1i(glGetUniformLocation(mWaterResolveProgram, "uShadowMap"), 0);
+      glUniform1i(glGetUniformLocation(mWaterResolveProgram, "uBackground"), 1);
+      glUniform1i(glGetUniformLocation(mWaterResolveProgram, "uWaterShadowMap"), 3);
+      glUniform1i(glGetUniformLocation(mWaterResolveProgram, "uGPosition"), 4);
+      glUniform1i(glGetUniformLocation(mWaterResolveProgram, "uGNormal"), 5);
+      glUniform1i(glGetUniformLocation(mWaterResolveProgram, "uFarDepth"), 6);
+    }
     checkGl("program setup");
   }
 
@@ -535,8 +603,14 @@ struct Renderer::Impl {
 
   GLint litLoc(const char* name) const { return glGetUniformLocation(mLitProgram, name); }
 
+  /// The view's lighting and material uniforms, on the lit program or the water resolve (same
+  /// names; a uniform the program lacks is ignored, location -1).
   void setLitUniforms(const View& view, const Eigen::Matrix4f& viewProj) {
-    glUseProgram(mLitProgram);
+    setLitUniforms(mLitProgram, view, viewProj);
+  }
+  static void setLitUniforms(GLuint program, const View& view, const Eigen::Matrix4f& viewProj) {
+    const auto litLoc = [program](const char* name) { return glGetUniformLocation(program, name); };
+    glUseProgram(program);
     glUniformMatrix4fv(litLoc("uViewProj"), 1, GL_FALSE, viewProj.data());
     glUniform3fv(litLoc("uEye"), 1, view.camera.position.data());
     Eigen::Vector3f toLight = -view.light.direction;
@@ -1131,27 +1205,35 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
   glBindTexture(GL_TEXTURE_2D, r.mWaterShadowTexture);
   glActiveTexture(GL_TEXTURE0);
 
-  r.setLitUniforms(view, viewProj);
-  glUniform1i(r.litLoc("uShadows"), shadows ? 1 : 0);
-  glUniform1i(r.litLoc("uPcf"), view.look.pcfRadius);
-  glUniform1f(r.litLoc("uShadowTexel"), 1.0f / static_cast<float>(std::max(r.mShadowSize, 1)));
   const float boundsRadius = bounds.valid() ? 0.5f * (bounds.hi - bounds.lo).norm() : 1.0f;
-  glUniform1f(r.litLoc("uNormalBias"),
-              1.5f * 2.0f * boundsRadius / static_cast<float>(std::max(r.mShadowSize, 1)));
-  glUniformMatrix4fv(r.litLoc("uLightViewProj"), 1, GL_FALSE, lightViewProj.data());
-  // lightViewProjection's orthographic depth spans 2 bounding radii.
-  glUniform1f(r.litLoc("uLightDepthRange"),
-              2.0f * (0.5f * (bounds.hi - bounds.lo).norm() * 1.02f + 1e-4f));
-  glUniformMatrix4fv(r.litLoc("uView"), 1, GL_FALSE, viewMatrix.data());
-  const Eigen::Vector2f viewport(static_cast<float>(view.width), static_cast<float>(view.height));
-  glUniform2fv(r.litLoc("uViewport"), 1, viewport.data());
-  glUniform1f(r.litLoc("uNear"), range.zNear);
-  glUniform1f(r.litLoc("uFar"), range.zFar);
   Eigen::Vector3f sigma;
   for (int c = 0; c < 3; ++c)
     sigma[c] = -std::log(view.look.absorptionColor[c]) / view.look.absorptionDistance;
-  glUniform3fv(r.litLoc("uSigma"), 1, sigma.data());
-  glUniform1f(r.litLoc("uRefraction"), view.look.refraction);
+  const Eigen::Vector2f viewport(static_cast<float>(view.width), static_cast<float>(view.height));
+  const bool deferred = r.mDeferred && r.mSamples <= 1 && !mesh.empty();
+  for (GLuint program : {r.mLitProgram, deferred ? r.mWaterResolveProgram : 0u}) {
+    if (program == 0) continue;
+    const auto loc = [program](const char* name) { return glGetUniformLocation(program, name); };
+    Impl::setLitUniforms(program, view, viewProj);
+    glUniform1i(loc("uShadows"), shadows ? 1 : 0);
+    glUniform1i(loc("uPcf"), view.look.pcfRadius);
+    glUniform1f(loc("uShadowTexel"), 1.0f / static_cast<float>(std::max(r.mShadowSize, 1)));
+    glUniform1f(loc("uNormalBias"),
+                1.5f * 2.0f * boundsRadius / static_cast<float>(std::max(r.mShadowSize, 1)));
+    glUniformMatrix4fv(loc("uLightViewProj"), 1, GL_FALSE, lightViewProj.data());
+    // lightViewProjection's orthographic depth spans 2 bounding radii.
+    glUniform1f(loc("uLightDepthRange"),
+                2.0f * (0.5f * (bounds.hi - bounds.lo).norm() * 1.02f + 1e-4f));
+    glUniformMatrix4fv(loc("uView"), 1, GL_FALSE, viewMatrix.data());
+    glUniform2fv(loc("uViewport"), 1, viewport.data());
+    glUniform1f(loc("uNear"), range.zNear);
+    glUniform1f(loc("uFar"), range.zFar);
+    glUniform3fv(loc("uSigma"), 1, sigma.data());
+    glUniform1f(loc("uRefraction"), view.look.refraction);
+    glUniform1i(loc("uAbsorb"), absorb ? 1 : 0);
+  }
+  glUseProgram(r.mLitProgram);
+  glUniform1i(r.litLoc("uAbsorb"), 0);
 
   const auto drawSolids = [&] {
     glEnable(GL_DEPTH_TEST);
@@ -1172,34 +1254,74 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
     }
   };
 
-  if (absorb) {
-    // What the water lets through: everything but the water, single-sampled.
+  if (deferred) {
+    // Single-sampled: the water is shaded once per pixel instead of once per 4x4 block per
+    // triangle (llvmpipe shades whole blocks; a 1M-triangle mesh at 1280x720 has about one
+    // triangle per pixel). Sky and solids into the background, whose depth buffer the frame
+    // shares; the water's nearest surface into the g-buffer under that depth test, its farthest
+    // depth by atomics in the same pass; one full-screen pass shades the water over the
+    // background into the frame.
     r.beginPass(r.mBackgroundFbo, view);
     r.drawSky(view);
     drawSolids();
-    // The farthest water surface per pixel (winding-independent, unlike a back-face pass).
-    r.beginPass(r.mBackDepthFbo, view);
+    glBindFramebuffer(GL_FRAMEBUFFER, r.mGbufferFbo);
+    const GLfloat noWater[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+    glClearBufferfv(GL_COLOR, 1, noWater);
+    const GLuint nearest = 0;
+    glClearTexImage(r.mFarDepth, 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &nearest);
+    glBindImageTexture(0, r.mFarDepth, 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
     glEnable(GL_DEPTH_TEST);
-    glClearDepth(0.0);
-    glClear(GL_DEPTH_BUFFER_BIT);
-    glClearDepth(1.0);
-    glDepthFunc(GL_GREATER);
-    glUseProgram(r.mDepthProgram);
-    glUniformMatrix4fv(glGetUniformLocation(r.mDepthProgram, "uViewProj"), 1, GL_FALSE,
+    glDepthFunc(GL_LESS);
+    glUseProgram(r.mWaterGbufferProgram);
+    glUniformMatrix4fv(glGetUniformLocation(r.mWaterGbufferProgram, "uViewProj"), 1, GL_FALSE,
                        viewProj.data());
     r.drawMesh(indexCount);
-    glDepthFunc(GL_LESS);
-  }
+    glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
+    glBindFramebuffer(GL_FRAMEBUFFER, r.mDrawFbo);
+    glDisable(GL_DEPTH_TEST);
+    glDepthMask(GL_FALSE);
+    glActiveTexture(GL_TEXTURE4);
+    glBindTexture(GL_TEXTURE_2D, r.mGPosition);
+    glActiveTexture(GL_TEXTURE5);
+    glBindTexture(GL_TEXTURE_2D, r.mGNormal);
+    glActiveTexture(GL_TEXTURE6);
+    glBindTexture(GL_TEXTURE_2D, r.mFarDepth);
+    glActiveTexture(GL_TEXTURE0);
+    glUseProgram(r.mWaterResolveProgram);
+    glBindVertexArray(r.mEmptyVao);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    glDepthMask(GL_TRUE);
+    glEnable(GL_DEPTH_TEST);
+  } else {
+    if (absorb) {
+      // What the water lets through: everything but the water, single-sampled.
+      r.beginPass(r.mBackgroundFbo, view);
+      r.drawSky(view);
+      drawSolids();
+      // The farthest water surface per pixel (winding-independent, unlike a back-face pass).
+      r.beginPass(r.mBackDepthFbo, view);
+      glEnable(GL_DEPTH_TEST);
+      glClearDepth(0.0);
+      glClear(GL_DEPTH_BUFFER_BIT);
+      glClearDepth(1.0);
+      glDepthFunc(GL_GREATER);
+      glUseProgram(r.mDepthProgram);
+      glUniformMatrix4fv(glGetUniformLocation(r.mDepthProgram, "uViewProj"), 1, GL_FALSE,
+                         viewProj.data());
+      r.drawMesh(indexCount);
+      glDepthFunc(GL_LESS);
+    }
 
-  r.beginPass(r.mDrawFbo, view);
-  r.drawSky(view);
-  drawSolids();
-  if (!mesh.empty()) {
-    glUseProgram(r.mLitProgram);
-    glUniform1i(r.litLoc("uMode"), 0);
-    glUniform1i(r.litLoc("uAbsorb"), absorb ? 1 : 0);
-    r.drawMesh(indexCount);
-    glUniform1i(r.litLoc("uAbsorb"), 0);
+    r.beginPass(r.mDrawFbo, view);
+    r.drawSky(view);
+    drawSolids();
+    if (!mesh.empty()) {
+      glUseProgram(r.mLitProgram);
+      glUniform1i(r.litLoc("uMode"), 0);
+      glUniform1i(r.litLoc("uAbsorb"), absorb ? 1 : 0);
+      r.drawMesh(indexCount);
+      glUniform1i(r.litLoc("uAbsorb"), 0);
+    }
   }
 
   const Eigen::Vector3f& lo = view.containerMin;

@@ -4,6 +4,8 @@
 /// shades in linear RGB and writes sRGB-encoded values to an RGBA8 target, so the bytes read
 /// back are exactly what a PNG viewer should display.
 
+#include <string>
+
 namespace sluice::render::shaders {
 
 /// IEC 61966-2-1 sRGB transfer function, shared by every fragment shader.
@@ -56,25 +58,9 @@ void main() {
 }
 )";
 
-/// Water (uMode 0), floor (uMode 1: a box-filtered checker, analytic filtering so the pattern
-/// does not shimmer; MSAA does not anti-alias procedural textures) and solids (uMode 2: walls,
-/// obstacles, of uAlbedo), all lit by one directional light whose shadow map is sampled with
-/// percentage-closer filtering (Reeves et al. 1987): (2 uPcf + 1)^2 taps of the hardware's
-/// bilinear depth comparison for the opaque casters (obstacles), and the same taps of a second
-/// map holding the water's first surface seen from the light, through which the light is
-/// attenuated by Beer-Lambert absorption (coloured, soft shadows of water; no caustics).
-/// Water: Schlick's (1994) Fresnel reflectance, F0 from the index of refraction, reflecting the
-/// sky environment; the transmitted part is the background (sky, floor, walls; rendered before
-/// the water into uBackground) looked up displaced by the view-space normal (screen-space
-/// refraction) and attenuated by Beer-Lambert absorption exp(-sigma d) over the water thickness d
-/// between this (nearest) surface and the farthest water surface behind the pixel (uBackDepth),
-/// the rest filled by the lit water colour (in-scattering); plus a Blinn-Phong (1977)
-/// highlight. The shading normal is turned towards the eye: the mesh is drawn two-sided, so a
-/// surface whose winding or normals are flipped still shades as seen from outside.
-inline constexpr const char* kLitFragment = R"(
-in vec3 vWorld;
-in vec3 vNormal;
-uniform int uMode;
+/// Uniforms and functions shared by the forward lit program and the deferred water resolve
+/// (litFragment(), waterResolveFragment()).
+inline constexpr const char* kLitCommon = R"(
 uniform vec3 uEye;
 uniform vec3 uToLight;
 uniform vec3 uLightColor;
@@ -103,8 +89,6 @@ uniform float uF0;
 uniform float uSpecular;
 uniform float uShininess;
 uniform sampler2D uBackground;
-uniform sampler2D uBackDepth;
-out vec4 fragColor;
 
 vec3 sky(vec3 d) { return mix(uHorizon, uZenith, clamp(d.y, 0.0, 1.0)); }
 
@@ -146,15 +130,18 @@ float linearDepth(float d) {
   return 2.0 * uNear * uFar / (uFar + uNear - z * (uFar - uNear));
 }
 
-void main() {
-  vec3 V = normalize(uEye - vWorld);
-  vec3 N = normalize(vNormal);
+// Linear colour of a lit surface: water (mode 0), floor (1) or solid (2) at `world` with the
+// interpolated `normal`, window depth `fragDepth` at window position `fragXY`; `backDepth` is
+// the farthest water surface's window depth there (read only for water with uAbsorb == 1).
+vec3 shade(int mode, vec3 world, vec3 normal, float fragDepth, float backDepth, vec2 fragXY) {
+  vec3 V = normalize(uEye - world);
+  vec3 N = normalize(normal);
   if (dot(N, V) < 0.0) N = -N;
   float nDotL = max(dot(N, uToLight), 0.0);
   vec3 ambient = 0.25 * mix(uHorizon, uZenith, 0.5);
-  vec3 visible = nDotL > 0.0 ? lightVisibility(vWorld, N) : vec3(0.0);
+  vec3 visible = nDotL > 0.0 ? lightVisibility(world, N) : vec3(0.0);
   vec3 color;
-  if (uMode == 0) {
+  if (mode == 0) {
     vec3 H = normalize(uToLight + V);
     float specular = nDotL > 0.0 ? pow(max(dot(N, H), 0.0), uShininess) : 0.0;
     float cosV = clamp(dot(N, V), 0.0, 1.0);
@@ -162,11 +149,11 @@ void main() {
     vec3 body = uWater * (ambient + 0.8 * uLightColor * nDotL * visible);
     vec3 transmitted = body;
     if (uAbsorb == 1) {
-      float front = linearDepth(gl_FragCoord.z);
-      float back = linearDepth(texelFetch(uBackDepth, ivec2(gl_FragCoord.xy), 0).r);
+      float front = linearDepth(fragDepth);
+      float back = linearDepth(backDepth);
       float thickness = max(back - front, 0.0);
       vec3 nView = mat3(uView) * N;
-      vec2 uv = gl_FragCoord.xy / uViewport -
+      vec2 uv = fragXY / uViewport -
                 uRefraction * nView.xy * vec2(uViewport.y / uViewport.x, 1.0);
       vec3 background = decodeSrgb(texture(uBackground, clamp(uv, vec2(0.0), vec2(1.0))).rgb);
       vec3 T = exp(-uSigma * thickness);
@@ -176,15 +163,98 @@ void main() {
             uSpecular * specular * visible * uLightColor;
   } else {
     vec3 albedo = uAlbedo;
-    if (uMode == 1) {
-      float k = checker((vWorld.xz - uCheckerOrigin) / uCheckerSize);
+    if (mode == 1) {
+      float k = checker((world.xz - uCheckerOrigin) / uCheckerSize);
       albedo = mix(vec3(0.44, 0.43, 0.41), vec3(0.34, 0.34, 0.33), k);
     }
     color = albedo * (ambient + uLightColor * nDotL * visible);
   }
-  fragColor = vec4(encodeSrgb(color), 1.0);
+  return color;
 }
 )";
+
+/// Water (uMode 0), floor (uMode 1: a box-filtered checker, analytic filtering so the pattern
+/// does not shimmer; MSAA does not anti-alias procedural textures) and solids (uMode 2: walls,
+/// obstacles, of uAlbedo), all lit by one directional light whose shadow map is sampled with
+/// percentage-closer filtering (Reeves et al. 1987): (2 uPcf + 1)^2 taps of the hardware's
+/// bilinear depth comparison for the opaque casters (obstacles), and the same taps of a second
+/// map holding the water's first surface seen from the light, through which the light is
+/// attenuated by Beer-Lambert absorption (coloured, soft shadows of water; no caustics).
+/// Water: Schlick's (1994) Fresnel reflectance, F0 from the index of refraction, reflecting the
+/// sky environment; the transmitted part is the background (sky, floor, walls; rendered before
+/// the water into uBackground) looked up displaced by the view-space normal (screen-space
+/// refraction) and attenuated by Beer-Lambert absorption exp(-sigma d) over the water thickness d
+/// between this (nearest) surface and the farthest water surface behind the pixel (uBackDepth),
+/// the rest filled by the lit water colour (in-scattering); plus a Blinn-Phong (1977)
+/// highlight. The shading normal is turned towards the eye: the mesh is drawn two-sided, so a
+/// surface whose winding or normals are flipped still shades as seen from outside.
+inline constexpr const char* kLitMain = R"(
+in vec3 vWorld;
+in vec3 vNormal;
+uniform int uMode;
+uniform sampler2D uBackDepth;
+out vec4 fragColor;
+
+void main() {
+  float back = 0.0;
+  if (uMode == 0 && uAbsorb == 1) back = texelFetch(uBackDepth, ivec2(gl_FragCoord.xy), 0).r;
+  fragColor = vec4(encodeSrgb(shade(uMode, vWorld, vNormal, gl_FragCoord.z, back,
+                                    gl_FragCoord.xy)), 1.0);
+}
+)";
+
+/// Deferred water, first half (GLSL 4.30: image atomics): the nearest water surface's world
+/// position and window depth, and its interpolated normal with a coverage flag, into two RGBA32F
+/// targets under the ordinary depth test; and, for every water fragment whether it passes the
+/// test or not (no early fragment tests are declared, so the shader runs before the test), the
+/// largest window depth per pixel by an atomic maximum on the depth's bits (non-negative floats
+/// order like their bit patterns): the farthest water surface, the absorption thickness pass
+/// folded into this one.
+inline constexpr const char* kWaterGbufferFragment = R"(
+in vec3 vWorld;
+in vec3 vNormal;
+layout(binding = 0, r32ui) uniform uimage2D uFarDepth;
+layout(location = 0) out vec4 gPosition;
+layout(location = 1) out vec4 gNormal;
+void main() {
+  imageAtomicMax(uFarDepth, ivec2(gl_FragCoord.xy), floatBitsToUint(gl_FragCoord.z));
+  gPosition = vec4(vWorld, gl_FragCoord.z);
+  gNormal = vec4(vNormal, 1.0);
+}
+)";
+
+/// Deferred water, second half: one full-screen pass shades each water pixel once, with the
+/// forward program's shade() on the stored position, normal and depths (the same inputs the
+/// forward pass interpolates, so the same colour); other pixels copy the background's bytes.
+/// On llvmpipe this is the point: a forward pass shades a whole 4x4 block for every tiny
+/// triangle touching it, about one triangle per pixel for a 1M-triangle mesh at 1280x720.
+inline constexpr const char* kWaterResolveMain = R"(
+uniform sampler2D uGPosition;
+uniform sampler2D uGNormal;
+uniform usampler2D uFarDepth;
+out vec4 fragColor;
+void main() {
+  ivec2 p = ivec2(gl_FragCoord.xy);
+  vec4 n = texelFetch(uGNormal, p, 0);
+  if (n.w == 0.0) {
+    fragColor = texelFetch(uBackground, p, 0);
+    return;
+  }
+  vec4 w = texelFetch(uGPosition, p, 0);
+  float back = uintBitsToFloat(texelFetch(uFarDepth, p, 0).r);
+  fragColor = vec4(encodeSrgb(shade(0, w.xyz, n.xyz, w.w, back, gl_FragCoord.xy)), 1.0);
+}
+)";
+
+/// The lit program's fragment source (kLitCommon + kLitMain).
+inline std::string litFragment() {
+  return std::string(kLitCommon) + kLitMain;
+}
+
+/// The deferred water resolve's fragment source (kLitCommon + kWaterResolveMain).
+inline std::string waterResolveFragment() {
+  return std::string(kLitCommon) + kWaterResolveMain;
+}
 
 /// Depth only (the shadow map and the water's far-surface depth).
 inline constexpr const char* kDepthVertex = R"(#version 330 core

@@ -50,8 +50,9 @@ std::string errorOf(const char* vertex, const char* fragment) {
 }
 
 TEST_F(ShaderTest, ShippedProgramsCompileAndLink) {
+  const std::string lit = shaders::litFragment();
   for (const auto& [vs, fs] : {std::pair{shaders::kSkyVertex, shaders::kSkyFragment},
-                               {shaders::kLitVertex, shaders::kLitFragment},
+                               {shaders::kLitVertex, lit.c_str()},
                                {shaders::kFlatVertex, shaders::kFlatFragment},
                                {shaders::kDiscVertex, shaders::kDiscFragment}}) {
     const GLuint program = gl::linkProgram(vs, fs, "shipped");
