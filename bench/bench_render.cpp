@@ -203,6 +203,17 @@ int main(int argc, char** argv) {
     std::printf("mesh %zu tris, every effect, FXAA %8.1f ms (%.1f) cpu %.0f ms\n",
                 slab.triangles.size(), 1e3 * t.median, 1e3 * t.min, 1e3 * t.cpu);
     if (!out.empty()) sluice::render::writePng(out / "bench_mesh.png", image);
+    {
+      // Every triangle sent to the GL, also those that cover no pixel centre: the same bytes.
+      View every = all;
+      every.skipEmptyTriangles = false;
+      Image full;
+      renderer.renderMesh(slab, every);
+      t = timeRuns(frames, [&] { full = renderer.renderMesh(slab, every); });
+      std::printf("  same, every triangle drawn     %8.1f ms (%.1f) cpu %.0f ms, image %s\n",
+                  1e3 * t.median, 1e3 * t.min, 1e3 * t.cpu,
+                  full.rgb == image.rgb ? "identical" : "DIFFERS");
+    }
     if (only == "effects") return 0;
     for (int samples : {4, 2, 1}) {
       View fewer = all;

@@ -20,8 +20,10 @@
 #include "render/common/mesh_normals.h"
 #include "render/gl/fxaa.h"
 #include "render/gl/gl_program.h"
+#include "render/gl/sample_cull.h"
 #include "render/gl/shaders.h"
 
+#include <sys/resource.h>
 namespace sluice::render {
 
 using gl::linkProgram;
@@ -224,7 +226,16 @@ struct Renderer::Impl {
   GLuint mEmptyVao = 0;
   GLuint mLitVao = 0;
   GLuint mLitVbo = 0;
-  GLuint mLitEbo = 0;
+  /// Index buffers of the water mesh (element buffers drawn with mLitVao).
+  struct MeshIndices {
+    GLuint ebo = 0;
+    std::size_t count = 0;  ///< indices
+  };
+  MeshIndices mAllIndices;             ///< every triangle
+  MeshIndices mLightIndices;           ///< those that can cover a shadow-map texel centre
+  MeshIndices mCameraIndices;          ///< those that can cover a pixel centre of the frame
+  std::vector<std::uint32_t> mCulled;  ///< CPU staging for the two above, reused
+  PixelCentreCuller mCuller;
   GLuint mSolidVao = 0;
   GLuint mSolidVbo = 0;
   GLuint mFlatVao = 0;
@@ -480,9 +491,10 @@ struct Renderer::Impl {
     glGenVertexArrays(1, &mLitVao);
     glBindVertexArray(mLitVao);
     glGenBuffers(1, &mLitVbo);
-    glGenBuffers(1, &mLitEbo);
+    for (MeshIndices* m : {&mAllIndices, &mLightIndices, &mCameraIndices})
+      glGenBuffers(1, &m->ebo);
     glBindBuffer(GL_ARRAY_BUFFER, mLitVbo);
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, mLitEbo);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, mAllIndices.ebo);
     litLayout();
 
     glGenVertexArrays(1, &mSolidVao);
@@ -639,21 +651,25 @@ struct Renderer::Impl {
   }
 
   /// Uploads the interleaved water mesh once per frame; every pass draws it from the buffer.
-  void uploadMesh(const std::vector<float>& interleaved, const std::uint32_t* indices,
-                  std::size_t indexCount) {
+  void uploadMesh(const std::vector<float>& interleaved) {
     glBindVertexArray(mLitVao);
     glBindBuffer(GL_ARRAY_BUFFER, mLitVbo);
     glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(interleaved.size() * sizeof(float)),
                  interleaved.data(), GL_STREAM_DRAW);
-    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, mLitEbo);
-    glBufferData(GL_ELEMENT_ARRAY_BUFFER,
-                 static_cast<GLsizeiptr>(indexCount * sizeof(std::uint32_t)), indices,
-                 GL_STREAM_DRAW);
   }
 
-  void drawMesh(std::size_t indexCount) {
+  void uploadIndices(MeshIndices& m, const std::uint32_t* indices, std::size_t count) {
     glBindVertexArray(mLitVao);
-    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(indexCount), GL_UNSIGNED_INT, nullptr);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, m.ebo);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(count * sizeof(std::uint32_t)),
+                 indices, GL_STREAM_DRAW);
+    m.count = count;
+  }
+
+  void drawMesh(const MeshIndices& m) {
+    glBindVertexArray(mLitVao);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, m.ebo);
+    glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(m.count), GL_UNSIGNED_INT, nullptr);
   }
 
   /// Resolves the samples (MSAA), reads the pixels back, flips them to top row first and, with
@@ -1134,6 +1150,22 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
   const bool shadows = view.look.shadows && anyCaster && bounds.valid();
   const bool absorb = view.look.absorption && !mesh.empty();
   const std::size_t indexCount = mesh.triangles.size() * 3;
+  // Single-sampled passes draw only the triangles that can cover a sample (sample_cull.h): the
+  // same fragments, a fraction of llvmpipe's per-triangle work. Multisampled passes draw all.
+  const int samples = view.antialias == AntiAlias::Msaa ? r.samplesFor(view.samples) : 1;
+  const bool cull = view.skipEmptyTriangles && !mesh.empty();
+  const bool drawAll = !mesh.empty() && (!cull || samples > 1);
+  const Eigen::Matrix4f lightViewProj =
+      shadows ? lightViewProjection(view.light, bounds) : Eigen::Matrix4f::Identity();
+  r.mCulled.clear();
+  std::size_t lightCount = 0;
+  if (cull && shadows) {
+    r.mCuller.cull(mesh.vertices, mesh.triangles, lightViewProj, view.look.shadowMapSize,
+                   view.look.shadowMapSize, r.mCulled);
+    lightCount = r.mCulled.size();
+  }
+  if (cull)
+    r.mCuller.cull(mesh.vertices, mesh.triangles, viewProj, view.width, view.height, r.mCulled);
 
   if (!mesh.empty()) {
     r.mScratch.resize(vertexCount * 6);
@@ -1146,16 +1178,22 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
 
   const ReleaseContext release;
   r.prepare(view);
-  if (!mesh.empty()) r.uploadMesh(r.mScratch, mesh.triangles.front().data(), indexCount);
+  if (!mesh.empty()) r.uploadMesh(r.mScratch);
+  if (drawAll) r.uploadIndices(r.mAllIndices, mesh.triangles.front().data(), indexCount);
+  if (cull) {
+    r.uploadIndices(r.mLightIndices, r.mCulled.data(), lightCount);
+    r.uploadIndices(r.mCameraIndices, r.mCulled.data() + lightCount, r.mCulled.size() - lightCount);
+  }
+  const Impl::MeshIndices& lightMesh = cull ? r.mLightIndices : r.mAllIndices;
+  const Impl::MeshIndices& cameraMesh = cull ? r.mCameraIndices : r.mAllIndices;
+  const Impl::MeshIndices& mainMesh = samples > 1 ? r.mAllIndices : cameraMesh;
   glBindVertexArray(r.mSolidVao);
   glBindBuffer(GL_ARRAY_BUFFER, r.mSolidVbo);
   glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(solids.vertices.size() * sizeof(float)),
                solids.vertices.data(), GL_STREAM_DRAW);
 
-  Eigen::Matrix4f lightViewProj = Eigen::Matrix4f::Identity();
   if (shadows) {
     r.ensureShadowMap(view.look.shadowMapSize);
-    lightViewProj = lightViewProjection(view.light, bounds);
     glViewport(0, 0, r.mShadowSize, r.mShadowSize);
     glDisable(GL_MULTISAMPLE);
     glDisable(GL_BLEND);
@@ -1180,7 +1218,7 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
       glUseProgram(r.mDepthSpanProgram);
       glUniformMatrix4fv(glGetUniformLocation(r.mDepthSpanProgram, "uViewProj"), 1, GL_FALSE,
                          lightViewProj.data());
-      r.drawMesh(indexCount);
+      r.drawMesh(lightMesh);
       glBlendEquation(GL_FUNC_ADD);
       glDisable(GL_BLEND);
       glEnable(GL_DEPTH_TEST);
@@ -1275,7 +1313,7 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
     glUseProgram(r.mWaterGbufferProgram);
     glUniformMatrix4fv(glGetUniformLocation(r.mWaterGbufferProgram, "uViewProj"), 1, GL_FALSE,
                        viewProj.data());
-    r.drawMesh(indexCount);
+    r.drawMesh(cameraMesh);
     glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
     glBindFramebuffer(GL_FRAMEBUFFER, r.mDrawFbo);
     glDisable(GL_DEPTH_TEST);
@@ -1308,7 +1346,7 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
       glUseProgram(r.mDepthProgram);
       glUniformMatrix4fv(glGetUniformLocation(r.mDepthProgram, "uViewProj"), 1, GL_FALSE,
                          viewProj.data());
-      r.drawMesh(indexCount);
+      r.drawMesh(cameraMesh);
       glDepthFunc(GL_LESS);
     }
 
@@ -1319,7 +1357,7 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
       glUseProgram(r.mLitProgram);
       glUniform1i(r.litLoc("uMode"), 0);
       glUniform1i(r.litLoc("uAbsorb"), absorb ? 1 : 0);
-      r.drawMesh(indexCount);
+      r.drawMesh(mainMesh);
       glUniform1i(r.litLoc("uAbsorb"), 0);
     }
   }

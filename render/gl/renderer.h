@@ -106,6 +106,11 @@ struct View {
   /// With AntiAlias::Msaa: samples per pixel, 1 (off), 2, 4 or 8 (clamped to what the GL
   /// offers); resolved in sRGB-encoded space. Ignored (but still validated) otherwise.
   int samples = 4;
+  /// Mesh frames: single-sampled passes (the shadow maps, and every camera pass unless MSAA)
+  /// are sent only the triangles that can cover a sample centre of their target; a mesh finer
+  /// than the pixels is mostly triangles that give no fragment. The image is the same byte for
+  /// byte; false sends every triangle (for tests and comparisons).
+  bool skipEmptyTriangles = true;
 };
 
 /// Particle view: every particle a shaded sphere (3D) or a flat disc (2D) coloured by a scalar

@@ -308,6 +308,38 @@ TEST(RenderEffects, EveryEffectOnRepeatsByteForByte) {
   EXPECT_TRUE(second.renderMesh(floatingSphere(), view).rgb == a.rgb);
 }
 
+TEST(RenderEffects, SkippingEmptyTrianglesLeavesTheFrameUnchanged) {
+  // A sphere of 51,200 triangles, far finer than the pixels and the shadow-map texels: most
+  // triangles cover no sample and are not sent to the GL (View::skipEmptyTriangles). The frame
+  // must be the same byte for byte as with every triangle sent, for FXAA, no anti-aliasing and
+  // MSAA (where only the shadow passes skip), every effect on, and for a close camera whose
+  // near plane cuts the sphere.
+  const Mesh fine = test::uvSphere({0.0f, 0.5f, 0.0f}, 0.25f, 320, 160);
+  View base = floorView();
+  base.walls = WallStyle::Glass;
+  base.light.direction = {-0.4f, -1.0f, -0.3f};
+  base.obstacles.push_back({{0.4f, 0.0f, -0.6f}, {0.7f, 0.3f, -0.3f}, {0.3f, 0.6f, 0.2f}});
+  Renderer renderer(base.width, base.height);
+  View close = base;
+  close.camera.position = {0.1f, 0.62f, 0.26f};
+  close.camera.target = {0.0f, 0.5f, 0.0f};
+  for (const View& start : {base, close}) {
+    for (AntiAlias aa : {AntiAlias::Fxaa, AntiAlias::None, AntiAlias::Msaa}) {
+      View view = start;
+      view.antialias = aa;
+      View every = view;
+      every.skipEmptyTriangles = false;
+      const Image skipped = renderer.renderMesh(fine, view);
+      const Image all = renderer.renderMesh(fine, every);
+      int worst = 0;
+      for (std::size_t i = 0; i < skipped.rgb.size(); ++i)
+        worst = std::max(worst, std::abs(skipped.rgb[i] - all.rgb[i]));
+      EXPECT_EQ(worst, 0) << "antialias " << static_cast<int>(aa) << ", camera at "
+                          << view.camera.position.transpose();
+    }
+  }
+}
+
 TEST(RenderEffects, BadLookThrows) {
   View view = floorView();
   Renderer renderer(64, 64);
