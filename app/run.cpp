@@ -19,6 +19,7 @@
 
 #include "app/cache.h"
 #include "app/interrupt.h"
+#include "app/memory_guard.h"
 #include "app/output.h"
 #include "app/particle_export.h"
 #include "app/probe_output.h"
@@ -435,6 +436,9 @@ fs::path defaultOutputDir(const Scene& scene) {
 }
 
 void checkScene(const Scene& scene, const fs::path& outputDir, std::ostream& out) {
+  // Before anything is allocated: a scene that cannot fit is refused with the estimate.
+  const MemoryLimit limit = memoryLimit();
+  checkMemory(scene, limit);
   const auto simulation = sim::Simulation::create(scene.sim);
   const sim::SimStats& stats = simulation->stats();
   const sim::ParticleFrame frame = simulation->frame();
@@ -483,6 +487,8 @@ void checkScene(const Scene& scene, const fs::path& outputDir, std::ostream& out
   std::snprintf(line, sizeof line, "memory (particles and neighbour lists): %.1f MiB\n",
                 simulation->memoryBytes() / (1024.0 * 1024.0));
   out << line;
+  out << "memory estimate (before allocating): " << estimateMemory(scene).describe() << " of "
+      << formatBytes(limit.bytes) << " available (" << limit.source << ")\n";
   std::snprintf(line, sizeof line, "frames: %d (%g fps, t = 0 .. %g s)\n", scene.frameCount(),
                 scene.fps, scene.frameTime(scene.frameCount() - 1));
   out << line;
@@ -588,6 +594,7 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
     // Refuse a different physics before anything is written.
     readCachedFrame(sourceCache, cached.first, scene);
   }
+  if (!rerender) checkMemory(scene, memoryLimit());
   if (plan.probes) checkProbeReferences(scene);
   // Throws before anything is written: an earlier run stays untouched.
   prepareOutputFolder(dir, options.overwrite, plan.write && scene.output.frames,

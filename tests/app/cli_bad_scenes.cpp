@@ -12,7 +12,11 @@
 //                          text (a referenced file, the memory of this machine), done by the CLI
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -83,6 +87,35 @@ TEST(CliBadScenes, EveryCorpusFileGivesItsMessagesAndExitCode) {
       fs::remove_all(out);
     }
   }
+}
+
+// The memory guard through the CLI with a lowered RLIMIT_AS (`ulimit -v`, in the child shell
+// only): a 3D scene of 3.4 million particles (about 3 GiB) is refused by check and run with the
+// estimate and the limit that decided it, and `sluice check` of a small scene prints the
+// estimate beside the solver's own count.
+TEST(CliBadScenes, MemoryGuardFollowsUlimitV) {
+  TempDir dir("memory_guard");
+  {
+    std::ofstream f(dir.path() / "big.json");
+    f << R"({ "dimension": 3, "container": { "min": [0, 0, 0], "max": [1.5, 1.5, 1.5] },
+  "fluid": [ { "min": [0, 0, 0], "max": [1.5, 1.5, 1.5] } ], "solver": { "spacing": 0.01 } })";
+  }
+  for (const std::string command : {"check big.json", "run big.json -o out --quiet"}) {
+    SCOPED_TRACE(command);
+    const std::string shell = "cd " + quote(dir.path().string()) + " && ulimit -v 1000000 && " +
+                              quote(SLUICE_EXE) + " " + command + " >out.txt 2>err.txt";
+    const int status = std::system(("sh -c " + quote(shell)).c_str());
+    ASSERT_TRUE(WIFEXITED(status));
+    const std::string err = readFile(dir.path() / "err.txt");
+    EXPECT_EQ(WEXITSTATUS(status), 2) << err;
+    EXPECT_EQ(err.rfind("sluice: error: big.json: the solver would need about ", 0), 0u) << err;
+    EXPECT_NE(err.find("3375000 fluid particles x 800 B"), std::string::npos) << err;
+    EXPECT_NE(err.find("(RLIMIT_AS (ulimit -v))"), std::string::npos) << err;
+    EXPECT_FALSE(fs::exists(dir.path() / "out"));
+  }
+  const Result r = runSluice("check " + quote(sourcePath("scenes/test/tiny_3d.json")), dir.path());
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("memory estimate (before allocating): about "), std::string::npos) << r.out;
 }
 
 }  // namespace
