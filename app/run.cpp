@@ -105,6 +105,7 @@ struct Report {
   std::size_t surfaceFrames = 0;
   std::size_t particlesRasterized = 0;  // last frame
   std::size_t particlesTagged = 0;      // last frame
+  std::size_t particlesIsolated = 0;    // last frame: spray drops (SurfaceStats)
   double tagSeconds = 0.0;
   std::vector<std::string> surfaceExports;  // file kinds written per frame: "vdb", "ply"
   std::size_t particlesDroppedLast = 0;
@@ -220,6 +221,7 @@ json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan&
     j["surface"] = {{"frames", report.surfaceFrames},
                     {"particles_rasterized_last_frame", report.particlesRasterized},
                     {"particles_tagged_last_frame", report.particlesTagged},
+                    {"particles_isolated_last_frame", report.particlesIsolated},
                     {"method", scene.surface.method == surface::SmoothMethod::FilterChain
                                    ? "filter_chain"
                                    : "averaged_positions"},
@@ -835,6 +837,7 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
         }
         report.particlesRasterized = stats.particlesRasterized;
         report.particlesTagged = stats.particlesTagged;
+        report.particlesIsolated = stats.particlesIsolated;
         report.particlesDroppedLast = stats.particlesDropped;
         report.particlesDroppedTotal += stats.particlesDropped;
         report.particlesDroppedMax = std::max(report.particlesDroppedMax, stats.particlesDropped);

@@ -6,6 +6,7 @@
 // and smoothing method; "tag" is the tagging time (included in median_s).
 // Results and the machine they were measured on: docs/surface.md.
 
+#include <sys/resource.h>
 #include <tbb/global_control.h>
 
 #include <Eigen/Core>
@@ -61,25 +62,41 @@ ParticleFrame splash(std::size_t n, double dp) {
   return f;
 }
 
+/// Process CPU time (user + system, all threads), s: the machine is shared, so wall times are
+/// noisy and CPU seconds are the figure to compare between builds.
+double cpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 struct Result {
   double median = 0.0;
+  double cpu = 0.0;    // CPU seconds of the median run
   SurfaceStats stats;  // of the median run
 };
 
 sluice::surface::SurfaceParams gParams;  // set once in main from the command line
 
 Result timeRuns(const ParticleFrame& frame, int runs) {
-  std::vector<std::pair<double, SurfaceStats>> all;
+  struct Run {
+    double wall, cpu;
+    SurfaceStats stats;
+  };
+  std::vector<Run> all;
   for (int i = 0; i < runs; ++i) {
     SurfaceStats stats;
+    const double cpu0 = cpuSeconds();
     const auto start = std::chrono::steady_clock::now();
     const auto mesh = sluice::surface::reconstructSurface(frame, gParams, &stats);
     const double t =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    all.emplace_back(t, stats);
+    all.push_back({t, cpuSeconds() - cpu0, stats});
   }
-  std::sort(all.begin(), all.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  return {all[all.size() / 2].first, all[all.size() / 2].second};
+  std::sort(all.begin(), all.end(), [](const Run& a, const Run& b) { return a.wall < b.wall; });
+  const Run& m = all[all.size() / 2];
+  return {m.wall, m.cpu, m.stats};
 }
 
 std::vector<bool> gRasterModes{true};  // taggedRaster values to run
@@ -92,11 +109,12 @@ void report(const char* name, const ParticleFrame& frame, int runs) {
       gParams.method = method;
       const Result r = timeRuns(frame, runs);
       const char* m = method == sluice::surface::SmoothMethod::FilterChain ? "chain" : "averaged";
-      std::printf("%-8s %-6s %-8s %9zu %4d %8.3f %6.3f %7.3f %7.3f %6.3f %9zu %10zu %9zu %5zu\n",
-                  name, tagged ? "tagged" : "all", m, frame.size(), runs, r.median,
-                  r.stats.tagSeconds, r.stats.rasterSeconds, r.stats.smoothSeconds,
-                  r.stats.meshSeconds, r.stats.triangles, r.stats.activeVoxels,
-                  r.stats.particlesTagged, r.stats.particlesDropped);
+      std::printf(
+          "%-8s %-6s %-8s %9zu %4d %8.3f %7.3f %6.3f %7.3f %7.3f %6.3f %9zu %10zu %9zu %5zu\n",
+          name, tagged ? "tagged" : "all", m, frame.size(), runs, r.median, r.cpu,
+          r.stats.tagSeconds, r.stats.rasterSeconds, r.stats.smoothSeconds, r.stats.meshSeconds,
+          r.stats.triangles, r.stats.activeVoxels, r.stats.particlesTagged,
+          r.stats.particlesDropped);
       std::fflush(stdout);
     }
   }
@@ -136,9 +154,9 @@ int main(int argc, char** argv) {
                                                   threads);
   }
   const double dp = 0.01;
-  std::printf("%-8s %-6s %-8s %9s %4s %8s %6s %7s %7s %6s %9s %10s %9s %5s\n", "scene", "raster",
-              "method", "particles", "runs", "median_s", "tag", "raster", "smooth", "mesh",
-              "triangles", "voxels", "tagged", "drop");
+  std::printf("%-8s %-6s %-8s %9s %4s %8s %7s %6s %7s %7s %6s %9s %10s %9s %5s\n", "scene",
+              "raster", "method", "particles", "runs", "median_s", "cpu_s", "tag", "raster",
+              "smooth", "mesh", "triangles", "voxels", "tagged", "drop");
   // 25k: the default scene's column (20 x 40 x 30 at dp = 0.01 m); 100k: a settled layer in its
   // 0.8 x 0.3 m tank; 1M: a layer of 200 x 50 x 100.
   const struct { int nx, ny, nz; } blocks[] = {{20, 40, 30}, {80, 42, 30}, {200, 50, 100}};

@@ -19,6 +19,7 @@
 #include <chrono>
 #include <cmath>
 #include <mutex>
+#include <numbers>
 #include <sstream>
 
 #include <Eigen/Geometry>
@@ -47,6 +48,12 @@ const double kMinRadiusRatio = std::sqrt(3.0) / 2.0;
 /// Dilation of the smoothing chain, in particle spacings: closes creases narrower than one
 /// spacing; gaps between drops wider than that stay open.
 constexpr double kDilationRatio = 0.5;
+
+/// Radius added to a spray drop's volume-equivalent sphere, in voxels: the marching-cubes
+/// polyhedron of a sphere of radius 1.24 voxels (0.62 dp at the default voxel) lies inside it and
+/// encloses only 0.43 of its volume; + 1/4 voxel brings the drop's mesh to 0.98 dp^3 (+0.2: 0.85,
+/// +0.3: 1.13; voxel_ratio 0.25: 1.15 dp^3).
+constexpr double kDropMeshAllowance = 0.25;
 
 /// Reinitialisation iterations run once after rasterising (see reconstructSurface), and after
 /// every later move of the surface. OpenVDB's default is 3 per move; 2 keeps the box and sphere
@@ -162,6 +169,34 @@ void fillInterior(GridT& grid, const std::vector<Eigen::Vector3f>& interior, dou
   });
 }
 
+/// Unions a sphere of radius `dropRadius` (m) around each of `drops` into the level set (the
+/// exact signed distance within the narrow band, min with what is there). The volume-equivalent
+/// radius (3/4pi)^(1/3) dp (plus kDropMeshAllowance) keeps a drop's mesh at dp^3, the fluid it
+/// stands for. Serial: drops are few, and min is order-independent anyway.
+void stampDrops(GridT& grid, const std::vector<Eigen::Vector3f>& drops, double dropRadius) {
+  if (drops.empty()) return;
+  const double voxel = grid.voxelSize()[0];
+  const float background = grid.background();
+  const int reach = static_cast<int>(std::ceil((dropRadius + background) / voxel)) + 1;
+  auto acc = grid.getAccessor();
+  const openvdb::math::Transform& xf = grid.transform();
+  for (const auto& p : drops) {
+    const openvdb::Vec3d c = xf.worldToIndex(openvdb::Vec3d(p.x(), p.y(), p.z()));
+    const openvdb::Coord c0 = openvdb::Coord::round(c);
+    for (int i = -reach; i <= reach; ++i) {
+      for (int j = -reach; j <= reach; ++j) {
+        for (int k = -reach; k <= reach; ++k) {
+          const openvdb::Coord ijk = c0.offsetBy(i, j, k);
+          const double d = (ijk.asVec3d() - c).length() * voxel - dropRadius;
+          if (d >= background) continue;
+          const float v = std::max(static_cast<float>(d), -background);
+          if (v < acc.getValue(ijk)) acc.setValueOn(ijk, v);
+        }
+      }
+    }
+  }
+}
+
 }  // namespace
 
 std::vector<std::string> SurfaceParams::validate() const {
@@ -258,16 +293,37 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
     return std::chrono::duration<double>(Clock::now() - t).count();
   };
   auto t0 = Clock::now();
+  // Spray: a particle with no other one within `isolation` never merges with the rest (the
+  // filter chain: the dilated spheres, radius r + dp/2, do not touch; averaged positions: no
+  // point of space averages it with another one), so it skips the rasterisation and smoothing and
+  // becomes its own sphere of the volume-equivalent radius (stampDrops).
+  const double dilation = params.smoothIterations > 0 ? kDilationRatio * dp : 0.0;
+  const double isolation = params.method == SmoothMethod::FilterChain
+                               ? 2.0 * (radius + dilation)
+                               : 2.0 * std::max(radius, params.averagingRatio * dp);
+  std::vector<std::uint8_t> isolated;
   {
-    TaggingParams tp = params.tagging;
-    st.surfaceTags = tagSurface(frame, tp);
+    const std::vector<float> relative = relativeDensity(frame, params.tagging);
+    st.surfaceTags = tagSurface(relative, params.tagging.threshold);
     st.particlesTagged = static_cast<std::size_t>(
         std::count(st.surfaceTags.begin(), st.surfaceTags.end(), std::uint8_t{1}));
+    // A particle alone within the tagging support has exactly the self-term as its density: only
+    // those can be isolated, so the search at `isolation` runs for them alone.
+    const float alone =
+        static_cast<float>((1.0 + 1e-4) / latticeDensity(3, params.tagging.supportRatio));
+    std::vector<std::uint8_t> candidates(relative.size());
+    for (std::size_t i = 0; i < relative.size(); ++i)
+      candidates[i] = relative[i] < alone ? 1 : 0;
+    isolated = isolatedParticles(frame, isolation, candidates);
   }
+  std::vector<Eigen::Vector3f> drops;
+  for (std::size_t i = 0; i < frame.positions.size(); ++i)
+    if (isolated[i]) drops.push_back(frame.positions[i]);
+  st.particlesIsolated = drops.size();
   st.tagSeconds = since(t0);
   t0 = Clock::now();
 
-  std::vector<Eigen::Vector3f> shell, interior;
+  std::vector<Eigen::Vector3f> shell, interior, all;
   if (params.taggedRaster) {
     shell.reserve(st.particlesTagged);
     interior.reserve(frame.positions.size() - st.particlesTagged);
@@ -278,10 +334,16 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
         params.method == SmoothMethod::AveragedPositions
             ? expandTags(frame, st.surfaceTags, params.averagingRatio * dp)
             : st.surfaceTags;
+    for (std::size_t i = 0; i < frame.positions.size(); ++i) {
+      if (!isolated[i]) (rasterTags[i] ? shell : interior).push_back(frame.positions[i]);
+    }
+  } else if (!drops.empty()) {
+    all.reserve(frame.positions.size() - drops.size());
     for (std::size_t i = 0; i < frame.positions.size(); ++i)
-      (rasterTags[i] ? shell : interior).push_back(frame.positions[i]);
+      if (!isolated[i]) all.push_back(frame.positions[i]);
   }
-  const std::vector<Eigen::Vector3f>& rasterized = params.taggedRaster ? shell : frame.positions;
+  const std::vector<Eigen::Vector3f>& rasterized =
+      params.taggedRaster ? shell : (drops.empty() ? frame.positions : all);
 
   GridT::Ptr grid;
   if (params.method == SmoothMethod::AveragedPositions) {
@@ -299,7 +361,7 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
     st.particlesDropped = raster.getMinCount() + raster.getMaxCount();
     st.particlesRasterized = rasterized.size() - st.particlesDropped;
   }
-  if (st.particlesRasterized == 0 && interior.empty()) {
+  if (st.particlesRasterized == 0 && interior.empty() && drops.empty()) {
     if (vdbPath) writeVdb(*vdbPath, grid);
     return mesh;
   }
@@ -309,7 +371,7 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
   st.rasterSeconds = since(t0);
   t0 = Clock::now();
 
-  {
+  if (!rasterized.empty() || !interior.empty()) {
     openvdb::tools::LevelSetFilter<GridT> filter(*grid);
     // A union of spheres is a signed distance only outside: inside a block the values never go
     // below -(r - 0.87 dp), so an erosion would open bubbles at the lattice cell centres. Two
@@ -319,17 +381,20 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
     filter.setNormCount(kTrackNormalizations);
 
     // Moves the surface by `distance` (world units, > 0 inward) in steps of at most one voxel,
-    // re-tracking the band after each (see kMaxOffsetStepVoxels).
-    const auto offset = [&](double distance) {
+    // re-tracking the band after each (see kMaxOffsetStepVoxels); `shiftOnly` shifts the values
+    // in one step without re-tracking.
+    const auto offset = [&](double distance, bool shiftOnly) {
       const int steps =
-          static_cast<int>(std::ceil(std::abs(distance) / (kMaxOffsetStepVoxels * voxel) - 1e-6));
+          shiftOnly ? 1
+                    : static_cast<int>(
+                          std::ceil(std::abs(distance) / (kMaxOffsetStepVoxels * voxel) - 1e-6));
       const float delta = static_cast<float>(distance / std::max(1, steps));
       for (int s = 0; s < steps; ++s) {
         filter.leafs().foreach ([delta](GridT::TreeType::LeafNodeType& leaf, std::size_t) {
           for (auto it = leaf.beginValueOn(); it; ++it)
             it.setValue(*it + delta);
         });
-        filter.track();
+        if (!shiftOnly) filter.track();
       }
     };
 
@@ -339,20 +404,26 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
     // Spheres of radius r on a cubic lattice put a flat face at the mean height h(r) above the
     // outer particle centres, the fluid's face is at dp/2 (each particle owns a cube of side
     // dp): the erosion goes h(r) - dp/2 further, so the mesh encloses N dp^3.
-    const double dilation = params.smoothIterations > 0 ? kDilationRatio * dp : 0.0;
     const double volumeErosion = std::max(0.0, meanFaceHeight(radius, dp) - 0.5 * dp);
     if (params.method == SmoothMethod::FilterChain) {
-      if (dilation > 0.0) offset(-dilation);
+      if (dilation > 0.0) offset(-dilation, false);
       for (int i = 0; i < params.smoothIterations; ++i)
         filter.meanCurvature();
-      offset(dilation + volumeErosion);
+      offset(dilation + volumeErosion, false);
     } else {
       // Averaged spheres put a flat face a full radius beyond the outer particle centres (the
       // mean position just outside a face is the outer layer's; measured: the top of a 16^3
       // block at 16.5 dp, volume 1.18 N dp^3); the fluid's face is dp/2 beyond them.
-      offset(std::max(0.0, radius - 0.5 * dp));
+      // A plain shift of the values, no re-tracking: the field is already a distance after the
+      // normalisation, a shift keeps it one, and the band only grows asymmetric (r - dp/2 = one
+      // voxel at the defaults: 4 voxels outside, 2 inside, enough for the mesh and its normals).
+      // Measured: the same meshes as a tracked offset, for 22% less CPU time on the 100k splash.
+      offset(std::max(0.0, radius - 0.5 * dp), true);
     }
   }
+  stampDrops(*grid, drops,
+             std::cbrt(3.0 / (4.0 * std::numbers::pi)) * dp + kDropMeshAllowance * voxel);
+  st.particlesRasterized += drops.size();
   st.activeVoxels = grid->activeVoxelCount();
   st.smoothSeconds = since(t0);
   if (vdbPath) writeVdb(*vdbPath, grid);  // counted in neither stage: it is I/O

@@ -47,6 +47,10 @@ struct SurfaceStats {
   std::size_t particlesRasterized = 0;
   std::size_t particlesDropped = 0;  ///< particles OpenVDB ignored (too small for the voxel)
   std::size_t particlesTagged = 0;   ///< surface particles (tagSurface)
+  /// Spray particles given their own volume-equivalent sphere instead of the smoothing (no other
+  /// particle within 2 (r + dp/2) for the filter chain, 2 averaging supports for averaged
+  /// positions; see docs/surface.md). Included in particlesRasterized.
+  std::size_t particlesIsolated = 0;
   /// Per particle of the frame, 1 = surface (see tagSurface), in frame order.
   std::vector<std::uint8_t> surfaceTags;
   std::size_t activeVoxels = 0;

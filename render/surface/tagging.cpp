@@ -23,9 +23,10 @@ using detail::poly6;
 
 /// Calls `visit(i, j, d2)` for every pair of particles i, j (including i == j) closer than
 /// `radius`, i in parallel chunks, the j of one i in a fixed order; `visit` may write slot i only.
+/// `only`, when given, limits the i to the particles with only[i] != 0.
 template <class Visit>
 void forEachNeighbour(const std::vector<Eigen::Vector3f>& positions, bool is3d, double radius,
-                      Visit&& visit) {
+                      Visit&& visit, const std::vector<std::uint8_t>* only = nullptr) {
   const std::size_t n = positions.size();
   if (n == 0) return;
   // Uniform grid of cells half a radius wide, particles sorted by cell (counting sort): the
@@ -73,6 +74,7 @@ void forEachNeighbour(const std::vector<Eigen::Vector3f>& positions, bool is3d, 
   const float radius2 = static_cast<float>(radius * radius);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
     for (std::size_t s = r.begin(); s < r.end(); ++s) {
+      if (only && !(*only)[order[s]]) continue;
       const Eigen::Vector3f p = sorted[s];
       long c[3];
       for (int a = 0; a < 3; ++a)
@@ -169,6 +171,25 @@ std::vector<std::uint8_t> expandTags(const sim::ParticleFrame& frame,
                    [&](std::uint32_t i, std::uint32_t j, float) {
                      if (tags[j]) out[i] = 1;
                    });
+  return out;
+}
+
+std::vector<std::uint8_t> isolatedParticles(const sim::ParticleFrame& frame, double radius,
+                                            const std::vector<std::uint8_t>& candidates) {
+  if (candidates.size() != frame.positions.size())
+    throw Error("isolatedParticles: " + std::to_string(candidates.size()) + " candidates for " +
+                std::to_string(frame.positions.size()) + " particles");
+  std::vector<std::uint8_t> out(candidates.size());
+  for (std::size_t i = 0; i < out.size(); ++i)
+    out[i] = candidates[i] != 0 ? 1 : 0;
+  if (!(radius > 0.0) || std::none_of(out.begin(), out.end(), [](auto c) { return c != 0; }))
+    return out;
+  forEachNeighbour(
+      frame.positions, frame.dimension == 3, radius,
+      [&](std::uint32_t i, std::uint32_t j, float) {
+        if (i != j) out[i] = 0;
+      },
+      &candidates);
   return out;
 }
 

@@ -42,6 +42,14 @@ std::vector<std::uint8_t> tagSurface(const std::vector<float>& relative, double 
 std::vector<std::uint8_t> expandTags(const sim::ParticleFrame& frame,
                                      const std::vector<std::uint8_t>& tags, double radius);
 
+/// 1 for every particle with no other particle closer than `radius` (m), 0 for the others: the
+/// isolated drops of a spray, which reconstructSurface gives their own sphere instead of sending
+/// them through the smoothing. Only particles with `candidates[i]` != 0 are examined (the others
+/// are 0): tagging already knows which particles have no neighbour within its support, so the
+/// search runs for those few only. Throws Error when the sizes differ.
+std::vector<std::uint8_t> isolatedParticles(const sim::ParticleFrame& frame, double radius,
+                                            const std::vector<std::uint8_t>& candidates);
+
 /// Relative density of a full cubic (3D) or square (2D) lattice: the normalisation of
 /// relativeDensity, the sum of the kernel over the lattice points within the support.
 double latticeDensity(int dimension, double supportRatio);

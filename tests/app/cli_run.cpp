@@ -234,6 +234,9 @@ TEST(CliRun, SurfaceExportsWithoutFramesWriteVdbAndPlyPerFrame) {
   EXPECT_GT(j["surface"]["particles_tagged_last_frame"].get<long long>(), 0);
   EXPECT_LT(j["surface"]["particles_tagged_last_frame"].get<long long>(),
             j["particles"]["fluid"].get<long long>());
+  // Spray drops are surface particles alone in the tagging support.
+  EXPECT_LE(j["surface"]["particles_isolated_last_frame"].get<long long>(),
+            j["surface"]["particles_tagged_last_frame"].get<long long>());
   EXPECT_EQ(j["surface"]["particles_dropped_total"], 0);
 }
 

@@ -205,6 +205,43 @@ TEST(Surface, IsolatedDropSurvivesSmoothing) {
   EXPECT_EQ(nearMidplane, 0) << "two drops four spacings apart were bridged";
 }
 
+TEST(Surface, SprayDropsAreOwnSpheresOfTheirVolumeForBothMethods) {
+  // 125 particles 5 dp apart (jittered off the voxel grid): no two closer than the isolation
+  // distance of either method (3 dp filter chain, 4 dp averaged), so every one is a drop.
+  sim::ParticleFrame frame;
+  frame.spacing = kSpacing;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> jitter(-0.3f, 0.3f);
+  for (int i = 0; i < 5; ++i)
+    for (int j = 0; j < 5; ++j)
+      for (int k = 0; k < 5; ++k)
+        frame.positions.emplace_back((5 * i + jitter(rng)) * kSpacing,
+                                     (5 * j + jitter(rng)) * kSpacing,
+                                     (5 * k + jitter(rng)) * kSpacing);
+  SurfaceParams chain;
+  SurfaceParams averaged;
+  averaged.method = SmoothMethod::AveragedPositions;
+  SurfaceStats sc, sa;
+  const render::Mesh mc = reconstructSurface(frame, chain, &sc);
+  const render::Mesh ma = reconstructSurface(frame, averaged, &sa);
+  EXPECT_EQ(sc.particlesIsolated, frame.size());
+  EXPECT_EQ(sa.particlesIsolated, frame.size());
+  EXPECT_EQ(sc.particlesRasterized, frame.size());
+  EXPECT_TRUE(isClosedAndOriented(mc));
+  EXPECT_TRUE(identical(mc, ma)) << "a drop is a drop, whatever the smoothing method";
+  // Each drop stands for dp^3 of fluid: its sphere has the volume-equivalent radius 0.62 dp plus
+  // a quarter voxel for the marching-cubes polyhedron, which lies inside a sphere this small
+  // (measured 0.98 dp^3 per drop at the default voxel, 1.15 at voxel_ratio 0.25; docs/surface.md,
+  // "Spray"). The filter chain used to leave a lone drop 0.28 dp in radius, 0.09 dp^3.
+  const double perDrop = signedVolume(mc) / frame.size() / std::pow(kSpacing, 3);
+  EXPECT_NEAR(perDrop, 1.0, 0.05);
+  SurfaceParams fine;
+  fine.voxelRatio = 0.25;
+  const double perDropFine =
+      signedVolume(reconstructSurface(frame, fine)) / frame.size() / std::pow(kSpacing, 3);
+  EXPECT_NEAR(perDropFine, 1.0, 0.2);
+}
+
 TEST(Surface, ReconstructionIsDeterministicAcrossRunsAndThreadCounts) {
   const sim::ParticleFrame frame = splash(1500);
   SurfaceParams params;

@@ -244,27 +244,56 @@ TEST(TaggedRaster, StatsCarryTheTagsAndRunsAreIdentical) {
 TEST(AveragedPositions, LoneDropSurvivesAndTwoDropsStaySeparate) {
   SurfaceParams p;
   p.method = SmoothMethod::AveragedPositions;
+  const double halfVoxel = 0.5 * p.voxelRatio * kDp;
+  const Eigen::Vector3f c(0.0123f, 0.0456f, -0.0078f);
+  const float mid = c.x() + 1.5f * kDp;  // between the drops of the second frame
+  const auto meanRadius = [mid](const render::Mesh& m, const Eigen::Vector3f& centre, bool left) {
+    double sum = 0.0;
+    int n = 0;
+    for (const auto& v : m.vertices) {
+      if ((v.x() < mid) != left) continue;
+      sum += (v - centre).norm();
+      ++n;
+    }
+    return n ? sum / n : 0.0;
+  };
+  // A lone particle has no neighbour within two averaging supports: spray, its own sphere of the
+  // volume-equivalent radius (3/4pi)^(1/3) dp = 0.62 dp (docs/surface.md, "Spray"), within half
+  // a voxel.
   sim::ParticleFrame one;
   one.spacing = kDp;
-  one.positions.emplace_back(0.0123f, 0.0456f, -0.0078f);
-  const render::Mesh m1 = reconstructSurface(one, p);
+  one.positions.push_back(c);
+  SurfaceStats s1;
+  const render::Mesh m1 = reconstructSurface(one, p, &s1);
   ASSERT_FALSE(m1.empty());
-  double mean = 0.0;
-  for (const auto& v : m1.vertices)
-    mean += (v - one.positions[0]).norm();
-  mean /= m1.vertices.size();
-  // A lone particle is a sphere of radius r = radius_ratio dp in Zhu & Bridson's method, eroded
-  // by the volume calibration r - dp/2: radius dp/2 (curvature flow leaves 0.24 dp), within half
-  // a voxel.
-  EXPECT_NEAR(mean, 0.5 * kDp, 0.5 * p.voxelRatio * kDp);
+  EXPECT_EQ(s1.particlesIsolated, 1u);
+  EXPECT_NEAR(meanRadius(m1, c, true), std::cbrt(3.0 / (4.0 * 3.14159265358979)) * kDp, halfVoxel);
 
+  // Two particles 3 dp apart average together where their supports overlap: no spray, each a
+  // Zhu & Bridson sphere of radius r eroded by the volume calibration r - dp/2, i.e. dp/2, and
+  // no bridge between them.
   sim::ParticleFrame two = one;
-  two.positions.push_back(one.positions[0] + Eigen::Vector3f(3.0f * kDp, 0, 0));
-  const render::Mesh m2 = reconstructSurface(two, p);
-  const float mid = one.positions[0].x() + 1.5f * kDp;
+  two.positions.push_back(c + Eigen::Vector3f(3.0f * kDp, 0, 0));
+  SurfaceStats s2;
+  const render::Mesh m2 = reconstructSurface(two, p, &s2);
+  EXPECT_EQ(s2.particlesIsolated, 0u);
   for (const auto& v : m2.vertices)
     EXPECT_GT(std::abs(v.x() - mid), 0.25f * kDp);
-  EXPECT_NEAR(double(m2.triangles.size()), 2.0 * m1.triangles.size(), 0.1 * m1.triangles.size());
+  EXPECT_NEAR(meanRadius(m2, c, true), 0.5 * kDp, halfVoxel);
+  EXPECT_NEAR(meanRadius(m2, two.positions[1], false), 0.5 * kDp, halfVoxel);
+}
+
+TEST(Spray, IsolatedParticlesAreThoseWithoutANeighbourInTheRadius) {
+  sim::ParticleFrame f;
+  f.spacing = kDp;
+  f.positions = {{0, 0, 0}, {2.0f * kDp, 0, 0}, {10.0f * kDp, 0, 0}, {20.0f * kDp, 0, 0}};
+  const std::vector<std::uint8_t> all(4, 1);
+  EXPECT_EQ(isolatedParticles(f, 3.0 * kDp, all), (std::vector<std::uint8_t>{0, 0, 1, 1}));
+  EXPECT_EQ(isolatedParticles(f, 1.5 * kDp, all), (std::vector<std::uint8_t>{1, 1, 1, 1}));
+  EXPECT_EQ(isolatedParticles(f, 12.0 * kDp, all), (std::vector<std::uint8_t>{0, 0, 0, 0}));
+  // Only candidates are examined; the others are never isolated.
+  EXPECT_EQ(isolatedParticles(f, 3.0 * kDp, {1, 1, 0, 1}), (std::vector<std::uint8_t>{0, 0, 0, 1}));
+  EXPECT_THROW(isolatedParticles(f, kDp, std::vector<std::uint8_t>(3, 1)), Error);
 }
 
 }  // namespace
