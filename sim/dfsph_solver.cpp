@@ -10,11 +10,24 @@
 //   divergence solve: k_i = max(div_i, 0) alpha_i / dt,  div_i = V sum_j v_ij.grad W_ij + v_i.s_i
 // Every pair loop reads the neighbour lists built once per step: the solves iterate many times
 // over the same neighbours.
+// Determinism: results are bit-identical from run to run and for any thread count. Every loop
+// over particles runs on the fixed ranges of forRanges() and every sum over particles is a
+// tbb::parallel_deterministic_reduce (a split tree fixed by the range and the grain). With
+// TBB's default partitioner the range boundaries followed the scheduler, and the compiler
+// builds a particle's update differently at a range's start than in its body (unrolled copies
+// contract multiply-adds differently), so the velocities differed in the last bit from run to
+// run; the average density error then stopped a solve an iteration earlier or later, and a
+// still tank's floor pressure varied by several percent.
+// Determinism: every sum over particles is a tbb::parallel_deterministic_reduce (a split tree
+// fixed by the range and grain, not by scheduling or the thread count). The average density
+// error decides when a solve stops, so a sum whose rounding followed the scheduler made one more
+// or one fewer iteration now and then, and a still tank drifted apart from run to run.
 #include "sim/dfsph_solver.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
+#include <tbb/partitioner.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -24,6 +37,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <utility>
 
 #include "common/errors.h"
 #include "sim/kernels.h"
@@ -91,6 +105,15 @@ inline void gather(const Rec4* base, const std::uint32_t* idx, Lane& x, Lane& y,
 
 using Clock = std::chrono::steady_clock;
 
+/// body(blocked_range) over [0, n) in ranges that depend on n and grain only (the simple
+/// partitioner splits to at most `grain`, in halves, whatever the scheduling): see the
+/// determinism note at the top.
+template <class F>
+void forRanges(std::size_t n, std::size_t grain, F&& body) {
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain), std::forward<F>(body),
+                    tbb::simple_partitioner());
+}
+
 template <int Dim, class Kernel>
 class DfsphSolver final : public Simulation {
  public:
@@ -109,6 +132,8 @@ class DfsphSolver final : public Simulation {
   BoundaryForce boundaryForce(const Box& region) const override;
   std::size_t memoryBytes() const override;
   void setFluidVelocity(std::size_t index, const Eigen::Vector3d& velocity) override;
+  SolverState saveState() const override;
+  void restoreState(const SolverState& state) override;
 
  private:
   struct Failure {
@@ -154,8 +179,9 @@ class DfsphSolver final : public Simulation {
   SolveResult densitySolve(double dt);
   SolveResult divergenceSolve(double dt);
   void stepImpl(double maxDt);
-  void saveState();
-  void restoreState();
+  /// Keeps the state at the start of a step, to roll a failed step back (fail() reports it).
+  void keepStepStart();
+  void rollBack();
   [[noreturn]] void fail(const Failure& f);
 
   SimParams mParams;
@@ -210,7 +236,6 @@ class DfsphSolver final : public Simulation {
   double mDtCap = 0;
   double mLastDt = 0;
   double mCompressionSum = 0;  ///< sum over steps of the mean measured compression
-  double mLastMeanCompression = 0, mLastMaxCompression = 0;
 };
 
 // ------------------------------------------------------------------------------------------------
@@ -421,7 +446,7 @@ void DfsphSolver<Dim, Kernel>::computeBoundaryVolumes() {
     mBoundaryFactor = 2.0f;
     return;
   }
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mBoundaryCount, 256), [&](const auto& r) {
+  forRanges(mBoundaryCount, 256, [&](const auto& r) {
     for (std::size_t b = r.begin(); b < r.end(); ++b) {
       const Rec4 pb = mB[b];
       const float xb[3] = {pb.x, pb.y, pb.z};
@@ -443,7 +468,7 @@ template <int Dim, class Kernel>
 void DfsphSolver<Dim, Kernel>::sortFluid() {
   const std::size_t n = fluidCount();
   mKeys.resize(n);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const auto& r) {
+  forRanges(n, 2048, [&](const auto& r) {
     for (std::size_t i = r.begin(); i < r.end(); ++i)
       mKeys[i] = mGrid.cellOf(mX[i].data());
   });
@@ -480,7 +505,7 @@ void DfsphSolver<Dim, Kernel>::sortFluid() {
   mRec.resize(kept + 1);
   for (auto& a : mSoA)
     a.resize(kept + 16);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, kept, 2048), [&](const auto& r) {
+  forRanges(kept, 2048, [&](const auto& r) {
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       const Eigen::Vector3f x = mX[i].template cast<float>();
       mRec[i] = Rec4{x[0], x[1], x[2], 0.0f};
@@ -538,7 +563,7 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
   constexpr bool laminar = Visc == ViscosityType::Laminar;
   std::atomic<bool> overflow{false};
 
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 128), [&](const auto& r) {
+  forRanges(n, 128, [&](const auto& r) {
     struct Range {
       std::uint32_t begin, end;
     };
@@ -729,7 +754,7 @@ void DfsphSolver<Dim, Kernel>::applyPressure(float dt) {
   const Kernel kernel = mKernel;
   const float boundaryFactor = mBoundaryFactor;
   const float volume = static_cast<float>(mVolume);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, fluidCount(), 256), [&](const auto& r) {
+  forRanges(fluidCount(), 256, [&](const auto& r) {
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       const Rec4 pi = mRec[i];
       const Lane xi(pi.x), yi(pi.y), zi(pi.z), ki(pi.w);
@@ -758,7 +783,7 @@ void DfsphSolver<Dim, Kernel>::applyPressure(float dt) {
 template <int Dim, class Kernel>
 void DfsphSolver<Dim, Kernel>::packPressure(const std::vector<float>& k, std::vector<float>* total,
                                             float scale) {
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, fluidCount(), 4096), [&](const auto& r) {
+  forRanges(fluidCount(), 4096, [&](const auto& r) {
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       const float ki = scale * k[i];
       mRec[i].w = ki;
@@ -780,7 +805,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
   if (opt.warmStart) {
     // As SPlisHSPlasH: half the last pressure, and only where the fluid is being compressed
     // (a pressure kept where the fluid expands would push it apart step after step).
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& r) {
+    forRanges(n, 256, [&](const auto& r) {
       for (std::size_t i = r.begin(); i < r.end(); ++i) {
         const float predicted = mRho[i] + dtf * divergenceOf(i);
         mStep[i] = predicted > 1.0f ? kWarmStart * mKappa[i] : 0.0f;
@@ -793,7 +818,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
     std::fill(mKappa.begin(), mKappa.end(), 0.0f);
   }
   auto residuals = [&] {
-    return tbb::parallel_reduce(
+    return tbb::parallel_deterministic_reduce(
         tbb::blocked_range<std::size_t>(0, n, 256), ErrorSum{},
         [&](const auto& r, ErrorSum e) {
           for (std::size_t i = r.begin(); i < r.end(); ++i) {
@@ -843,7 +868,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::diverge
     // k of the divergence solve scales as 1/dt: half the last value rescaled to this step, where
     // the flow compresses (SPlisHSPlasH).
     const float scale = static_cast<float>(kWarmStart * (mLastDt > 0.0 ? mLastDt / dt : 1.0));
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 256), [&](const auto& r) {
+    forRanges(n, 256, [&](const auto& r) {
       for (std::size_t i = r.begin(); i < r.end(); ++i) {
         const bool compressing = mNeighbours[i] >= surface && divergenceOf(i) > 0.0f;
         mStep[i] = compressing ? scale * mKappaV[i] : 0.0f;
@@ -856,7 +881,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::diverge
     std::fill(mKappaV.begin(), mKappaV.end(), 0.0f);
   }
   auto residuals = [&] {
-    return tbb::parallel_reduce(
+    return tbb::parallel_deterministic_reduce(
         tbb::blocked_range<std::size_t>(0, n, 256), ErrorSum{},
         [&](const auto& r, ErrorSum e) {
           for (std::size_t i = r.begin(); i < r.end(); ++i) {
@@ -892,7 +917,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::diverge
 }
 
 template <int Dim, class Kernel>
-void DfsphSolver<Dim, Kernel>::saveState() {
+void DfsphSolver<Dim, Kernel>::keepStepStart() {
   mSaveX = mX;
   mSaveV = mV;
   mSaveKappa = mKappa;
@@ -902,7 +927,7 @@ void DfsphSolver<Dim, Kernel>::saveState() {
 }
 
 template <int Dim, class Kernel>
-void DfsphSolver<Dim, Kernel>::restoreState() {
+void DfsphSolver<Dim, Kernel>::rollBack() {
   mX = mSaveX;
   mV = mSaveV;
   mKappa = mSaveKappa;
@@ -928,7 +953,7 @@ void DfsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
     f.value[0] = dt;
     fail(f);
   }
-  saveState();
+  keepStepStart();
   const std::size_t n = fluidCount();
 
   // Non-pressure forces: v* = v + dt g (+ viscosity).
@@ -937,7 +962,7 @@ void DfsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
   const bool xsph = mParams.viscosity == ViscosityType::Xsph;
   const float viscScale = laminar ? dtf : (xsph ? 1.0f : 0.0f);
   const Eigen::Vector3f dv = dtf * mGravity;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
+  forRanges(n, 4096, [&](const auto& r) {
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       Rec4& v = mV[i];
       v.x += dv[0] + viscScale * mVisc[i][0];
@@ -954,7 +979,7 @@ void DfsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
   // Advect, and check everything before the sort can drop a bad particle as "outside".
   t0 = Clock::now();
   const double maxSpeed = mMaxSpeed;
-  const Failure bad = tbb::parallel_reduce(
+  const Failure bad = tbb::parallel_deterministic_reduce(
       tbb::blocked_range<std::size_t>(0, n, 2048), Failure{},
       [&](const auto& r, Failure failure) {
         for (std::size_t i = r.begin(); i < r.end(); ++i) {
@@ -984,7 +1009,7 @@ void DfsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
       [](Failure a, const Failure& b) { return b.index < a.index ? b : a; });
   if (bad.quantity[0] != '\0') {
     const std::uint32_t id = mId[bad.index];
-    restoreState();
+    rollBack();
     Failure f = bad;
     f.index = id;
     fail(f);
@@ -1008,7 +1033,7 @@ void DfsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
     std::size_t badIndex = std::numeric_limits<std::size_t>::max();
   };
   const std::size_t m = fluidCount();
-  const Final fin = tbb::parallel_reduce(
+  const Final fin = tbb::parallel_deterministic_reduce(
       tbb::blocked_range<std::size_t>(0, m, 4096), Final{},
       [&](const auto& r, Final f) {
         for (std::size_t i = r.begin(); i < r.end(); ++i) {
@@ -1039,7 +1064,7 @@ void DfsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
     f.value[0] = v.x;
     f.value[1] = v.y;
     f.value[2] = v.z;
-    restoreState();
+    rollBack();
     fail(f);
   }
 
@@ -1161,6 +1186,152 @@ void DfsphSolver<Dim, Kernel>::setFluidVelocity(std::size_t index, const Eigen::
                    " out of range (" + std::to_string(fluidCount()) + " fluid particles)");
 }
 
+// A checkpoint holds what the next step reads and cannot recompute: positions, velocities, both
+// pressures and ids in the internal (cell-sorted) order, the viscous term (computed from the
+// velocities before the divergence solve changed them), the step-size controller and the
+// statistics. The neighbour lists, densities, alpha and s_i follow from the positions: restore
+// re-sorts (the identity on sorted positions) and recomputes them exactly as the saving run did.
+template <int Dim, class Kernel>
+SolverState DfsphSolver<Dim, Kernel>::saveState() const {
+  const std::size_t n = fluidCount();
+  SolverState s;
+  s.putScalar<std::uint32_t>("dfsph", 1);
+  s.putScalar<std::uint32_t>("dimension", Dim);
+  s.putScalar<std::uint64_t>("boundary_count", mBoundaryCount);
+  s.putScalar<std::uint64_t>("initial_fluid", mInitialFluid);
+  s.put("position", mX.empty() ? nullptr : mX[0].data(), 3 * n);
+  std::vector<float> v(3 * n), visc(3 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    v[3 * i] = mV[i].x;
+    v[3 * i + 1] = mV[i].y;
+    v[3 * i + 2] = mV[i].z;
+    for (int d = 0; d < 3; ++d)
+      visc[3 * i + d] = mVisc[i][d];
+  }
+  s.put("velocity", v);
+  s.put("viscosity_term", visc);
+  s.put("density_pressure", mKappa);
+  s.put("divergence_pressure", mKappaV);
+  s.put("id", mId);
+  s.putScalar<std::uint64_t>("steps", mStats.steps);
+  s.putScalar<std::uint64_t>("removed_particles", mStats.removedParticles);
+  s.putScalar("time", mStats.time);
+  s.putScalar("last_time_step", mStats.lastTimeStep);
+  s.putScalar("min_time_step", mStats.minTimeStep);
+  s.putScalar("max_density_deviation", mStats.maxDensityDeviation);
+  s.putScalar("mean_density_deviation", mStats.meanDensityDeviation);
+  s.putScalar("compression_sum", mCompressionSum);
+  s.putScalar("next_time_step", mNextDt);
+  s.putScalar("time_step_cap", mDtCap);
+  s.putScalar("solve_time_step", mLastDt);
+  auto putSolve = [&](const std::string& name, const PressureSolveStats& st) {
+    s.putScalar<std::uint64_t>(name + "_solves", st.solves);
+    s.putScalar<std::uint64_t>(name + "_iterations_total", st.iterationsTotal);
+    s.putScalar<std::uint64_t>(name + "_iterations_max",
+                               static_cast<std::uint64_t>(st.iterationsMax));
+    s.putScalar<std::uint64_t>(name + "_unconverged", st.unconverged);
+    s.putScalar(name + "_error_sum", st.errorSum);
+    s.putScalar(name + "_error_max", st.errorMax);
+    s.putScalar(name + "_residual_max", st.residualMax);
+    s.put(name + "_iteration_series",
+          std::vector<std::uint32_t>(st.iterations.begin(), st.iterations.end()));
+    s.put(name + "_error_series", st.errors);
+  };
+  putSolve("density_solve", mStats.dfsph.density);
+  putSolve("divergence_solve", mStats.dfsph.divergence);
+  return s;
+}
+
+template <int Dim, class Kernel>
+void DfsphSolver<Dim, Kernel>::restoreState(const SolverState& s) {
+  auto mismatch = [](const std::string& what) {
+    throw InputError("checkpoint does not fit this scene: " + what);
+  };
+  if (!s.find("dfsph")) mismatch("not a DFSPH state (another solver method)");
+  if (s.getScalar<std::uint32_t>("dimension") != Dim) mismatch("another dimension");
+  if (s.getScalar<std::uint64_t>("boundary_count") != mBoundaryCount)
+    mismatch("another boundary count (container, spacing or layers changed)");
+  if (s.getScalar<std::uint64_t>("initial_fluid") != mInitialFluid)
+    mismatch("another initial fluid particle count");
+  const StateArray* positions = s.find("position");
+  if (!positions || positions->count % 3 != 0) mismatch("no whole position array");
+  const std::size_t n = positions->count / 3;
+  if (n > mInitialFluid) mismatch("a particle count out of range");
+
+  std::vector<Eigen::Vector3d> x(n);
+  s.get("position", n ? x[0].data() : nullptr, 3 * n);
+  std::vector<float> v(3 * n), visc(3 * n), kappa(n), kappaV(n);
+  std::vector<std::uint32_t> id(n);
+  s.get("velocity", v.data(), 3 * n);
+  s.get("viscosity_term", visc.data(), 3 * n);
+  s.get("density_pressure", kappa.data(), n);
+  s.get("divergence_pressure", kappaV.data(), n);
+  s.get("id", id.data(), n);
+  // frame() indexes by fluid id: each must be a distinct creation index.
+  std::vector<std::uint8_t> seen(mInitialFluid, 0);
+  for (std::uint32_t i : id) {
+    if (i >= mInitialFluid || seen[i]++) mismatch("a bad fluid particle id");
+  }
+  for (const Eigen::Vector3d& p : x) {
+    if (mGrid.cellOf(p.data()) == NeighborGrid::kOutside) mismatch("a particle outside the domain");
+  }
+  PressureSolveStats solves[2];
+  const char* names[2] = {"density_solve", "divergence_solve"};
+  for (int k = 0; k < 2; ++k) {
+    const std::string name = names[k];
+    PressureSolveStats& st = solves[k];
+    st.solves = s.getScalar<std::uint64_t>(name + "_solves");
+    st.iterationsTotal = s.getScalar<std::uint64_t>(name + "_iterations_total");
+    st.iterationsMax = static_cast<int>(s.getScalar<std::uint64_t>(name + "_iterations_max"));
+    st.unconverged = s.getScalar<std::uint64_t>(name + "_unconverged");
+    st.errorSum = s.getScalar<double>(name + "_error_sum");
+    st.errorMax = s.getScalar<double>(name + "_error_max");
+    st.residualMax = s.getScalar<double>(name + "_residual_max");
+    const StateArray* series = s.find(name + "_iteration_series");
+    const std::size_t count = series ? series->count : 0;
+    std::vector<std::uint32_t> iterations(count);
+    s.get(name + "_iteration_series", iterations.data(), count);
+    st.iterations.assign(iterations.begin(), iterations.end());
+    st.errors.resize(count);
+    s.get(name + "_error_series", st.errors.data(), count);
+  }
+
+  mX = std::move(x);
+  mV.resize(n + 1);
+  mVisc.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    mV[i] = Rec4{v[3 * i], v[3 * i + 1], v[3 * i + 2], 0.0f};
+    mVisc[i] = Eigen::Vector3f(visc[3 * i], visc[3 * i + 1], visc[3 * i + 2]);
+  }
+  mV[n] = Rec4{};
+  mKappa = std::move(kappa);
+  mKappaV = std::move(kappaV);
+  mId = std::move(id);
+  // The saved order is cell-sorted, so the sort keeps it; the factors are those of the saving
+  // run after its last sort. The viscous term is the saved one (from the velocities before
+  // that step's divergence solve).
+  std::vector<Eigen::Vector3f> keptVisc = mVisc;
+  mArena.execute([&] {
+    sortFluid();
+    computeFactors();
+  });
+  mVisc = std::move(keptVisc);
+  mStats.steps = s.getScalar<std::uint64_t>("steps");
+  mStats.removedParticles = s.getScalar<std::uint64_t>("removed_particles");
+  mStats.time = s.getScalar<double>("time");
+  mStats.lastTimeStep = s.getScalar<double>("last_time_step");
+  mStats.minTimeStep = s.getScalar<double>("min_time_step");
+  mStats.maxDensityDeviation = s.getScalar<double>("max_density_deviation");
+  mStats.meanDensityDeviation = s.getScalar<double>("mean_density_deviation");
+  mStats.fluidParticles = n;
+  mStats.dfsph.density = std::move(solves[0]);
+  mStats.dfsph.divergence = std::move(solves[1]);
+  mCompressionSum = s.getScalar<double>("compression_sum");
+  mNextDt = s.getScalar<double>("next_time_step");
+  mDtCap = s.getScalar<double>("time_step_cap");
+  mLastDt = s.getScalar<double>("solve_time_step");
+}
+
 template <int Dim, class Kernel>
 BoundaryForce DfsphSolver<Dim, Kernel>::boundaryForce(const Box& region) const {
   // The reaction of the boundary pressure term: the fluid particle i feels
@@ -1181,7 +1352,7 @@ BoundaryForce DfsphSolver<Dim, Kernel>::boundaryForce(const Box& region) const {
   const Kernel kernel = mKernel;
   const double s2 = mSupport * mSupport;
   const bool divergence = mParams.dfsph.divergenceSolve;
-  const Eigen::Vector3d sum = tbb::parallel_reduce(
+  const Eigen::Vector3d sum = tbb::parallel_deterministic_reduce(
       tbb::blocked_range<std::size_t>(0, fluidCount(), 1024),
       Eigen::Vector3d(Eigen::Vector3d::Zero()),
       [&](const auto& r, Eigen::Vector3d f) {
