@@ -735,7 +735,8 @@ Scene parseScene(std::string_view text, const std::string& displayName,
     if (!r.object(v, p,
                   {"spacing", "smoothing_ratio", "kernel", "cfl", "viscosity", "boundary_layers",
                    "eos", "integrator", "verlet_euler_every", "density_diffusion", "density_filter",
-                   "kernel_correction", "boundary_type", "repulsive_strength", "method", "dfsph"}))
+                   "kernel_correction", "boundary_type", "repulsive_strength", "method", "dfsph",
+                   "particle_shifting"}))
       return;
     // The method first: it decides which of the other keys apply.
     with(v, p, "method", [&](const json& x, const std::string& q) {
@@ -749,7 +750,7 @@ Scene parseScene(std::string_view text, const std::string& displayName,
       sp.cfl = 0.4;
       sp.viscosity = sim::ViscosityType::Xsph;
       for (const char* key : {"eos", "integrator", "verlet_euler_every", "density_diffusion",
-                              "density_filter", "kernel_correction"}) {
+                              "density_filter", "kernel_correction", "particle_shifting"}) {
         if (v.contains(key)) {
           r.error(p + "/" + key,
                   "does not apply with /solver/method 'dfsph' (an incompressible solver has no "
@@ -860,6 +861,28 @@ Scene parseScene(std::string_view text, const std::string& displayName,
     with(v, p, "kernel_correction", [&](const json& x, const std::string& q) {
       if (auto b = r.boolean(x, q)) sp.kernelCorrection = *b;
     });
+    with(v, p, "particle_shifting", [&](const json& x, const std::string& q) {
+      if (dfsph || !r.object(x, q, {"type", "coefficient", "free_surface"})) return;
+      with(x, q, "type", [&](const json& c, const std::string& cp) {
+        if (auto s = r.choice(c, cp, {"none", "skillen", "sun"})) {
+          sp.shifting = *s == "skillen" ? sim::ParticleShifting::Skillen
+                        : *s == "sun"   ? sim::ParticleShifting::Sun
+                                        : sim::ParticleShifting::None;
+        }
+      });
+      for (const char* key : {"coefficient", "free_surface"}) {
+        with(x, q, key, [&](const json& c, const std::string& cp) {
+          if (sp.shifting == sim::ParticleShifting::None) {
+            r.error(cp, "only applies with a particle shifting type 'skillen' or 'sun'");
+            return;
+          }
+          const bool coefficient = key[0] == 'c';
+          if (auto s = r.number(c, cp);
+              s && r.within(cp, *s, 0.0, coefficient ? 100.0 : static_cast<double>(sp.dimension)))
+            (coefficient ? sp.shiftingCoefficient : sp.shiftingFreeSurface) = *s;
+        });
+      }
+    });
     with(v, p, "eos", [&](const json& x, const std::string& q) {
       if (auto s = r.choice(x, q, {"tait", "linear"}))
         sp.eos = *s == "linear" ? sim::EquationOfState::Linear : sim::EquationOfState::Tait;
@@ -888,7 +911,8 @@ Scene parseScene(std::string_view text, const std::string& displayName,
         sp.boundaryLayers = static_cast<int>(*s);
     });
     with(v, p, "viscosity", [&](const json& x, const std::string& q) {
-      if (!r.object(x, q, {"type", "alpha", "beta", "nu", "smagorinsky", "blin", "epsilon"}))
+      if (!r.object(x, q,
+                    {"type", "alpha", "beta", "nu", "smagorinsky", "blin", "epsilon", "form"}))
         return;
       std::string typeName = dfsph ? "xsph" : "artificial";
       with(x, q, "type", [&](const json& t, const std::string& tp) {
@@ -925,6 +949,17 @@ Scene parseScene(std::string_view text, const std::string& displayName,
           return;
         }
         if (auto s = r.number(c, cp); s && r.greater(cp, *s, 0.0)) sp.laminarViscosity = *s;
+      });
+      with(x, q, "form", [&](const json& c, const std::string& cp) {
+        if (sp.viscosity != sim::ViscosityType::Laminar || dfsph) {
+          r.error(cp, "only applies with viscosity type 'laminar' and /solver/method 'wcsph'");
+          return;
+        }
+        if (auto s = r.choice(c, cp, {"lo_shao", "morris", "monaghan"})) {
+          sp.laminarForm = *s == "morris"     ? sim::LaminarForm::Morris
+                           : *s == "monaghan" ? sim::LaminarForm::Monaghan
+                                              : sim::LaminarForm::LoShao;
+        }
       });
       for (const char* key : {"smagorinsky", "blin"}) {
         with(x, q, key, [&](const json& c, const std::string& cp) {

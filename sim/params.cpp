@@ -104,12 +104,29 @@ std::vector<std::string> SimParams::validate() const {
   if (viscosity == ViscosityType::Laminar || viscosity == ViscosityType::LaminarSps) {
     positive("/solver/viscosity/nu", laminarViscosity);
   }
+  if (laminarForm != LaminarForm::LoShao &&
+      (viscosity != ViscosityType::Laminar || method != SolverMethod::Wcsph)) {
+    add("/solver/viscosity/form",
+        "only applies with viscosity type 'laminar' and /solver/method 'wcsph' ('laminar_sps' "
+        "uses the Lo & Shao form)");
+  }
   if (viscosity == ViscosityType::LaminarSps) {
     if (!(spsSmagorinsky >= 0.0 && spsSmagorinsky <= 1.0)) {
       add("/solver/viscosity/smagorinsky", "must be in [0, 1], got " + fmt(spsSmagorinsky));
     }
     if (!(spsBlin >= 0.0 && spsBlin <= 1.0)) {
       add("/solver/viscosity/blin", "must be in [0, 1], got " + fmt(spsBlin));
+    }
+  }
+  if (shifting != ParticleShifting::None) {
+    if (!(shiftingCoefficient >= 0.0 && shiftingCoefficient <= 100.0)) {
+      add("/solver/particle_shifting/coefficient",
+          "must be in [0, 100], got " + fmt(shiftingCoefficient));
+    }
+    if (!(shiftingFreeSurface >= 0.0 && shiftingFreeSurface <= dimension)) {
+      add("/solver/particle_shifting/free_surface",
+          "must be in [0, " + std::to_string(dimension) + "] (div r is " +
+              std::to_string(dimension) + " inside the fluid), got " + fmt(shiftingFreeSurface));
     }
   }
   if (densityFilter != DensityFilter::None &&
@@ -130,6 +147,8 @@ std::vector<std::string> SimParams::validate() const {
       add("/solver/density_filter", "does not apply with /solver/method 'dfsph'");
     if (kernelCorrection)
       add("/solver/kernel_correction", "does not apply with /solver/method 'dfsph'");
+    if (shifting != ParticleShifting::None)
+      add("/solver/particle_shifting", "does not apply with /solver/method 'dfsph'");
     if (viscosity == ViscosityType::LaminarSps) {
       add("/solver/viscosity/type",
           "'laminar_sps' does not apply with /solver/method 'dfsph' (use 'laminar')");

@@ -24,10 +24,19 @@ enum class Integrator { Symplectic, PredictorCorrector, Verlet, Beeman };
 /// Viscosity model; scene key /solver/viscosity/type. LaminarSps is the laminar term plus the
 /// sub-particle-scale turbulence stress of Dalrymple & Rogers (2006); Xsph is DFSPH only.
 enum class ViscosityType { None, Artificial, Laminar, LaminarSps, Xsph };
+/// Discrete form of the laminar viscous term; scene key /solver/viscosity/form (docs/solver.md).
+/// LoShao (Lo & Shao 2002, DualSPHysics) and Morris (Morris et al. 1997) act along v_ab;
+/// Monaghan (2005) acts along r_ab, a central pair force that conserves angular momentum.
+enum class LaminarForm { LoShao, Morris, Monaghan };
 /// Form of the delta-SPH density diffusion term; scene key /solver/density_diffusion/form.
 enum class DensityDiffusion { MolteniColagrossi, Fourtakas };
 /// Density filter applied every densityFilterEvery steps; scene key /solver/density_filter/type.
 enum class DensityFilter { None, Shepard, Mls };
+/// Particle shifting (docs/solver.md); scene key /solver/particle_shifting/type. Both move each
+/// fluid particle by dr = -A h U dt grad C after a step (grad C with Monaghan's tensile term):
+/// Skillen et al. (2013) take U = |u_a|, the particle's own speed; Sun et al. (2017, delta+-SPH)
+/// take U = the largest fluid speed, so slow regions (stagnation points) are shifted too.
+enum class ParticleShifting { None, Skillen, Sun };
 /// Pressure solver; scene key /solver/method.
 enum class SolverMethod { Wcsph, Dfsph };
 
@@ -93,15 +102,24 @@ struct SimParams {
   double alpha = 0.01;               ///< artificial viscosity alpha
   double beta = 0.0;                 ///< artificial viscosity beta
   double laminarViscosity = 1.0e-6;  ///< m^2/s, kinematic viscosity nu0 of the laminar model
-  double xsphEpsilon = 0.01;         ///< XSPH velocity smoothing coefficient (DFSPH)
-  double spsSmagorinsky = 0.12;      ///< SPS Smagorinsky constant Cs (Dalrymple & Rogers 2006)
-  double spsBlin = 0.0066;           ///< SPS Blin constant CI (Dalrymple & Rogers 2006)
-  double densityDiffusion = 0.0;     ///< delta of delta-SPH; 0: off
+  LaminarForm laminarForm = LaminarForm::LoShao;  ///< /solver/viscosity/form (WCSPH laminar)
+  double xsphEpsilon = 0.01;                      ///< XSPH velocity smoothing coefficient (DFSPH)
+  double spsSmagorinsky = 0.12;   ///< SPS Smagorinsky constant Cs (Dalrymple & Rogers 2006)
+  double spsBlin = 0.0066;        ///< SPS Blin constant CI (Dalrymple & Rogers 2006)
+  double densityDiffusion = 0.0;  ///< delta of delta-SPH; 0: off
   DensityDiffusion densityDiffusionForm = DensityDiffusion::MolteniColagrossi;
   DensityFilter densityFilter = DensityFilter::None;
   int densityFilterEvery = 30;    ///< steps between two density filter passes
   bool kernelCorrection = false;  ///< Bonet & Lok (1999) kernel gradient correction
-  int boundaryLayers = 3;         ///< layers of boundary particles (walls and obstacles)
+  ParticleShifting shifting = ParticleShifting::None;  ///< /solver/particle_shifting/type
+  /// A of the shift dr = -A h U dt grad C (dimensionless); 0: the form's default (Skillen 2,
+  /// Sun 4, i.e. Sun's CFL Ma (2h)^2 with CFL = c0 dt / h and Ma = U / c0)
+  double shiftingCoefficient = 0.0;
+  /// Free-surface threshold on div r = -sum_b V_b r_ab . grad_a W_ab (Dim inside the fluid,
+  /// lower at a free surface): particles below it are not shifted; 0: no detection (confined
+  /// or periodic flows)
+  double shiftingFreeSurface = 0.0;
+  int boundaryLayers = 3;  ///< layers of boundary particles (walls and obstacles)
   BoundaryType boundaryType = BoundaryType::Dynamic;  ///< /solver/boundary_type
   /// m^2/s^2, D of the repulsive force (Monaghan 1994); 0: 5 g H (H = highest fluid top above
   /// the floor), or c0^2 / 100 when that is larger (zero gravity)

@@ -167,7 +167,9 @@ class WcsphSolver final : public Simulation {
                  const std::vector<float>& rho);
   void packBoundary(const std::vector<float>& rho);
   /// Viscous term of the pair loop.
-  enum class Visc { Artificial, Laminar, Sps };
+  /// Artificial also runs Monaghan's (2005) laminar form (central, with its own coefficients);
+  /// Laminar is Lo & Shao (2002), Morris is Morris et al. (1997), Sps is Lo & Shao plus SPS.
+  enum class Visc { Artificial, Laminar, Morris, Sps };
   /// Density diffusion term of the pair loop.
   enum class Diff { Off, Molteni, Fourtakas };
   /// Symmetric Dim x Dim matrix, packed: xx, yy[, zz], xy[, xz, yz].
@@ -185,7 +187,12 @@ class WcsphSolver final : public Simulation {
     Rates rates;
     switch (mParams.viscosity) {
       case ViscosityType::Laminar:
-        rates = dispatchDiffusion<Visc::Laminar>();
+        // Monaghan's (2005) form is the artificial viscosity's pair term with alpha c0 =
+        // 2 (d + 2) nu / h on every pair (interactFluidWith): no loop of its own.
+        rates = mParams.laminarForm == LaminarForm::Morris ? dispatchDiffusion<Visc::Morris>()
+                : mParams.laminarForm == LaminarForm::Monaghan
+                    ? dispatchDiffusion<Visc::Artificial>()
+                    : dispatchDiffusion<Visc::Laminar>();
         break;
       case ViscosityType::LaminarSps:
         rates = dispatchDiffusion<Visc::Sps>();
@@ -205,6 +212,25 @@ class WcsphSolver final : public Simulation {
   /// Moving bodies: the pair records of moving boundary particles to their pose at time t,
   /// keeping the cell order and neighbour lists (the stage evaluations within a step).
   void poseBoundaryRecords(double t);
+  /// Coefficients of the pair term Pi_ab = (-alphaC0 mu' + beta mu'^2) 2 / (rho_a + rho_b),
+  /// mu' = min(mu_ab, muCap): Monaghan's artificial viscosity (muCap 0: approaching pairs only),
+  /// or Monaghan's (2005) laminar form, alphaC0 = 2 (d + 2) nu0 / h on every pair (muCap +inf),
+  /// which is -4 (d + 2) nu0 m_b (v_ab . r_ab) F / ((rho_a + rho_b)(r^2 + eta^2)) r_ab; else 0.
+  struct Viscous {
+    float alphaC0 = 0, beta = 0, muCap = 0;
+  };
+  Viscous viscousCoefficients() const {
+    Viscous v;
+    if (mParams.viscosity == ViscosityType::Artificial) {
+      v.alphaC0 = static_cast<float>(mParams.alpha * mEos.c0);
+      v.beta = static_cast<float>(mParams.beta);
+    } else if (mParams.viscosity == ViscosityType::Laminar &&
+               mParams.laminarForm == LaminarForm::Monaghan) {
+      v.alphaC0 = static_cast<float>(2.0 * (Dim + 2) * mParams.laminarViscosity / mH);
+      v.muCap = std::numeric_limits<float>::infinity();
+    }
+    return v;
+  }
   template <Visc V>
   Rates dispatchDiffusion() {
     if (!(mParams.densityDiffusion > 0.0)) return dispatchCorrection<V, Diff::Off>();
@@ -227,6 +253,9 @@ class WcsphSolver final : public Simulation {
   /// and, for SPS, tau_a / rho_a^2 from the (corrected) velocity gradient.
   template <bool Sps>
   void correctionPass();
+  /// Particle shifting (stage "shifting", only when on): the shift direction and size per fluid
+  /// particle at t^n, mShift = -A h U grad C_a (times dt at the commit), on the lists of t^n.
+  void shiftingPass();
   /// Shepard or MLS filter of the fluid densities (stage "density"), on the lists of t^n.
   void filterDensity();
   /// The filtered density of every fluid particle from the densities `rho` (global index).
@@ -243,7 +272,8 @@ class WcsphSolver final : public Simulation {
   template <bool Periodic>
   void interactBoundaryPeriodic() {
     if (!mParams.boundaryForces) return interactBoundaryWith<false, false, Periodic>();
-    if (mParams.viscosity == ViscosityType::Laminar ||
+    if ((mParams.viscosity == ViscosityType::Laminar &&
+         mParams.laminarForm != LaminarForm::Monaghan) ||
         mParams.viscosity == ViscosityType::LaminarSps)
       return interactBoundaryWith<true, true, Periodic>();
     return interactBoundaryWith<true, false, Periodic>();
@@ -312,6 +342,7 @@ class WcsphSolver final : public Simulation {
   std::vector<Sym> mCorr;          ///< kernel correction L per particle (identity: boundary)
   std::vector<Sym> mTau;           ///< SPS tau / rho^2 per particle (zero: boundary)
   float mMaxEddyViscosity = 0;     ///< SPS: max nu_t of the last correction pass, m^2/s
+  std::vector<VecF> mShift;        ///< per fluid particle: shift per unit time step, m/s
   std::vector<VecF> mBoundaryAcc;  ///< per boundary particle, only with boundaryForces
   bool mHistoryValid = false;      ///< Beeman: the previous-rate arrays hold t^{n-1}
 
@@ -326,6 +357,7 @@ class WcsphSolver final : public Simulation {
 
   SimStats mStats;
   double mDtEstimate = 0;
+  double mStepDt = 0;        ///< s, the step being taken (particle shifting at the commit)
   double mDeviationSum = 0;  ///< sum over steps of the mean deviation
 };
 
@@ -853,6 +885,7 @@ template <typename WcsphSolver<Dim, Kernel>::Visc V, typename WcsphSolver<Dim, K
           bool Kgc, bool Periodic>
 typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluidWith() {
   constexpr bool Laminar = V != Visc::Artificial;
+  constexpr bool Morris = V == Visc::Morris;
   constexpr bool Sps = V == Visc::Sps;
   constexpr bool Diffusion = D != Diff::Off;
   constexpr bool Fourtakas = D == Diff::Fourtakas;
@@ -878,13 +911,14 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
   const float diff2 = static_cast<float>(2.0 * mParams.densityDiffusion * mH * mEos.c0);
   // Laminar viscosity of Lo & Shao (2002): 4 nu0 m_b (r_ab . grad W) / ((rho_a + rho_b)
   // (r_ab^2 + eta^2)) v_ab, with r_ab . grad W = F r_ab^2.
+  // Morris et al. (1997): (mu_a + mu_b) m_b (r_ab . grad W) / (rho_a rho_b (r_ab^2 + eta^2)) v_ab
+  // with mu = rho nu0, i.e. nu0 m_b F r^2 (rho_a + rho_b) / (rho_a rho_b (r^2 + eta^2)) v_ab.
   const float nu4 = static_cast<float>(4.0 * mParams.laminarViscosity);
+  const float nu1 = static_cast<float>(mParams.laminarViscosity);
   const float h = static_cast<float>(mH);
   const float eta2 = mEta2;
-  const float alphaC0 = static_cast<float>(
-      mParams.viscosity == ViscosityType::Artificial ? mParams.alpha * mEos.c0 : 0.0);
-  const float beta =
-      static_cast<float>(mParams.viscosity == ViscosityType::Artificial ? mParams.beta : 0.0);
+  const Viscous vc = viscousCoefficients();
+  const float alphaC0 = vc.alphaC0, beta = vc.beta, muCap = vc.muCap;
   VecF g;
   for (int d = 0; d < Dim; ++d)
     g[d] = static_cast<float>(mParams.gravity[d] + mParams.bodyForce[d]);
@@ -918,7 +952,7 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
               const Float8 ua(pa.v[0]), va(pa.v[1]), wa(Dim == 3 ? pa.v[Dim - 1] : 0.0f);
               const Float8 rhoA(pa.rho), pTermA(pa.pTerm);
               const Float8 hv(h), eta2v(eta2), alphaC0v(alphaC0), betav(beta), zero(0.0f),
-                  two(2.0f);
+                  two(2.0f), muCapv(muCap);
               Float8 sx(0.0f), sy(0.0f), sz(0.0f), sd(0.0f), smu(0.0f);
               // The last block is padded with the particle itself: a self pair has r_ab = 0 and
               // v_ab = 0, so every term it adds is exactly zero.
@@ -966,7 +1000,7 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
                 sd = sd + mb * vdotr * f;
                 const Float8 mu = hv * vdotr / (r2 + eta2v);
                 smu = max(smu, abs(mu));
-                const Float8 muNeg = min(mu, zero);
+                const Float8 muNeg = min(mu, muCapv);
                 const Float8 pi = (-alphaC0v * muNeg + betav * muNeg * muNeg) * two / (rhoA + rhoB);
                 const Float8 sc = mb * (pTermA + pTermB + pi) * f;
                 sx = sx - sc * dx;
@@ -986,7 +1020,10 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
                   sd = sd + select(fluidB, term, zero);
                 }
                 if constexpr (Laminar) {
-                  const Float8 lam = Float8(nu4) * mb * f * r2 / ((rhoA + rhoB) * (r2 + eta2v));
+                  const Float8 lam =
+                      Morris
+                          ? Float8(nu1) * mb * f * r2 * (rhoA + rhoB) / (rhoA * rhoB * (r2 + eta2v))
+                          : Float8(nu4) * mb * f * r2 / ((rhoA + rhoB) * (r2 + eta2v));
                   if constexpr (Dim == 3) {
                     sx = sx + lam * (ua - rec[3]);
                     sy = sy + lam * (va - rec[4]);
@@ -1040,8 +1077,9 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
               }
               const float mu = h * vdotr / (r2 + eta2);
               maxMu = std::max(maxMu, std::abs(mu));
-              // Viscosity acts on approaching pairs only.
-              const float muNeg = std::min(mu, 0.0f);
+              // Artificial viscosity acts on approaching pairs only (muCap 0); Monaghan's
+              // laminar form on every pair (muCap +inf).
+              const float muNeg = std::min(mu, muCap);
               const float pi = (-alphaC0 * muNeg + beta * muNeg * muNeg) * 2.0f / (pa.rho + pb.rho);
               const float sp = mb * (pa.pTerm + pb.pTerm + pi);
               acc0 -= sp * grad[0];
@@ -1059,7 +1097,9 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::interactFluid
                 drho += b >= nb ? term : 0.0f;
               }
               if constexpr (Laminar) {
-                const float lam = nu4 * mb * f * r2 / ((pa.rho + pb.rho) * (r2 + eta2));
+                const float lam =
+                    Morris ? nu1 * mb * f * r2 * (pa.rho + pb.rho) / (pa.rho * pb.rho * (r2 + eta2))
+                           : nu4 * mb * f * r2 / ((pa.rho + pb.rho) * (r2 + eta2));
                 acc0 += lam * dv[0];
                 acc1 += lam * dv[1];
                 acc2 += lam * dv[2];
@@ -1107,11 +1147,12 @@ void WcsphSolver<Dim, Kernel>::interactBoundaryWith() {
   // dv_a/dt = -sum_b m_b (p_a/rho_a^2 + p_b/rho_b^2 + Pi_ab) grad_a W_ab (+ the laminar term).
   const float h = static_cast<float>(mH);
   const float eta2 = mEta2;
-  const float alphaC0 = static_cast<float>(
-      mParams.viscosity == ViscosityType::Artificial ? mParams.alpha * mEos.c0 : 0.0);
-  const float beta =
-      static_cast<float>(mParams.viscosity == ViscosityType::Artificial ? mParams.beta : 0.0);
+  const Viscous vc = viscousCoefficients();
+  const float alphaC0 = vc.alphaC0, beta = vc.beta, muCap = vc.muCap;
   const float nu4 = static_cast<float>(4.0 * mParams.laminarViscosity);
+  const float nu1 = static_cast<float>(mParams.laminarViscosity);
+  // Wall-force probes only (Forces): a predictable branch on the form, not a template.
+  const bool morris = mParams.laminarForm == LaminarForm::Morris;
   if constexpr (Forces) {
     // Boundary particles far from the fluid are skipped below: their force is zero.
     mBoundaryAcc.assign(mSet.boundaryCount, VecF::Zero());
@@ -1140,14 +1181,17 @@ void WcsphSolver<Dim, Kernel>::interactBoundaryWith() {
               drho += mass[b] * vdotr * f;
               if constexpr (Forces) {
                 const float mu = h * vdotr / (r2 + eta2);
-                const float muNeg = std::min(mu, 0.0f);
+                const float muNeg = std::min(mu, muCap);
                 const float pi =
                     (-alphaC0 * muNeg + beta * muNeg * muNeg) * 2.0f / (pa.rho + pb.rho);
                 const float sc = mass[b] * (pa.pTerm + pb.pTerm + pi) * f;
                 for (int d = 0; d < Dim; ++d)
                   acc[d] -= sc * dx[d];
                 if constexpr (Laminar) {
-                  const float lam = nu4 * mass[b] * f * r2 / ((pa.rho + pb.rho) * (r2 + eta2));
+                  const float lam =
+                      morris ? nu1 * mass[b] * f * r2 * (pa.rho + pb.rho) /
+                                   (pa.rho * pb.rho * (r2 + eta2))
+                             : nu4 * mass[b] * f * r2 / ((pa.rho + pb.rho) * (r2 + eta2));
                   for (int d = 0; d < Dim; ++d)
                     acc[d] += lam * (pa.v[d] - pb.v[d]);  // v_a: zero, or a moving body's
                 }
@@ -1306,6 +1350,11 @@ typename WcsphSolver<Dim, Kernel>::Rates WcsphSolver<Dim, Kernel>::evaluateAtCur
     filterDensity();
   }
   addStage("density", t0);
+  if (mParams.shifting != ParticleShifting::None) {
+    t0 = Clock::now();
+    shiftingPass();
+    addStage("shifting", t0);
+  }
   t0 = Clock::now();
   const Rates rates = interactFluid();
   addStage("forces", t0);
@@ -1391,6 +1440,75 @@ void WcsphSolver<Dim, Kernel>::correctionPass() {
         return maxNu;
       },
       [](float x, float y) { return std::max(x, y); });
+}
+
+template <int Dim, class Kernel>
+void WcsphSolver<Dim, Kernel>::shiftingPass() {
+  // Skillen et al. (2013), eq. (18)-(20): dr_a = -D grad C_a, D = A h U dt, with the
+  // concentration gradient in the form of Sun et al. (2017), eq. (9), which adds Monaghan's (2000)
+  // tensile term: grad C_a = sum_b V_b (1 + R (W_ab / W(dp))^n) grad_a W_ab, R = 0.2, n = 4
+  // (it keeps pairs from clumping below dp). U = |u_a| (Skillen) or the largest fluid speed
+  // (Sun: CFL Ma (2h)^2 = 4 h U_max dt). Fluid and dynamic boundary neighbours both count, so
+  // particles are not drawn into a wall. Double sums; once per step, not per evaluation.
+  const std::size_t nb = mSet.boundaryCount;
+  const bool periodic = mGrid.anyPeriodic();
+  double period[Dim], invPeriod[Dim];
+  for (int d = 0; d < Dim; ++d) {
+    period[d] = mPeriod[d];
+    invPeriod[d] = mInvPeriod[d];
+  }
+  const bool sun = mParams.shifting == ParticleShifting::Sun;
+  const double a = mParams.shiftingCoefficient > 0.0 ? mParams.shiftingCoefficient
+                   : sun                             ? 4.0
+                                                     : 2.0;
+  const double surface = mParams.shiftingFreeSurface;
+  double maxSpeed = 0.0;
+  if (sun) {
+    maxSpeed = std::sqrt(tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(nb, mSet.size(), 4096), 0.0,
+        [&](const auto& r, double m) {
+          for (std::size_t i = r.begin(); i < r.end(); ++i)
+            m = std::max(m, static_cast<double>(mSet.velocity[i].squaredNorm()));
+          return m;
+        },
+        [](double x, double y) { return std::max(x, y); }));
+  }
+  const double scale = -a * mH;
+  const Kernel kernel = mKernel;
+  const double invWdp = 1.0 / kernel.value(mDp);
+  constexpr double kR = 0.2;
+  const float* mass = mSet.mass.data();
+  const PairData* pd = mPair.data();
+  mShift.resize(mSet.fluidCount());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mActiveCells.size(), 8), [&](const auto& r) {
+    for (std::size_t k = r.begin(); k < r.end(); ++k) {
+      const std::uint32_t cell = mActiveCells[k];
+      const std::uint32_t* list = mCellLists[cell].data();
+      for (std::uint32_t i = mFluidStart[cell]; i < mFluidStart[cell + 1]; ++i) {
+        const PairData& pa = pd[i];
+        Eigen::Matrix<double, Dim, 1> grad = Eigen::Matrix<double, Dim, 1>::Zero();
+        double divR = 0.0;
+        for (std::uint32_t n = mListBegin[i]; n < mListEnd[i]; ++n) {
+          const std::uint32_t b = list[n];
+          const PairData& pb = pd[b];
+          Eigen::Matrix<double, Dim, 1> x;
+          for (int d = 0; d < Dim; ++d) {
+            x[d] = static_cast<double>(pa.x[d]) - pb.x[d];
+            if (periodic) x[d] -= period[d] * std::nearbyint(x[d] * invPeriod[d]);
+          }
+          const double rr = x.norm();
+          const double f = kernel.gradientFactor(rr);
+          const double vol = static_cast<double>(mass[b]) / pb.rho;
+          const double w = kernel.value(rr) * invWdp;
+          grad += vol * (1.0 + kR * (w * w) * (w * w)) * f * x;
+          divR -= vol * f * rr * rr;
+        }
+        const double u = sun ? maxSpeed : static_cast<double>(mSet.velocity[i].norm());
+        const bool free = surface > 0.0 && divR < surface;
+        mShift[i - nb] = free ? VecF::Zero() : VecF((scale * u * grad).template cast<float>());
+      }
+    }
+  });
 }
 
 template <int Dim, class Kernel>
@@ -1529,6 +1647,8 @@ typename WcsphSolver<Dim, Kernel>::Check WcsphSolver<Dim, Kernel>::correctAndCom
   const std::size_t nb = mSet.boundaryCount;
   const float rho0 = static_cast<float>(mParams.restDensity);
   const double maxSpeed = 10.0 * mEos.c0;  // a WCSPH flow never reaches Mach 10: a blow-up
+  const bool shifting = mParams.shifting != ParticleShifting::None;
+  const double dt = mStepDt;
   auto join = [](Check x, const Check& y) {
     if (y.failure.index < x.failure.index) x.failure = y.failure;
     x.deviationSum += y.deviationSum;
@@ -1541,7 +1661,10 @@ typename WcsphSolver<Dim, Kernel>::Check WcsphSolver<Dim, Kernel>::correctAndCom
         for (std::size_t i = r.begin(); i < r.end(); ++i) {
           const std::size_t f = i - nb;
           const auto s = fluidNew(i);
-          const VecD xNew = s.x;
+          VecD xNew = s.x;
+          // The shift moves the particle only: velocity and density keep their values
+          // (no Taylor correction of the carried fields, as in DualSPHysics).
+          if (shifting) xNew += dt * mShift[f].template cast<double>();
           const VecF vNew = s.v;
           const float rhoNew = s.rho;
           mNewPosition[f] = xNew;
@@ -1676,6 +1799,7 @@ void WcsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
   } else if (2.0 * dt > maxDt) {
     dt = 0.5 * maxDt;
   }
+  mStepDt = dt;
   t0 = Clock::now();
   namespace in = integration;
   using State = in::State<VecD, VecF, float>;

@@ -374,11 +374,16 @@ TEST(SceneDoc, EveryKeyOfTheExampleScenesIsDocumented) {
 
 /// Keys that only apply with another option get that option first (the scene-format table
 /// says so in their Allowed column): /solver/dfsph/* with method 'dfsph', the XSPH coefficient
-/// with viscosity type 'xsph'.
+/// with viscosity type 'xsph', the laminar form with type 'laminar', the shifting coefficients
+/// with a shifting type.
 void addPrerequisites(json& j, const std::string& pointer) {
   if (pointer.rfind("/solver/dfsph", 0) == 0 || pointer == "/solver/viscosity/epsilon")
     j["solver"]["method"] = "dfsph";
   if (pointer == "/solver/viscosity/epsilon") j["solver"]["viscosity"]["type"] = "xsph";
+  if (pointer == "/solver/viscosity/form") j["solver"]["viscosity"]["type"] = "laminar";
+  if (pointer == "/solver/particle_shifting/coefficient" ||
+      pointer == "/solver/particle_shifting/free_surface")
+    j["solver"]["particle_shifting"]["type"] = "sun";
 }
 
 TEST(SceneDoc, EveryDocumentedKeyIsAcceptedWithItsExampleValue) {

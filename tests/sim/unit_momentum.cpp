@@ -102,7 +102,8 @@ struct Budget {
 Budget momentumBudget(
     int dim, sluice::sim::ViscosityType visc, bool correction = false,
     sluice::sim::DensityDiffusion diffusion = sluice::sim::DensityDiffusion::MolteniColagrossi,
-    double delta = 0.0) {
+    double delta = 0.0, sluice::sim::LaminarForm form = sluice::sim::LaminarForm::LoShao,
+    sluice::sim::ParticleShifting shifting = sluice::sim::ParticleShifting::None) {
   SimParams p;
   p.dimension = dim;
   p.gravity = Eigen::Vector3d::Zero();
@@ -116,6 +117,8 @@ Budget momentumBudget(
   p.kernelCorrection = correction;
   p.densityDiffusion = delta;
   p.densityDiffusionForm = diffusion;
+  p.laminarForm = form;
+  p.shifting = shifting;
   p.container = Box{{0, 0, 0}, {1, 1, dim == 3 ? 1.0 : 0.0}};
   const double lo = 0.4, hi = dim == 2 ? 0.6 : 0.64;
   p.fluid.push_back(
@@ -153,8 +156,9 @@ Budget momentumBudget(
   b.linearScale = ls0;
   b.angularScale = as0;
   b.dissipated = 1.0 - ls1 / ls0;
-  std::printf("%dD visc %d kgc %d: |dP|/P %.2e, |dL|/L %.2e, dissipated %.3f\n", dim,
-              static_cast<int>(visc), correction, b.linear / ls0, b.angular / as0, b.dissipated);
+  std::printf("%dD visc %d form %d kgc %d shifting %d: |dP|/P %.2e, |dL|/L %.2e, dissipated %.3f\n",
+              dim, static_cast<int>(visc), static_cast<int>(form), correction,
+              static_cast<int>(shifting), b.linear / ls0, b.angular / as0, b.dissipated);
   return b;
 }
 
@@ -185,13 +189,52 @@ TEST(Momentum, CentralForcesKeepAngularMomentum) {
   }
 }
 
-TEST(Momentum, NonCentralViscosityAngularMomentumError) {
+TEST(Momentum, MonaghanLaminarFormKeepsAngularMomentum) {
+  // Monaghan's (2005) laminar term is a central pair force (along r_ab): both momenta to
+  // rounding, like the artificial viscosity, while it dissipates as much as the other forms.
   using sluice::sim::ViscosityType;
-  for (ViscosityType v : {ViscosityType::Laminar, ViscosityType::LaminarSps}) {
-    const Budget b = momentumBudget(2, v);
-    // A discretisation error of the model (not rounding): bounded well below the momentum the
-    // viscosity itself removes from the random field.
-    EXPECT_LT(b.angular / b.angularScale, 0.1 * b.dissipated) << static_cast<int>(v);
+  for (int dim : {2, 3}) {
+    const Budget b = momentumBudget(dim, ViscosityType::Laminar, false,
+                                    sluice::sim::DensityDiffusion::MolteniColagrossi, 0.0,
+                                    sluice::sim::LaminarForm::Monaghan);
+    EXPECT_GT(b.dissipated, 0.05) << "the viscosity must act";
+    EXPECT_LT(b.linear, 1e-5 * b.linearScale) << dim << "D";
+    EXPECT_LT(b.angular, 1e-5 * b.angularScale) << dim << "D";
+  }
+}
+
+TEST(Momentum, NonCentralViscosityAngularMomentumError) {
+  // Lo & Shao and Morris act along v_ab, SPS along tau r_ab, the kernel correction bends grad W
+  // off r_ab: linear momentum stays exact (antisymmetric pair terms) but angular momentum
+  // changes by a discretisation error of the model, not rounding. It is bounded well below the
+  // momentum the viscosity itself removes from the random field, and must be above rounding (so
+  // the test of the central forms above can fail).
+  using sluice::sim::ViscosityType;
+  struct Case {
+    ViscosityType v;
+    sluice::sim::LaminarForm form;
+    bool correction;
+  };
+  for (const Case& c : {Case{ViscosityType::Laminar, sluice::sim::LaminarForm::LoShao, false},
+                        Case{ViscosityType::Laminar, sluice::sim::LaminarForm::Morris, false},
+                        Case{ViscosityType::LaminarSps, sluice::sim::LaminarForm::LoShao, false},
+                        Case{ViscosityType::Artificial, sluice::sim::LaminarForm::LoShao, true}}) {
+    const Budget b = momentumBudget(2, c.v, c.correction,
+                                    sluice::sim::DensityDiffusion::MolteniColagrossi, 0.0, c.form);
+    EXPECT_LT(b.linear, 1e-5 * b.linearScale) << static_cast<int>(c.v);
+    EXPECT_LT(b.angular / b.angularScale, 0.1 * b.dissipated) << static_cast<int>(c.v);
+    EXPECT_GT(b.angular / b.angularScale, 1e-6) << static_cast<int>(c.v);
+  }
+}
+
+TEST(Momentum, ParticleShiftingKeepsLinearMomentum) {
+  // Shifting moves positions and leaves every velocity as it is: linear momentum is untouched.
+  using sluice::sim::ViscosityType;
+  for (auto s : {sluice::sim::ParticleShifting::Skillen, sluice::sim::ParticleShifting::Sun}) {
+    const Budget b = momentumBudget(2, ViscosityType::Artificial, false,
+                                    sluice::sim::DensityDiffusion::MolteniColagrossi, 0.0,
+                                    sluice::sim::LaminarForm::LoShao, s);
+    EXPECT_LT(b.linear, 1e-5 * b.linearScale) << static_cast<int>(s);
   }
 }
 

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <random>
 
@@ -86,10 +87,11 @@ TEST(Viscosity, LaminarConservesLinearMomentum) {
 
 // u_x = A sin(k y): the continuum acceleration is -nu k^2 u_x. The first step starts from
 // uniform density (no pressure), so the velocity change over it is the viscous term.
-TEST(Viscosity, LaminarMatchesContinuumOnSineShear) {
+double sineShearRatio(sluice::sim::LaminarForm form) {
   SimParams p = patch();
   p.viscosity = ViscosityType::Laminar;
   p.laminarViscosity = 2e-3;
+  p.laminarForm = form;
   const auto sim = Simulation::create(p);
   const double amplitude = 0.01, k = 2.0 * std::numbers::pi / 0.2;
   const auto f0 = sim->frame();
@@ -116,11 +118,24 @@ TEST(Viscosity, LaminarMatchesContinuumOnSineShear) {
     den += expected * expected;
     ++used;
   }
-  ASSERT_GT(used, 50);
-  // Least-squares ratio of measured to continuum acceleration. Lo & Shao's discretisation on a
-  // lattice at kh = 0.41 is within a few percent; 10 % would catch a wrong factor 2 or sign.
-  RecordProperty("ratio", std::to_string(num / den));
-  EXPECT_NEAR(num / den, 1.0, 0.1);
+  EXPECT_GT(used, 50);
+  std::printf("laminar form %d: measured / continuum acceleration %.4f\n", static_cast<int>(form),
+              num / den);
+  return num / den;
+}
+
+TEST(Viscosity, LaminarMatchesContinuumOnSineShear) {
+  // Least-squares ratio of measured to continuum acceleration at kh = 0.41 on a lattice. Lo &
+  // Shao and Morris (identical at uniform density) reach 0.986: 10 % catches a wrong factor 2
+  // or sign. Monaghan's (2005) central form takes its shear viscosity from the factor 2 (d + 2),
+  // exact for the continuous kernel integral; the lattice sum at h = 1.3 dp gives 0.854 of it
+  // (a discretisation property of the form, docs/solver.md), bounded at 20 %.
+  using sluice::sim::LaminarForm;
+  for (LaminarForm form : {LaminarForm::LoShao, LaminarForm::Morris, LaminarForm::Monaghan}) {
+    const double ratio = sineShearRatio(form);
+    RecordProperty("ratio_" + std::to_string(static_cast<int>(form)), std::to_string(ratio));
+    EXPECT_NEAR(ratio, 1.0, form == LaminarForm::Monaghan ? 0.2 : 0.1) << static_cast<int>(form);
+  }
 }
 
 TEST(Viscosity, LaminarNeedsPositiveNu) {
