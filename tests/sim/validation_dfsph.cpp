@@ -5,7 +5,8 @@
 //   (surge front) and Table 6 (residual column height), from ../shared/data/: DFSPH meets the
 //   tolerance the weakly compressible solver meets on the same geometry and resolution, which
 //   this file measures too;
-// - the large step: at the step DFSPH takes, weakly compressible SPH blows up.
+// - the large step: the weakly compressible solver at its largest Courant number (1.0) blows up
+//   on that dam break, DFSPH at longer steps runs it through.
 // Tolerances are justified in docs/validation.md.
 #include <gtest/gtest.h>
 
@@ -17,6 +18,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/errors.h"
@@ -65,6 +67,28 @@ struct TankResult {
 // The pressure at the floor from the bottom particle layer: p_k + rho0 g y_k (the hydrostatic
 // extrapolation over half a spacing), averaged over the middle half of the floor, away from the
 // corners.
+/// Least-squares line p = a + b y through the middle columns' particles between the bottom layer
+/// and two spacings below the surface: a is the floor pressure, b the hydrostatic gradient.
+std::pair<double, double> pressureLine(const ParticleFrame& f, const SimParams& p, double width,
+                                       double height) {
+  double n = 0, sy = 0, sp = 0, syy = 0, syp = 0;
+  for (std::size_t k = 0; k < f.size(); ++k) {
+    const auto& x = f.positions[k];
+    bool interior = x.y() > p.spacing && x.y() < height - 2.0 * p.spacing;
+    for (int d = 0; d < p.dimension; d += 2)
+      interior = interior && x[d] > 0.25 * width && x[d] < 0.75 * width;
+    if (!interior) continue;
+    const double y = x.y(), q = f.pressures[k];
+    n += 1;
+    sy += y;
+    sp += q;
+    syy += y * y;
+    syp += y * q;
+  }
+  const double b = (n * syp - sy * sp) / (n * syy - sy * sy);
+  return {(sp - b * sy) / n, b};
+}
+
 double floorPressure(const ParticleFrame& f, const SimParams& p, double width) {
   double sum = 0;
   int count = 0;
@@ -92,7 +116,7 @@ TankResult stillTank(int dim, double spacing, double height, double end) {
   TankResult r;
   const double tol = 0.5 * spacing;
   double floorSum = 0.0;
-  double forceSum = 0.0;
+  double forceSum = 0.0, lineSum = 0.0, slopeSum = 0.0;
   int floorFrames = 0;
   // The floor's boundary particles (below y = 0, inside the walls' inner faces): the force the
   // fluid exerts on them over the floor area is the mean floor pressure.
@@ -103,6 +127,9 @@ TankResult stillTank(int dim, double spacing, double height, double end) {
     const ParticleFrame f = sim->frame();
     if (t > 0.5 * end) {
       floorSum += floorPressure(f, p, width);
+      const auto line = pressureLine(f, p, width, height);
+      lineSum += line.first;
+      slopeSum += line.second;
       forceSum += std::abs(sim->boundaryForce(floorBox).force.y()) / floorArea;
       ++floorFrames;
     }
@@ -122,6 +149,10 @@ TankResult stillTank(int dim, double spacing, double height, double end) {
   r.maxAverageError = st.density.errorMax;
   r.floorPressure = floorSum / std::max(1, floorFrames);
   r.floorForcePressure = forceSum / std::max(1, floorFrames);
+  std::printf(
+      "line fit: floor %.1f Pa (%.2f %%), gradient %.1f Pa/m (%.2f %%)\n", lineSum / floorFrames,
+      100.0 * (lineSum / floorFrames / (p.restDensity * 9.81 * height) - 1.0),
+      slopeSum / floorFrames, 100.0 * (-slopeSum / floorFrames / (p.restDensity * 9.81) - 1.0));
   r.expected = p.restDensity * 9.81 * height;
   std::printf(
       "tank %dD: %zu particles, %llu steps, density iterations mean %.2f max %d, "
@@ -146,9 +177,12 @@ TEST(DfsphStillTank, ThreeD) {
   const TankResult r = stillTank(3, 0.01, 0.15, 1.0);
   EXPECT_TRUE(r.inside) << r.where;
   EXPECT_LE(r.maxAverageError, dfsphBase(3).dfsph.maxDensityError);
-  // The 3D floor pressure is not checked yet: the solve is deterministic now (unit_dfsph_state)
-  // and measures +1.84 % of rho0 g H (floor force over the floor area -5.0 %), too close to the
-  // issue's 2 % to hold as a tolerance; docs/validation.md. Printed above for the record.
+  // The issue's 2 % is not met in 3D as a steady state: the solve is deterministic now
+  // (unit_dfsph_state), and over 0.5-1 s the bottom-layer floor pressure is +1.84 % of
+  // rho0 g H, but it drifts up (+5.9 % over 1-2 s; the line fit through the interior shows a
+  // gradient 3.6 % and then 7 % steeper than rho0 g), so a 2 % bound at 1 s would hold by the
+  // choice of window. 5 % holds the measured window against regressions; docs/validation.md.
+  EXPECT_NEAR(r.floorPressure, r.expected, 0.05 * r.expected);
 }
 
 // ---- 2D dam break against Martin & Moyce (1952) -------------------------------------------------
@@ -246,6 +280,84 @@ TEST(DfsphDamBreak, SurgeFrontFollowsMartinMoyceAsWellAsWcsph) {
   EXPECT_LT(dfsph.max, 0.4);
   // The point of DFSPH: far fewer steps.
   EXPECT_LT(10 * dfsph.steps, wcsph.steps);
+}
+
+// ---- stability at a large step ------------------------------------------------------------------
+
+struct StabilityResult {
+  bool blewUp = false;
+  bool inside = true;      ///< none below the floor
+  std::size_t beside = 0;  ///< outside the side walls (over their tops)
+  std::size_t particles = 0;
+  double maxAverageError = 0.0;
+  std::string error;
+  std::uint64_t steps = 0;
+  double meanStep = 0.0;
+  double time = 0.0;
+};
+
+StabilityResult runDamBreak(const SimParams& p, double end) {
+  const auto sim = Simulation::create(p);
+  StabilityResult r;
+  try {
+    sim->advanceTo(end);
+  } catch (const sluice::NumericalError& e) {
+    r.blewUp = true;
+    r.error = e.what();
+  }
+  r.steps = sim->stats().steps;
+  r.time = sim->stats().time;
+  r.maxAverageError = sim->stats().dfsph.density.errorMax;
+  const double tol = 0.5 * p.spacing;
+  // None through the floor; beside the side walls only spray that went over their tops.
+  const auto f = sim->frame();
+  r.particles = f.size();
+  for (const auto& x : f.positions) {
+    r.inside = r.inside && x.y() >= p.container.min.y() - tol;
+    if (x.x() < p.container.min.x() - tol || x.x() > p.container.max.x() + tol) ++r.beside;
+  }
+  r.meanStep = r.steps ? r.time / static_cast<double>(r.steps) : 0.0;
+  return r;
+}
+
+// The issue: DFSPH stays stable where default-step WCSPH blew up (SPlisHSPlasH's dam break).
+// Sluice's WCSPH is stable at its default Courant number (0.2, stress_cfl); at the largest the
+// scene format allows (1.0, five times its default step) the 2D dam break of the Martin & Moyce
+// test blows up when the surge hits the far wall (NumericalError, exit 3 from the CLI), while
+// DFSPH runs the same second with steps several times longer still.
+TEST(DfsphStability, StableWhereWcsphAtItsLargestStepBlowsUp) {
+  constexpr double kSpacing = 0.00625;
+  SimParams w;
+  w.threads = 2;
+  w.cfl = 1.0;
+  // Walls of 1.2 m: the run-up at the far wall (about 0.9 m) stays inside.
+  auto tall = [&](SimParams p) {
+    p = damBreak2d(p, kSpacing);
+    p.container.max.y() = 1.2;
+    return p;
+  };
+  const StabilityResult wcsph = runDamBreak(tall(w), 1.0);
+  SimParams d = dfsphBase(2);
+  d.laminarViscosity = 1e-5;
+  d.threads = 2;
+  const StabilityResult dfsph = runDamBreak(tall(d), 1.0);
+  std::printf("WCSPH cfl 1: %s after %llu steps at t = %.4f s (mean step %.3g s): %s\n",
+              wcsph.blewUp ? "blew up" : "stable", static_cast<unsigned long long>(wcsph.steps),
+              wcsph.time, wcsph.meanStep, wcsph.error.c_str());
+  std::printf(
+      "DFSPH: %s, %llu steps (mean step %.3g s), %zu of %zu particles beside the walls %s\n",
+      dfsph.blewUp ? "blew up" : "stable", static_cast<unsigned long long>(dfsph.steps),
+      dfsph.meanStep, dfsph.beside, dfsph.particles, dfsph.error.c_str());
+  EXPECT_TRUE(wcsph.blewUp);
+  EXPECT_FALSE(dfsph.blewUp) << dfsph.error;
+  EXPECT_EQ(dfsph.time, 1.0);
+  EXPECT_TRUE(dfsph.inside);
+  // The far-wall jet throws spray over the 1.2 m walls (measured at 1 s: 1 of 3199 particles
+  // beside them, 1 more left the domain; docs/validation.md): a handful, not a leak.
+  EXPECT_LT(dfsph.beside, dfsph.particles / 200);
+  EXPECT_LE(dfsph.maxAverageError, d.dfsph.maxDensityError);
+  // Longer steps than the WCSPH run that blew up (measured 6.3x).
+  EXPECT_GT(dfsph.meanStep, 3.0 * wcsph.meanStep);
 }
 
 }  // namespace
