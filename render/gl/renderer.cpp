@@ -231,10 +231,11 @@ struct Renderer::Impl {
     GLuint ebo = 0;
     std::size_t count = 0;  ///< indices
   };
-  MeshIndices mAllIndices;             ///< every triangle
-  MeshIndices mLightIndices;           ///< those that can cover a shadow-map texel centre
-  MeshIndices mCameraIndices;          ///< those that can cover a pixel centre of the frame
-  std::vector<std::uint32_t> mCulled;  ///< CPU staging for the two above, reused
+  MeshIndices mAllIndices;                   ///< every triangle
+  MeshIndices mLightIndices;                 ///< those that can cover a shadow-map texel centre
+  MeshIndices mCameraIndices;                ///< those that can cover a pixel centre of the frame
+  std::vector<std::uint32_t> mLightCulled;   ///< CPU staging of mLightIndices, reused
+  std::vector<std::uint32_t> mCameraCulled;  ///< CPU staging of mCameraIndices, reused
   PixelCentreCuller mCuller;
   GLuint mSolidVao = 0;
   GLuint mSolidVbo = 0;
@@ -344,11 +345,13 @@ struct Renderer::Impl {
     glRenderbufferStorageMultisample(GL_RENDERBUFFER, msaa, GL_RGBA8, width, height);
     glGenRenderbuffers(1, &mDrawDepth);
     glBindRenderbuffer(GL_RENDERBUFFER, mDrawDepth);
-    glRenderbufferStorageMultisample(GL_RENDERBUFFER, msaa, GL_DEPTH_COMPONENT24, width, height);
+    // Stencil: the deferred water marks its pixels, so its resolve shades only those.
+    glRenderbufferStorageMultisample(GL_RENDERBUFFER, msaa, GL_DEPTH24_STENCIL8, width, height);
     glGenFramebuffers(1, &mDrawFbo);
     glBindFramebuffer(GL_FRAMEBUFFER, mDrawFbo);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, mDrawColor);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, mDrawDepth);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_STENCIL_ATTACHMENT, GL_RENDERBUFFER,
+                              mDrawDepth);
     requireComplete("multisampled");
     glGenRenderbuffers(1, &mResolveColor);
     glBindRenderbuffer(GL_RENDERBUFFER, mResolveColor);
@@ -377,23 +380,29 @@ struct Renderer::Impl {
     glBindFramebuffer(GL_FRAMEBUFFER, mBackgroundFbo);
     glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, mBackgroundColor,
                            0);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER,
-                              shareDepth ? mDrawDepth : mBackgroundDepth);
+    if (shareDepth)
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_STENCIL_ATTACHMENT, GL_RENDERBUFFER,
+                                mDrawDepth);
+    else
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER,
+                                mBackgroundDepth);
     requireComplete("background");
 
     if (shareDepth && mDeferred) {
       mGPosition = colorTexture(width, height, GL_RGBA32F, GL_RGBA, GL_FLOAT);
       mGNormal = colorTexture(width, height, GL_RGBA32F, GL_RGBA, GL_FLOAT);
       mFarDepth = colorTexture(width, height, GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT);
-      // The position target is read only where the normal target's flag is set in the same
-      // frame; cleared once so no uninitialised memory is ever fetched.
+      // Read only where the stencil marks water drawn in the same frame; cleared once so no
+      // uninitialised memory is ever fetched (masked SIMD lanes load too).
       const GLfloat zero[4] = {0.0f, 0.0f, 0.0f, 0.0f};
       glClearTexImage(mGPosition, 0, GL_RGBA, GL_FLOAT, zero);
+      glClearTexImage(mGNormal, 0, GL_RGBA, GL_FLOAT, zero);
       glGenFramebuffers(1, &mGbufferFbo);
       glBindFramebuffer(GL_FRAMEBUFFER, mGbufferFbo);
       glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, mGPosition, 0);
       glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D, mGNormal, 0);
-      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, mDrawDepth);
+      glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_STENCIL_ATTACHMENT, GL_RENDERBUFFER,
+                                mDrawDepth);
       const GLenum buffers[] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
       glDrawBuffers(2, buffers);
       requireComplete("water g-buffer");
@@ -575,7 +584,8 @@ struct Renderer::Impl {
     glDepthFunc(GL_LESS);
     glClearColor(0.0f, 0.0f, 0.0f, 1.0f);
     glClearDepth(1.0);
-    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    glClearStencil(0);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT | GL_STENCIL_BUFFER_BIT);
     if (mSamples > 1 && fbo == mDrawFbo)
       glEnable(GL_MULTISAMPLE);
     else
@@ -1157,15 +1167,17 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
   const bool drawAll = !mesh.empty() && (!cull || samples > 1);
   const Eigen::Matrix4f lightViewProj =
       shadows ? lightViewProjection(view.light, bounds) : Eigen::Matrix4f::Identity();
-  r.mCulled.clear();
-  std::size_t lightCount = 0;
-  if (cull && shadows) {
-    r.mCuller.cull(mesh.vertices, mesh.triangles, lightViewProj, view.look.shadowMapSize,
-                   view.look.shadowMapSize, r.mCulled);
-    lightCount = r.mCulled.size();
+  if (cull) {
+    r.mLightCulled.clear();
+    r.mCameraCulled.clear();
+    std::vector<CullTarget> targets = {{viewProj, view.width, view.height}};
+    std::vector<std::vector<std::uint32_t>*> outs = {&r.mCameraCulled};
+    if (shadows) {
+      targets.push_back({lightViewProj, view.look.shadowMapSize, view.look.shadowMapSize});
+      outs.push_back(&r.mLightCulled);
+    }
+    r.mCuller.cull(mesh.vertices, mesh.triangles, targets, outs);
   }
-  if (cull)
-    r.mCuller.cull(mesh.vertices, mesh.triangles, viewProj, view.width, view.height, r.mCulled);
 
   if (!mesh.empty()) {
     r.mScratch.resize(vertexCount * 6);
@@ -1181,8 +1193,8 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
   if (!mesh.empty()) r.uploadMesh(r.mScratch);
   if (drawAll) r.uploadIndices(r.mAllIndices, mesh.triangles.front().data(), indexCount);
   if (cull) {
-    r.uploadIndices(r.mLightIndices, r.mCulled.data(), lightCount);
-    r.uploadIndices(r.mCameraIndices, r.mCulled.data() + lightCount, r.mCulled.size() - lightCount);
+    r.uploadIndices(r.mLightIndices, r.mLightCulled.data(), r.mLightCulled.size());
+    r.uploadIndices(r.mCameraIndices, r.mCameraCulled.data(), r.mCameraCulled.size());
   }
   const Impl::MeshIndices& lightMesh = cull ? r.mLightIndices : r.mAllIndices;
   const Impl::MeshIndices& cameraMesh = cull ? r.mCameraIndices : r.mAllIndices;
@@ -1303,19 +1315,29 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
     r.drawSky(view);
     drawSolids();
     glBindFramebuffer(GL_FRAMEBUFFER, r.mGbufferFbo);
-    const GLfloat noWater[4] = {0.0f, 0.0f, 0.0f, 0.0f};
-    glClearBufferfv(GL_COLOR, 1, noWater);
     const GLuint nearest = 0;
     glClearTexImage(r.mFarDepth, 0, GL_RED_INTEGER, GL_UNSIGNED_INT, &nearest);
     glBindImageTexture(0, r.mFarDepth, 0, GL_FALSE, 0, GL_READ_WRITE, GL_R32UI);
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
+    // Stencil 1 where water is the nearest surface (cleared to 0 with the background).
+    glEnable(GL_STENCIL_TEST);
+    glStencilFunc(GL_ALWAYS, 1, 0xff);
+    glStencilOp(GL_KEEP, GL_KEEP, GL_REPLACE);
     glUseProgram(r.mWaterGbufferProgram);
     glUniformMatrix4fv(glGetUniformLocation(r.mWaterGbufferProgram, "uViewProj"), 1, GL_FALSE,
                        viewProj.data());
     r.drawMesh(cameraMesh);
     glMemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
+    // The background's bytes into the frame, then the water shaded over them only where the
+    // stencil says (llvmpipe skips the shader for 4x4 blocks the stencil test rejects whole).
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, r.mBackgroundFbo);
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, r.mDrawFbo);
+    glBlitFramebuffer(0, 0, view.width, view.height, 0, 0, view.width, view.height,
+                      GL_COLOR_BUFFER_BIT, GL_NEAREST);
     glBindFramebuffer(GL_FRAMEBUFFER, r.mDrawFbo);
+    glStencilFunc(GL_EQUAL, 1, 0xff);
+    glStencilOp(GL_KEEP, GL_KEEP, GL_KEEP);
     glDisable(GL_DEPTH_TEST);
     glDepthMask(GL_FALSE);
     glActiveTexture(GL_TEXTURE4);
@@ -1328,6 +1350,7 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
     glUseProgram(r.mWaterResolveProgram);
     glBindVertexArray(r.mEmptyVao);
     glDrawArrays(GL_TRIANGLES, 0, 3);
+    glDisable(GL_STENCIL_TEST);
     glDepthMask(GL_TRUE);
     glEnable(GL_DEPTH_TEST);
   } else {

@@ -204,8 +204,8 @@ void main() {
 )";
 
 /// Deferred water, first half (GLSL 4.30: image atomics): the nearest water surface's world
-/// position and window depth, and its interpolated normal with a coverage flag, into two RGBA32F
-/// targets under the ordinary depth test; and, for every water fragment whether it passes the
+/// position and window depth, and its interpolated normal, into two RGBA32F targets under the
+/// ordinary depth test (which also sets the stencil); and, for every water fragment whether it passes the
 /// test or not (no early fragment tests are declared, so the shader runs before the test), the
 /// largest window depth per pixel by an atomic maximum on the depth's bits (non-negative floats
 /// order like their bit patterns): the farthest water surface, the absorption thickness pass
@@ -223,9 +223,9 @@ void main() {
 }
 )";
 
-/// Deferred water, second half: one full-screen pass shades each water pixel once, with the
-/// forward program's shade() on the stored position, normal and depths (the same inputs the
-/// forward pass interpolates, so the same colour); other pixels copy the background's bytes.
+/// Deferred water, second half: one full-screen pass, stencil-tested to the water pixels,
+/// shades each once with the forward program's shade() on the stored position, normal and
+/// depths (the same inputs the forward pass interpolates, so the same colour).
 /// On llvmpipe this is the point: a forward pass shades a whole 4x4 block for every tiny
 /// triangle touching it, about one triangle per pixel for a 1M-triangle mesh at 1280x720.
 inline constexpr const char* kWaterResolveMain = R"(
@@ -236,10 +236,6 @@ out vec4 fragColor;
 void main() {
   ivec2 p = ivec2(gl_FragCoord.xy);
   vec4 n = texelFetch(uGNormal, p, 0);
-  if (n.w == 0.0) {
-    fragColor = texelFetch(uBackground, p, 0);
-    return;
-  }
   vec4 w = texelFetch(uGPosition, p, 0);
   float back = uintBitsToFloat(texelFetch(uFarDepth, p, 0).r);
   fragColor = vec4(encodeSrgb(shade(0, w.xyz, n.xyz, w.w, back, gl_FragCoord.xy)), 1.0);
