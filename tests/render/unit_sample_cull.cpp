@@ -205,5 +205,34 @@ TEST(SampleCull, SameResultForAnyBlockSchedule) {
   EXPECT_GE(a.size() / 3, static_cast<std::size_t>(1.3 * n * 0.9 * n * 0.9));
 }
 
+TEST(SampleCull, SeveralTargetsInOnePassMatchOneAtATime) {
+  // The renderer culls for the shadow map and the frame in one pass over the triangles: each
+  // target's output must be what a call for it alone gives. A third target larger than
+  // kMaxSize keeps every triangle.
+  std::vector<Eigen::Vector3f> v;
+  Triangles t;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> pos(0.0f, 1.0f), jitter(-0.004f, 0.004f);
+  for (std::uint32_t i = 0; i < 30000; ++i) {
+    const Eigen::Vector3f c(pos(rng), pos(rng), pos(rng));
+    for (int k = 0; k < 3; ++k)
+      v.push_back(c + Eigen::Vector3f(jitter(rng), jitter(rng), jitter(rng)));
+    t.push_back({3 * i, 3 * i + 1, 3 * i + 2});
+  }
+  const CullTarget frame{windowToClip(1, 1), 320, 180};  // unit square onto the frame
+  const CullTarget shadow{windowToClip(1, 1), 512, 512};
+  const CullTarget huge{windowToClip(1, 1), PixelCentreCuller::kMaxSize + 1, 16};
+  PixelCentreCuller culler;
+  std::vector<std::uint32_t> a, b, c, alone;
+  culler.cull(v, t, {frame, shadow, huge}, {&a, &b, &c});
+  culler.cull(v, t, frame.viewProj, frame.width, frame.height, alone);
+  EXPECT_EQ(a, alone);
+  alone.clear();
+  culler.cull(v, t, shadow.viewProj, shadow.width, shadow.height, alone);
+  EXPECT_EQ(b, alone);
+  EXPECT_LT(a.size(), b.size());  // the coarser target keeps fewer
+  EXPECT_EQ(c.size(), 3 * t.size());
+}
+
 }  // namespace
 }  // namespace sluice::render
