@@ -16,8 +16,9 @@ namespace sluice::render {
 /// from marching cubes do not tilt the shading. Follows the winding: counter-clockwise seen from
 /// outside gives outward normals. A vertex touched only by degenerate triangles (or by none) gets
 /// +y, so the result is always unit length. Indices must be in range (the caller checks).
-inline std::vector<Eigen::Vector3f> areaWeightedNormals(const Mesh& mesh) {
-  std::vector<Eigen::Vector3f> normals(mesh.vertices.size(), Eigen::Vector3f::Zero());
+/// Into `normals` (resized; reusing its storage saves a large mesh's page faults every frame).
+inline void areaWeightedNormals(const Mesh& mesh, std::vector<Eigen::Vector3f>& normals) {
+  normals.assign(mesh.vertices.size(), Eigen::Vector3f::Zero());
   for (const auto& t : mesh.triangles) {
     const Eigen::Vector3f& a = mesh.vertices[t[0]];
     const Eigen::Vector3f& b = mesh.vertices[t[1]];
@@ -32,6 +33,11 @@ inline std::vector<Eigen::Vector3f> areaWeightedNormals(const Mesh& mesh) {
     n = length > 0.0f && std::isfinite(length) ? Eigen::Vector3f(n / length)
                                                : Eigen::Vector3f::UnitY();
   }
+}
+
+inline std::vector<Eigen::Vector3f> areaWeightedNormals(const Mesh& mesh) {
+  std::vector<Eigen::Vector3f> normals;
+  areaWeightedNormals(mesh, normals);
   return normals;
 }
 

@@ -21,6 +21,10 @@
 #include "render/gl/fxaa.h"
 #include "render/gl/gl_program.h"
 #include "render/gl/sample_cull.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
 #include "render/gl/shaders.h"
 
 #include <sys/resource.h>
@@ -247,7 +251,8 @@ struct Renderer::Impl {
   GLuint mParticleVao = 0;
   GLuint mParticleVbo = 0;
 
-  std::vector<float> mScratch;  ///< interleaved vertex upload, reused across frames
+  std::vector<float> mScratch;            ///< interleaved vertex upload, reused across frames
+  std::vector<Eigen::Vector3f> mNormals;  ///< computed normals of a mesh without them, reused
   std::vector<std::uint8_t> mReadback;
 
   void makeCurrent() {
@@ -1124,22 +1129,37 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
   Impl& r = *mImpl;
   validateLook(view);
   const std::size_t vertexCount = mesh.vertices.size();
-  for (const auto& t : mesh.triangles) {
-    if (t[0] >= vertexCount || t[1] >= vertexCount || t[2] >= vertexCount) {
-      throw Error("renderer: mesh triangle index out of range (" + std::to_string(vertexCount) +
-                  " vertices)");
-    }
+  const std::uint32_t largestIndex = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, mesh.triangles.size(), 65536), std::uint32_t{0},
+      [&](const tbb::blocked_range<std::size_t>& range, std::uint32_t m) {
+        for (std::size_t i = range.begin(); i < range.end(); ++i) {
+          const auto& t = mesh.triangles[i];
+          m = std::max({m, t[0], t[1], t[2]});
+        }
+        return m;
+      },
+      [](std::uint32_t a, std::uint32_t b) { return std::max(a, b); });
+  if (!mesh.triangles.empty() && largestIndex >= vertexCount) {
+    throw Error("renderer: mesh triangle index out of range (" + std::to_string(vertexCount) +
+                " vertices)");
   }
   const bool haveNormals = mesh.normals.size() == vertexCount;
-  const std::vector<Eigen::Vector3f> computed =
-      haveNormals || mesh.empty() ? std::vector<Eigen::Vector3f>{} : areaWeightedNormals(mesh);
-  const std::vector<Eigen::Vector3f>& normals = haveNormals ? mesh.normals : computed;
+  if (!haveNormals && !mesh.empty()) areaWeightedNormals(mesh, r.mNormals);
+  const std::vector<Eigen::Vector3f>& normals = haveNormals ? mesh.normals : r.mNormals;
 
-  Bounds bounds;
-  if (!mesh.empty()) {
-    for (const auto& v : mesh.vertices)
-      bounds.add(v);
-  }
+  // Minimum and maximum are exact, so the parallel reduction is the same for any split.
+  Bounds bounds = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, mesh.empty() ? 0 : vertexCount, 65536), Bounds{},
+      [&](const tbb::blocked_range<std::size_t>& range, Bounds b) {
+        for (std::size_t i = range.begin(); i < range.end(); ++i)
+          b.add(mesh.vertices[i]);
+        return b;
+      },
+      [](Bounds a, const Bounds& b) {
+        a.lo = a.lo.cwiseMin(b.lo);
+        a.hi = a.hi.cwiseMax(b.hi);
+        return a;
+      });
   if (view.drawContainer) {
     bounds.add(view.containerMin);
     bounds.add(view.containerMax);
@@ -1181,11 +1201,14 @@ Image Renderer::renderMesh(const Mesh& mesh, const View& view) {
 
   if (!mesh.empty()) {
     r.mScratch.resize(vertexCount * 6);
-    for (std::size_t i = 0; i < vertexCount; ++i) {
-      float* dst = &r.mScratch[6 * i];
-      std::memcpy(dst, mesh.vertices[i].data(), 3 * sizeof(float));
-      std::memcpy(dst + 3, normals[i].data(), 3 * sizeof(float));
-    }
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, vertexCount, 65536),
+                      [&](const tbb::blocked_range<std::size_t>& block) {
+                        for (std::size_t i = block.begin(); i < block.end(); ++i) {
+                          float* dst = &r.mScratch[6 * i];
+                          std::memcpy(dst, mesh.vertices[i].data(), 3 * sizeof(float));
+                          std::memcpy(dst + 3, normals[i].data(), 3 * sizeof(float));
+                        }
+                      });
   }
 
   const ReleaseContext release;
