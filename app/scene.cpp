@@ -84,6 +84,27 @@ std::string quotedList(const std::vector<std::string>& words) {
   return out;
 }
 
+/// `text` with control characters written as \xNN: messages quote keys and values from the
+/// file, and a NUL, an escape sequence or a line break from a hostile scene must neither reach
+/// the terminal nor split one message into several lines. `nonAscii` escapes bytes >= 0x80 too
+/// (for the parser's "last read" excerpts, which may hold invalid UTF-8).
+std::string printable(const std::string& text, bool nonAscii = false) {
+  std::string out;
+  out.reserve(text.size());
+  for (const char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u == 0x7f || (nonAscii && u >= 0x80)) {
+      static constexpr char kHex[] = "0123456789abcdef";
+      out += "\\x";
+      out += kHex[u >> 4];
+      out += kHex[u & 15];
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
 /// Collects every problem of one file; each message names the file and the JSON path.
 class Reader {
  public:
@@ -92,7 +113,7 @@ class Reader {
   void error(const std::string& ptr, const std::string& message) {
     const std::string where = ptr.empty() ? "/" : ptr;
     mPaths.insert(where);
-    mErrors.push_back(mFile + ": " + where + ": " + message);
+    mErrors.push_back(printable(mFile + ": " + where + ": " + message));
   }
   /// True when a loader message already names `ptr`, a parent or a child of it (a broken
   /// value leaves its parent incomplete, so the modules' checks would report it again).
@@ -112,7 +133,7 @@ class Reader {
   void addExternal(const std::vector<std::string>& messages) {
     for (const auto& m : messages) {
       const std::string path = m.substr(0, m.find(": "));
-      if (!reported(path)) mErrors.push_back(mFile + ": " + m);
+      if (!reported(path)) mErrors.push_back(printable(mFile + ": " + m));
     }
   }
   const std::vector<std::string>& errors() const { return mErrors; }
@@ -626,12 +647,13 @@ Scene parseScene(std::string_view text, const std::string& displayName,
     root = json::parse(text.begin(), text.end(), std::ref(duplicates), /*allow_exceptions=*/true,
                        /*ignore_comments=*/true);
   } catch (const json::parse_error& e) {
-    throw InputError(displayName + ": " + syntaxMessage(e));
+    throw InputError(printable(displayName) + ": " + printable(syntaxMessage(e), true));
   } catch (const json::exception& e) {
     // out_of_range.406: a number literal too large for a double (e.g. 1e400).
     std::string what = e.what();
     if (auto at = what.find("] "); at != std::string::npos) what = what.substr(at + 2);
-    throw InputError(displayName + ": " + what + " (numbers must fit a double)");
+    throw InputError(printable(displayName) + ": " + printable(what, true) +
+                     " (numbers must fit a double)");
   }
   for (const auto& ptr : duplicates.duplicates())
     r.error(ptr, "duplicate key (a second value would silently replace the first)");
@@ -735,7 +757,8 @@ Scene parseScene(std::string_view text, const std::string& displayName,
     if (!r.object(v, p,
                   {"spacing", "smoothing_ratio", "kernel", "cfl", "viscosity", "boundary_layers",
                    "eos", "integrator", "verlet_euler_every", "density_diffusion", "density_filter",
-                   "kernel_correction", "boundary_type", "repulsive_strength", "method", "dfsph"}))
+                   "kernel_correction", "boundary_type", "repulsive_strength", "method", "dfsph",
+                   "particle_shifting"}))
       return;
     // The method first: it decides which of the other keys apply.
     with(v, p, "method", [&](const json& x, const std::string& q) {
@@ -749,7 +772,7 @@ Scene parseScene(std::string_view text, const std::string& displayName,
       sp.cfl = 0.4;
       sp.viscosity = sim::ViscosityType::Xsph;
       for (const char* key : {"eos", "integrator", "verlet_euler_every", "density_diffusion",
-                              "density_filter", "kernel_correction"}) {
+                              "density_filter", "kernel_correction", "particle_shifting"}) {
         if (v.contains(key)) {
           r.error(p + "/" + key,
                   "does not apply with /solver/method 'dfsph' (an incompressible solver has no "
@@ -860,6 +883,28 @@ Scene parseScene(std::string_view text, const std::string& displayName,
     with(v, p, "kernel_correction", [&](const json& x, const std::string& q) {
       if (auto b = r.boolean(x, q)) sp.kernelCorrection = *b;
     });
+    with(v, p, "particle_shifting", [&](const json& x, const std::string& q) {
+      if (dfsph || !r.object(x, q, {"type", "coefficient", "free_surface"})) return;
+      with(x, q, "type", [&](const json& c, const std::string& cp) {
+        if (auto s = r.choice(c, cp, {"none", "skillen", "sun"})) {
+          sp.shifting = *s == "skillen" ? sim::ParticleShifting::Skillen
+                        : *s == "sun"   ? sim::ParticleShifting::Sun
+                                        : sim::ParticleShifting::None;
+        }
+      });
+      for (const char* key : {"coefficient", "free_surface"}) {
+        with(x, q, key, [&](const json& c, const std::string& cp) {
+          if (sp.shifting == sim::ParticleShifting::None) {
+            r.error(cp, "only applies with a particle shifting type 'skillen' or 'sun'");
+            return;
+          }
+          const bool coefficient = key[0] == 'c';
+          if (auto s = r.number(c, cp);
+              s && r.within(cp, *s, 0.0, coefficient ? 100.0 : static_cast<double>(sp.dimension)))
+            (coefficient ? sp.shiftingCoefficient : sp.shiftingFreeSurface) = *s;
+        });
+      }
+    });
     with(v, p, "eos", [&](const json& x, const std::string& q) {
       if (auto s = r.choice(x, q, {"tait", "linear"}))
         sp.eos = *s == "linear" ? sim::EquationOfState::Linear : sim::EquationOfState::Tait;
@@ -888,7 +933,8 @@ Scene parseScene(std::string_view text, const std::string& displayName,
         sp.boundaryLayers = static_cast<int>(*s);
     });
     with(v, p, "viscosity", [&](const json& x, const std::string& q) {
-      if (!r.object(x, q, {"type", "alpha", "beta", "nu", "smagorinsky", "blin", "epsilon"}))
+      if (!r.object(x, q,
+                    {"type", "alpha", "beta", "nu", "smagorinsky", "blin", "epsilon", "form"}))
         return;
       std::string typeName = dfsph ? "xsph" : "artificial";
       with(x, q, "type", [&](const json& t, const std::string& tp) {
@@ -925,6 +971,17 @@ Scene parseScene(std::string_view text, const std::string& displayName,
           return;
         }
         if (auto s = r.number(c, cp); s && r.greater(cp, *s, 0.0)) sp.laminarViscosity = *s;
+      });
+      with(x, q, "form", [&](const json& c, const std::string& cp) {
+        if (sp.viscosity != sim::ViscosityType::Laminar || dfsph) {
+          r.error(cp, "only applies with viscosity type 'laminar' and /solver/method 'wcsph'");
+          return;
+        }
+        if (auto s = r.choice(c, cp, {"lo_shao", "morris", "monaghan"})) {
+          sp.laminarForm = *s == "morris"     ? sim::LaminarForm::Morris
+                           : *s == "monaghan" ? sim::LaminarForm::Monaghan
+                                              : sim::LaminarForm::LoShao;
+        }
       });
       for (const char* key : {"smagorinsky", "blin"}) {
         with(x, q, key, [&](const json& c, const std::string& cp) {

@@ -374,11 +374,16 @@ TEST(SceneDoc, EveryKeyOfTheExampleScenesIsDocumented) {
 
 /// Keys that only apply with another option get that option first (the scene-format table
 /// says so in their Allowed column): /solver/dfsph/* with method 'dfsph', the XSPH coefficient
-/// with viscosity type 'xsph'.
+/// with viscosity type 'xsph', the laminar form with type 'laminar', the shifting coefficients
+/// with a shifting type.
 void addPrerequisites(json& j, const std::string& pointer) {
   if (pointer.rfind("/solver/dfsph", 0) == 0 || pointer == "/solver/viscosity/epsilon")
     j["solver"]["method"] = "dfsph";
   if (pointer == "/solver/viscosity/epsilon") j["solver"]["viscosity"]["type"] = "xsph";
+  if (pointer == "/solver/viscosity/form") j["solver"]["viscosity"]["type"] = "laminar";
+  if (pointer == "/solver/particle_shifting/coefficient" ||
+      pointer == "/solver/particle_shifting/free_surface")
+    j["solver"]["particle_shifting"]["type"] = "sun";
 }
 
 TEST(SceneDoc, EveryDocumentedKeyIsAcceptedWithItsExampleValue) {
@@ -496,7 +501,9 @@ TEST(SceneErrors, MissingFileNamesThePath) {
 }
 
 // Each file in tests/app/bad_scenes/ states its expected messages in "// expect: ..." lines and
-// the exact number of messages in "// expect-count: N".
+// the exact number of messages in "// expect-count: N". A file marked "// expect-cli-only" is
+// refused by the CLI for what the scene's text alone cannot show (a referenced file that is not
+// there, the machine's memory): the loader must accept it (cli_bad_scenes checks the refusal).
 TEST(SceneErrors, BadSceneCorpus) {
   int files = 0;
   for (const auto& entry : fs::directory_iterator(kSource / "tests" / "app" / "bad_scenes")) {
@@ -513,6 +520,10 @@ TEST(SceneErrors, BadSceneCorpus) {
       if (line.rfind("// expect-count: ", 0) == 0) expectedCount = std::stoi(line.substr(17));
     }
     ASSERT_FALSE(expected.empty()) << "corpus file without an expect line";
+    if (text.find("\n// expect-cli-only") != std::string::npos) {
+      EXPECT_NO_THROW(loadScene(entry.path()));
+      continue;
+    }
     std::vector<std::string> errors;
     try {
       loadScene(entry.path());
