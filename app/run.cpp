@@ -19,6 +19,7 @@
 
 #include "app/cache.h"
 #include "app/interrupt.h"
+#include "app/memory_guard.h"
 #include "app/output.h"
 #include "app/particle_export.h"
 #include "app/probe_output.h"
@@ -105,6 +106,7 @@ struct Report {
   std::size_t surfaceFrames = 0;
   std::size_t particlesRasterized = 0;  // last frame
   std::size_t particlesTagged = 0;      // last frame
+  std::size_t particlesIsolated = 0;    // last frame: spray drops (SurfaceStats)
   double tagSeconds = 0.0;
   std::vector<std::string> surfaceExports;  // file kinds written per frame: "vdb", "ply"
   std::size_t particlesDroppedLast = 0;
@@ -220,6 +222,7 @@ json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan&
     j["surface"] = {{"frames", report.surfaceFrames},
                     {"particles_rasterized_last_frame", report.particlesRasterized},
                     {"particles_tagged_last_frame", report.particlesTagged},
+                    {"particles_isolated_last_frame", report.particlesIsolated},
                     {"method", scene.surface.method == surface::SmoothMethod::FilterChain
                                    ? "filter_chain"
                                    : "averaged_positions"},
@@ -435,6 +438,9 @@ fs::path defaultOutputDir(const Scene& scene) {
 }
 
 void checkScene(const Scene& scene, const fs::path& outputDir, std::ostream& out) {
+  // Before anything is allocated: a scene that cannot fit is refused with the estimate.
+  const MemoryLimit limit = memoryLimit();
+  checkMemory(scene, limit);
   const auto simulation = sim::Simulation::create(scene.sim);
   const sim::SimStats& stats = simulation->stats();
   const sim::ParticleFrame frame = simulation->frame();
@@ -483,6 +489,8 @@ void checkScene(const Scene& scene, const fs::path& outputDir, std::ostream& out
   std::snprintf(line, sizeof line, "memory (particles and neighbour lists): %.1f MiB\n",
                 simulation->memoryBytes() / (1024.0 * 1024.0));
   out << line;
+  out << "memory estimate (before allocating): " << estimateMemory(scene).describe() << " of "
+      << formatBytes(limit.bytes) << " available (" << limit.source << ")\n";
   std::snprintf(line, sizeof line, "frames: %d (%g fps, t = 0 .. %g s)\n", scene.frameCount(),
                 scene.fps, scene.frameTime(scene.frameCount() - 1));
   out << line;
@@ -588,6 +596,7 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
     // Refuse a different physics before anything is written.
     readCachedFrame(sourceCache, cached.first, scene);
   }
+  if (!rerender) checkMemory(scene, memoryLimit());
   if (plan.probes) checkProbeReferences(scene);
   // Throws before anything is written: an earlier run stays untouched.
   prepareOutputFolder(dir, options.overwrite, plan.write && scene.output.frames,
@@ -835,6 +844,7 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
         }
         report.particlesRasterized = stats.particlesRasterized;
         report.particlesTagged = stats.particlesTagged;
+        report.particlesIsolated = stats.particlesIsolated;
         report.particlesDroppedLast = stats.particlesDropped;
         report.particlesDroppedTotal += stats.particlesDropped;
         report.particlesDroppedMax = std::max(report.particlesDroppedMax, stats.particlesDropped);
