@@ -4,7 +4,7 @@
 // process CPU seconds per simulated second (CPU time stays meaningful on a loaded machine),
 // steps, iterations of both solves and the density errors.
 //
-//   bench_dfsph [--spacing DP] [--end T] [--threads N] [--wcsph-end T] [--splishsplash]
+//   bench_dfsph [--spacing DP] [--end T] [--threads N] [--wcsph-end T] [--splishsplash] [--cfl C]
 //
 // --splishsplash runs SPlisHSPlasH's DamBreakModel.json geometry instead (1 m cube of water at
 // dp = 1/39 m = 59,319 particles in a 4 x 3 x 1.5 m box, 5 cm above the floor), with its
@@ -31,6 +31,7 @@ struct Options {
   double wcsphEnd = 0.02;
   int threads = 2;
   bool splishsplash = false;
+  double cfl = 0.4;  ///< DFSPH's Courant factor (scenes/dam_break_3d_dfsph.json uses 0.4)
 };
 
 SimParams dfsphScene(const Options& o) {
@@ -38,7 +39,7 @@ SimParams dfsphScene(const Options& o) {
   p.dimension = 3;
   p.method = sluice::sim::SolverMethod::Dfsph;
   p.smoothingRatio = 1.0;
-  p.cfl = 0.4;
+  p.cfl = o.cfl;
   p.viscosity = sluice::sim::ViscosityType::Xsph;
   p.xsphEpsilon = 0.01;
   p.boundaryLayers = 2;
@@ -85,10 +86,12 @@ int main(int argc, char** argv) {
       o.wcsphEnd = next();
     else if (a == "--splishsplash")
       o.splishsplash = true;
+    else if (a == "--cfl")
+      o.cfl = next();
     else {
       std::fprintf(stderr,
                    "usage: bench_dfsph [--spacing DP] [--end T] [--threads N] "
-                   "[--wcsph-end T] [--splishsplash]\n");
+                   "[--wcsph-end T] [--splishsplash] [--cfl C]\n");
       return 2;
     }
   }
