@@ -10,6 +10,7 @@
 
 #include "common/errors.h"
 #include "sim/simulation.h"
+#include "state_compare.h"
 
 namespace {
 
@@ -20,6 +21,9 @@ using sluice::sim::Integrator;
 using sluice::sim::SimParams;
 using sluice::sim::Simulation;
 using sluice::sim::SolverState;
+using sluice::test::expectSameFrame;
+using sluice::test::expectSameState;
+using sluice::test::splitRun;
 
 /// A small dam break: the column collapses, so particles change cells between steps and the
 /// cell sort (which decides the order of every pair sum) is exercised.
@@ -36,19 +40,6 @@ SimParams damBreak(int dim, Integrator integrator) {
   p.verletEulerEvery = 7;  // several Euler steps inside the test's span
   p.endTime = 1.0;
   return p;
-}
-
-/// Byte-equal states: every array's name, type, count and bytes.
-void expectSameState(const SolverState& a, const SolverState& b) {
-  ASSERT_EQ(a.arrays.size(), b.arrays.size());
-  for (std::size_t i = 0; i < a.arrays.size(); ++i) {
-    const auto& x = a.arrays[i];
-    const auto& y = b.arrays[i];
-    EXPECT_EQ(x.name, y.name);
-    EXPECT_EQ(x.type, y.type) << x.name;
-    EXPECT_EQ(x.count, y.count) << x.name;
-    EXPECT_TRUE(x.bytes == y.bytes) << x.name << " differs";
-  }
 }
 
 struct Case {
@@ -83,20 +74,9 @@ TEST_P(Checkpoint, ContinuationIsBitIdentical) {
     p.kernelCorrection = true;
     p.viscosity = sluice::sim::ViscosityType::LaminarSps;
   }
-  p.threads = 2;
-  const auto whole = Simulation::create(p);
-  for (int s = 0; s < kBefore + kAfter; ++s)
-    whole->step();
-
-  const auto first = Simulation::create(p);
-  for (int s = 0; s < kBefore; ++s)
-    first->step();
-  const SolverState saved = first->saveState();
-
-  // The continuation runs on one thread: the state may not depend on the thread count.
-  p.threads = 1;
-  const auto second = Simulation::create(p);
-  second->restoreState(saved);
+  const auto split = splitRun(p, kBefore, kAfter);
+  const auto &whole = split.whole, &first = split.first, &second = split.second;
+  const SolverState& saved = split.saved;
   EXPECT_EQ(second->stats().steps, static_cast<std::uint64_t>(kBefore));
   EXPECT_EQ(second->stats().time, first->stats().time);
   if (p.boundaryForces) {
@@ -110,13 +90,8 @@ TEST_P(Checkpoint, ContinuationIsBitIdentical) {
     second->step();
 
   expectSameState(whole->saveState(), second->saveState());
-  const auto a = whole->frame(), b = second->frame();
-  ASSERT_EQ(a.size(), b.size());
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    ASSERT_EQ(a.positions[i], b.positions[i]) << "particle " << i;
-    ASSERT_EQ(a.velocities[i], b.velocities[i]) << "particle " << i;
-    ASSERT_EQ(a.densities[i], b.densities[i]) << "particle " << i;
-  }
+  const auto a = whole->frame();
+  expectSameFrame(a, second->frame());
   // The dam broke: particles moved and changed cells, so the saved internal order is not the
   // creation order any more (a continuation that ignored the order could not pass).
   const SolverState initial = Simulation::create(p)->saveState();

@@ -13,6 +13,7 @@
 
 #include "common/errors.h"
 #include "sim/simulation.h"
+#include "state_compare.h"
 
 namespace {
 
@@ -23,6 +24,9 @@ using sluice::sim::Simulation;
 using sluice::sim::SolverMethod;
 using sluice::sim::SolverState;
 using sluice::sim::ViscosityType;
+using sluice::test::expectSameFrame;
+using sluice::test::expectSameState;
+using sluice::test::splitRun;
 
 /// A small 3D dam break with the options of scenes/dam_break_3d_dfsph.json (h = dp, XSPH): the
 /// column collapses, so particles change cells and both solves iterate several times a step.
@@ -51,16 +55,6 @@ ParticleFrame run(SimParams p, int threads, double end) {
   return sim->frame();
 }
 
-void expectSameFrame(const ParticleFrame& a, const ParticleFrame& b) {
-  ASSERT_EQ(a.size(), b.size());
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    ASSERT_EQ(a.positions[i], b.positions[i]) << "particle " << i;
-    ASSERT_EQ(a.velocities[i], b.velocities[i]) << "particle " << i;
-    ASSERT_EQ(a.densities[i], b.densities[i]) << "particle " << i;
-    ASSERT_EQ(a.pressures[i], b.pressures[i]) << "particle " << i;
-  }
-}
-
 TEST(DfsphDeterminism, RepeatedRunsAreBitIdentical) {
   const SimParams p = damBreak3d();
   const ParticleFrame a = run(p, 2, 0.3);
@@ -78,37 +72,13 @@ TEST(DfsphDeterminism, OneAndTwoThreadsAreBitIdentical) {
   expectSameFrame(run(p, 1, 0.3), run(p, 2, 0.3));
 }
 
-/// Byte-equal states: every array's name, type, count and bytes.
-void expectSameState(const SolverState& a, const SolverState& b) {
-  ASSERT_EQ(a.arrays.size(), b.arrays.size());
-  for (std::size_t i = 0; i < a.arrays.size(); ++i) {
-    const auto& x = a.arrays[i];
-    const auto& y = b.arrays[i];
-    EXPECT_EQ(x.name, y.name);
-    EXPECT_EQ(x.type, y.type) << x.name;
-    EXPECT_EQ(x.count, y.count) << x.name;
-    EXPECT_TRUE(x.bytes == y.bytes) << x.name << " differs";
-  }
-}
-
 TEST(DfsphCheckpoint, ContinuationIsBitIdentical) {
   SimParams p = damBreak3d();
   // 60 steps (about 0.1 s: the column is falling and particles change cells), then 40 more.
   constexpr int kBefore = 60, kAfter = 40;
-  p.threads = 2;
-  const auto whole = Simulation::create(p);
-  for (int s = 0; s < kBefore + kAfter; ++s)
-    whole->step();
-
-  const auto first = Simulation::create(p);
-  for (int s = 0; s < kBefore; ++s)
-    first->step();
-  const SolverState saved = first->saveState();
-
-  // The continuation runs on one thread.
-  p.threads = 1;
-  const auto second = Simulation::create(p);
-  second->restoreState(saved);
+  const auto split = splitRun(p, kBefore, kAfter);
+  const auto &whole = split.whole, &first = split.first, &second = split.second;
+  const SolverState& saved = split.saved;
   EXPECT_EQ(second->stats().steps, static_cast<std::uint64_t>(kBefore));
   EXPECT_EQ(second->stats().time, first->stats().time);
   EXPECT_EQ(second->estimateTimeStep(), first->estimateTimeStep());
