@@ -205,10 +205,10 @@ void main() {
 
 /// Deferred water, first half (GLSL 4.30: image atomics): the nearest water surface's world
 /// position and window depth, and its interpolated normal, into two RGBA32F targets under the
-/// ordinary depth test (which also sets the stencil); and, for every water fragment whether it passes the
-/// test or not (no early fragment tests are declared, so the shader runs before the test), the
-/// largest window depth per pixel by an atomic maximum on the depth's bits (non-negative floats
-/// order like their bit patterns): the farthest water surface, the absorption thickness pass
+/// ordinary depth test (which also sets the stencil); and, for every water fragment whether it
+/// passes the test or not (no early fragment tests are declared, so the shader runs before the
+/// test), the largest window depth per pixel by an atomic maximum on the depth's bits (non-negative
+/// floats order like their bit patterns): the farthest water surface, the absorption thickness pass
 /// folded into this one.
 inline constexpr const char* kWaterGbufferFragment = R"(
 in vec3 vWorld;
