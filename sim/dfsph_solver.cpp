@@ -178,6 +178,14 @@ class DfsphSolver final : public Simulation {
   void packPressure(const std::vector<float>& k, std::vector<float>* total, float scale);
   SolveResult densitySolve(double dt);
   SolveResult divergenceSolve(double dt);
+  /// The Jacobi iterations both solves share (Bender & Koschier 2017, Algorithms 2 and 3):
+  /// `residual(i, e)` sets particle i's pressure step in mStep and adds its error to `e`; each
+  /// iteration adds mStep into `*kappa` and applies it, until the average error over the `n`
+  /// fluid particles is at most `tolerance` after at least `minIterations`, or `maxIterations`
+  /// have run.
+  template <class Residual>
+  SolveResult iterate(std::size_t n, float dtf, std::vector<float>* kappa, double tolerance,
+                      int minIterations, int maxIterations, Residual residual);
   void stepImpl(double maxDt);
   /// Keeps the state at the start of a step, to roll a failed step back (fail() reports it).
   void keepStepStart();
@@ -817,39 +825,14 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
   } else {
     std::fill(mKappa.begin(), mKappa.end(), 0.0f);
   }
-  auto residuals = [&] {
-    return tbb::parallel_deterministic_reduce(
-        tbb::blocked_range<std::size_t>(0, n, 256), ErrorSum{},
-        [&](const auto& r, ErrorSum e) {
-          for (std::size_t i = r.begin(); i < r.end(); ++i) {
-            const float predicted = mRho[i] + dtf * divergenceOf(i);
-            const float residual = std::max(predicted - 1.0f, 0.0f);
-            mStep[i] = residual * mAlpha[i] * invDt2;
-            e.sum += residual;
-            e.max = std::max(e.max, static_cast<double>(residual));
-          }
-          return e;
-        },
-        [](ErrorSum a, const ErrorSum& b) {
-          a.sum += b.sum;
-          a.max = std::max(a.max, b.max);
-          return a;
-        });
-  };
-  ErrorSum e = residuals();
-  result.averageError = e.sum / static_cast<double>(n);
-  result.maxResidual = e.max;
-  while ((result.averageError > opt.maxDensityError || result.iterations < opt.minIterations) &&
-         result.iterations < opt.maxIterations) {
-    packPressure(mStep, &mKappa, 1.0f);
-    applyPressure(dtf);
-    ++result.iterations;
-    e = residuals();
-    result.averageError = e.sum / static_cast<double>(n);
-    result.maxResidual = e.max;
-  }
-  result.converged = result.averageError <= opt.maxDensityError;
-  return result;
+  return iterate(n, dtf, &mKappa, opt.maxDensityError, opt.minIterations, opt.maxIterations,
+                 [&](std::size_t i, ErrorSum& e) {
+                   const float predicted = mRho[i] + dtf * divergenceOf(i);
+                   const float residual = std::max(predicted - 1.0f, 0.0f);
+                   mStep[i] = residual * mAlpha[i] * invDt2;
+                   e.sum += residual;
+                   e.max = std::max(e.max, static_cast<double>(residual));
+                 });
 }
 
 template <int Dim, class Kernel>
@@ -880,17 +863,29 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::diverge
   } else {
     std::fill(mKappaV.begin(), mKappaV.end(), 0.0f);
   }
+  // SPlisHSPlasH iterates at least once.
+  return iterate(n, dtf, &mKappaV, opt.maxDivergenceError, 1, opt.maxDivergenceIterations,
+                 [&](std::size_t i, ErrorSum& e) {
+                   const float div =
+                       mNeighbours[i] < surface ? 0.0f : std::max(divergenceOf(i), 0.0f);
+                   mStep[i] = div * mAlpha[i] * invDt;
+                   const double err = static_cast<double>(div) * dt;
+                   e.sum += err;
+                   e.max = std::max(e.max, err);
+                 });
+}
+
+template <int Dim, class Kernel>
+template <class Residual>
+typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::iterate(
+    std::size_t n, float dtf, std::vector<float>* kappa, double tolerance, int minIterations,
+    int maxIterations, Residual residual) {
   auto residuals = [&] {
     return tbb::parallel_deterministic_reduce(
         tbb::blocked_range<std::size_t>(0, n, 256), ErrorSum{},
         [&](const auto& r, ErrorSum e) {
-          for (std::size_t i = r.begin(); i < r.end(); ++i) {
-            const float div = mNeighbours[i] < surface ? 0.0f : std::max(divergenceOf(i), 0.0f);
-            mStep[i] = div * mAlpha[i] * invDt;
-            const double err = static_cast<double>(div) * dt;
-            e.sum += err;
-            e.max = std::max(e.max, err);
-          }
+          for (std::size_t i = r.begin(); i < r.end(); ++i)
+            residual(i, e);
           return e;
         },
         [](ErrorSum a, const ErrorSum& b) {
@@ -899,20 +894,20 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::diverge
           return a;
         });
   };
+  SolveResult result;
   ErrorSum e = residuals();
   result.averageError = e.sum / static_cast<double>(n);
   result.maxResidual = e.max;
-  // SPlisHSPlasH iterates at least once.
-  while ((result.averageError > opt.maxDivergenceError || result.iterations < 1) &&
-         result.iterations < opt.maxDivergenceIterations) {
-    packPressure(mStep, &mKappaV, 1.0f);
+  while ((result.averageError > tolerance || result.iterations < minIterations) &&
+         result.iterations < maxIterations) {
+    packPressure(mStep, kappa, 1.0f);
     applyPressure(dtf);
     ++result.iterations;
     e = residuals();
     result.averageError = e.sum / static_cast<double>(n);
     result.maxResidual = e.max;
   }
-  result.converged = result.averageError <= opt.maxDivergenceError;
+  result.converged = result.averageError <= tolerance;
   return result;
 }
 
