@@ -14,6 +14,7 @@ namespace sluice::render {
 namespace {
 
 using test::expectedSky;
+using test::floorView;
 using test::linearOf;
 using test::maxChannelDifference;
 
@@ -99,21 +100,6 @@ TEST(RenderEffects, AbsorptionOffGivesOpaqueWater) {
         static_cast<int>(std::lround(255.0f * test::encodeSrgb(f0 * view.skyHorizonColor[c])));
     EXPECT_NEAR(got[c], want, 2) << c;
   }
-}
-
-/// A water sphere floating over the checker floor, seen from above at an angle.
-View floorView() {
-  View view;
-  view.width = 240;
-  view.height = 160;
-  view.camera.position = {0.0f, 2.5f, 2.5f};
-  view.camera.target = {0.0f, 0.0f, 0.0f};
-  view.camera.fovYDegrees = 45.0f;
-  view.containerMin = {-1.0f, 0.0f, -1.0f};
-  view.containerMax = {1.0f, 1.0f, 1.0f};
-  view.walls = WallStyle::Hidden;
-  view.light.direction = {0.0f, -1.0f, 0.0f};
-  return view;
 }
 
 Mesh floatingSphere() {

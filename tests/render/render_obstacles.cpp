@@ -14,21 +14,8 @@ namespace {
 
 using namespace sluice::render;
 using test::chromaticity;
+using test::floorView;
 using test::linearOf;
-
-View floorView() {
-  View view;
-  view.width = 240;
-  view.height = 160;
-  view.camera.position = {0.0f, 2.5f, 2.5f};
-  view.camera.target = {0.0f, 0.0f, 0.0f};
-  view.camera.fovYDegrees = 45.0f;
-  view.containerMin = {-1.0f, 0.0f, -1.0f};
-  view.containerMax = {1.0f, 1.0f, 1.0f};
-  view.walls = WallStyle::Hidden;
-  view.light.direction = {0.0f, -1.0f, 0.0f};
-  return view;
-}
 
 SolidShape shape(SolidShape::Kind kind, Eigen::Vector3f centre, Eigen::Vector3f half,
                  Eigen::Vector3f color) {

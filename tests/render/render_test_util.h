@@ -102,4 +102,20 @@ inline double meanAbsDifference(const Image& a, const Image& b) {
   return sum / static_cast<double>(a.rgb.size());
 }
 
+/// The 240x160 view of the effect tests: the checker floor of a 2 m container with hidden walls,
+/// seen from above at an angle, lit straight down.
+inline View floorView() {
+  View view;
+  view.width = 240;
+  view.height = 160;
+  view.camera.position = {0.0f, 2.5f, 2.5f};
+  view.camera.target = {0.0f, 0.0f, 0.0f};
+  view.camera.fovYDegrees = 45.0f;
+  view.containerMin = {-1.0f, 0.0f, -1.0f};
+  view.containerMax = {1.0f, 1.0f, 1.0f};
+  view.walls = WallStyle::Hidden;
+  view.light.direction = {0.0f, -1.0f, 0.0f};
+  return view;
+}
+
 }  // namespace sluice::render::test
