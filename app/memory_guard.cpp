@@ -2,12 +2,14 @@
 
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <limits>
 #include <sstream>
 
+#include "app/run.h"
 #include "common/errors.h"
 
 namespace sluice::app {
@@ -22,6 +24,28 @@ constexpr double kBytesPerFluid3d = 800.0;
 constexpr double kBytesPerFluid2d = 400.0;
 constexpr double kBytesPerBoundary = 200.0;
 constexpr double kBytesPerCell = 160.0;
+
+// Surface reconstruction of one 3D frame, peak resident bytes: per voxel of the fluid's volume
+// the float leaves the interior fill and trim pass through, per voxel^2 of its surface the narrow
+// band (six voxels deep, in 8^3 leaves), OpenVDB's meshing buffers, the mesh (about two triangles
+// per voxel^2) and the renderer's copies of it (interleaved vertices, index buffers, culled index
+// lists), and a working set of the reconstruction that does not grow with the frame. Fitted to
+// the peaks unit_memory_guard measures (docs/robustness.md) and rounded up.
+constexpr double kBytesPerVolumeVoxel = 4.0;
+constexpr double kBytesPerAreaVoxel = 400.0;
+constexpr double kSurfaceBytes = 16.0 * 1024 * 1024;
+
+// The renderer, from its framebuffers (render/gl/renderer.cpp, createTargets): single-sampled
+// (FXAA or none) colour 4 + depth-stencil 4 + resolve 4 + background 4 + g-buffer position 16 and
+// normal 16 + far depth 4 + water depth 4 = 56 B per pixel; MSAA with s samples 8 s + 16. Then
+// the read-back 4 and the image 3, FXAA's luma 4 and output 3. A shadow map texel: depth 4 + the
+// water's RG32F 8; the renderer makes a 1024-texel map when it starts and replaces it by the
+// scene's size. The context, shaders and llvmpipe's own state: 47-54 MiB measured in a fresh
+// process, rounded up.
+constexpr double kBytesPerPixelSingle = 56.0 + 7.0;
+constexpr double kBytesPerPixelFxaa = 7.0;
+constexpr double kBytesPerShadowTexel = 12.0;
+constexpr double kRendererBytes = 64.0 * 1024 * 1024;
 
 /// A number from a /proc or /sys file line "Key:   123 kB", or +inf.
 double readMemInfo(const char* key) {
@@ -82,27 +106,125 @@ std::string formatBytes(double bytes) {
 
 std::string MemoryEstimate::describe() const {
   char text[320];
-  std::snprintf(text, sizeof text,
-                "about %s (%.10g fluid particles x %.0f B + %.10g boundary particles x %.0f B + "
-                "neighbour grid %.10g cells x %.0f B)",
-                formatBytes(bytes()).c_str(), std::round(fluidParticles), bytesPerFluid,
-                std::round(boundaryParticles), bytesPerBoundary, gridCells, bytesPerCell);
-  return text;
+  std::string out = "about " + formatBytes(bytes()) + " (";
+  std::string parts;
+  if (fluidParticles > 0) {
+    std::snprintf(text, sizeof text,
+                  "solver %s: %.10g fluid particles x %.0f B + %.10g boundary particles x %.0f B",
+                  formatBytes(solverBytes()).c_str(), std::round(fluidParticles), bytesPerFluid,
+                  std::round(boundaryParticles), bytesPerBoundary);
+    parts += text;
+    if (obstacleParticles > 0) {
+      std::snprintf(text, sizeof text, " + %.10g obstacle particles x %.0f B",
+                    std::round(obstacleParticles), bytesPerBoundary);
+      parts += text;
+    }
+    std::snprintf(text, sizeof text, " + neighbour grid %.10g cells x %.0f B", gridCells,
+                  bytesPerCell);
+    parts += text;
+  }
+  if (surfaceBytes() > 0) {
+    std::snprintf(text, sizeof text,
+                  "%ssurface %s: %.4g voxels of fluid volume x %.0f B + %.4g voxels of surface x "
+                  "%.0f B + %s",
+                  parts.empty() ? "" : "; ", formatBytes(surfaceBytes()).c_str(),
+                  surfaceVolumeVoxels, bytesPerVolumeVoxel, surfaceAreaVoxels, bytesPerAreaVoxel,
+                  formatBytes(surfaceFixedBytes).c_str());
+    parts += text;
+  }
+  if (renderBytes() > 0) {
+    std::snprintf(text, sizeof text, "%sframes %s: %.10g pixels x %.0f B",
+                  parts.empty() ? "" : "; ", formatBytes(renderBytes()).c_str(), pixels,
+                  bytesPerPixel);
+    parts += text;
+    if (shadowTexels > 0) {
+      std::snprintf(text, sizeof text, " + shadow map %.10g texels x %.0f B", shadowTexels,
+                    bytesPerShadowTexel);
+      parts += text;
+    }
+    parts += " + renderer " + formatBytes(rendererBytes);
+  }
+  return out + parts + ")";
 }
 
-MemoryEstimate estimateMemory(const Scene& scene) {
+namespace {
+
+/// Boundary particles of one obstacle: its shell `depth` deep inside the surface, over the volume
+/// of one particle (obstacleParticles() keeps the lattice points within `depth` of the surface).
+/// Overlapping static obstacles share points: counting them twice errs on the safe side.
+double obstacleShell(const sim::Obstacle& o, double depth, int dim) {
+  constexpr double pi = 3.14159265358979323846;
+  const auto inner = [depth](double extent) { return std::max(0.0, extent - 2.0 * depth); };
+  switch (o.shape) {
+    case sim::ObstacleShape::Box: {
+      double all = 1.0, core = 1.0;
+      for (int d = 0; d < dim; ++d) {
+        const double e = o.box.max[d] - o.box.min[d];
+        all *= e;
+        core *= inner(e);
+      }
+      return all - core;
+    }
+    case sim::ObstacleShape::Sphere: {
+      const double r = o.radius, c = std::max(0.0, o.radius - depth);
+      return dim == 3 ? 4.0 / 3.0 * pi * (r * r * r - c * c * c) : pi * (r * r - c * c);
+    }
+    case sim::ObstacleShape::Cylinder: {
+      const double r = o.radius, c = std::max(0.0, o.radius - depth);
+      if (dim == 3) return pi * (r * r * o.length - c * c * inner(o.length));
+      // 2D: a disc across the plane (axis z), else a rectangle of length x diameter.
+      if (o.axis == 2) return pi * (r * r - c * c);
+      return o.length * 2.0 * r - inner(o.length) * inner(2.0 * r);
+    }
+  }
+  return 0.0;
+}
+
+}  // namespace
+
+MemoryEstimate estimateMemory(const Scene& scene, bool simulate) {
   const sim::SimParams& p = scene.sim;
   const int dim = p.dimension;
   MemoryEstimate e;
   e.bytesPerFluid = dim == 3 ? kBytesPerFluid3d : kBytesPerFluid2d;
   e.bytesPerBoundary = kBytesPerBoundary;
   e.bytesPerCell = kBytesPerCell;
+  double fluid = 0.0, fluidArea = 0.0;  // particles; m^2 of the blocks' faces (3D)
   for (const auto& block : p.fluid) {
     double count = 1.0;
     for (int d = 0; d < dim; ++d)
       count *= std::floor((block.box.max[d] - block.box.min[d]) / p.spacing + 1e-9);
-    e.fluidParticles += count;
+    fluid += count;
+    const Eigen::Vector3d x = block.box.max - block.box.min;
+    fluidArea += 2.0 * (x.x() * x.y() + x.y() * x.z() + x.z() * x.x());
   }
+
+  const StagePlan plan = planStages(scene);
+  if (plan.surface) {
+    const double voxel = scene.surface.voxelRatio * p.spacing;
+    e.surfaceVolumeVoxels = fluid * std::pow(p.spacing / voxel, 3);
+    e.surfaceAreaVoxels = fluidArea / (voxel * voxel);
+    e.surfaceFixedBytes = kSurfaceBytes;
+    e.bytesPerVolumeVoxel = kBytesPerVolumeVoxel;
+    e.bytesPerAreaVoxel = kBytesPerAreaVoxel;
+  }
+  if (plan.render) {
+    const render::View& v = scene.view;
+    e.pixels = static_cast<double>(v.width) * v.height;
+    e.bytesPerPixel = v.antialias == render::AntiAlias::Msaa && v.samples > 1
+                          ? 8.0 * v.samples + 16.0 + 7.0
+                          : kBytesPerPixelSingle +
+                                (v.antialias == render::AntiAlias::Fxaa ? kBytesPerPixelFxaa : 0.0);
+    const double size = v.look.shadows ? std::max(v.look.shadowMapSize, 1024) : 1024;
+    e.shadowTexels = size * size;
+    e.bytesPerShadowTexel = kBytesPerShadowTexel;
+    e.rendererBytes = kRendererBytes;
+  }
+  if (!simulate) return e;
+  e.fluidParticles = fluid;
+  for (const auto& o : p.obstacles)
+    e.obstacleParticles +=
+        obstacleShell(o, p.boundaryLayers * p.spacing, dim) / std::pow(p.spacing, dim);
   // Walls outside the container, boundary_layers thick: the floor and the sides up to the
   // container's top, the lid when there is one. Periodic axes have no walls there: counting
   // them anyway over-estimates, on the safe side.
@@ -148,13 +270,19 @@ MemoryLimit memoryLimit() {
   return limit;
 }
 
-void checkMemory(const Scene& scene, const MemoryLimit& limit) {
-  const MemoryEstimate e = estimateMemory(scene);
-  if (!(e.bytes() <= limit.bytes)) {
-    throw InputError(scene.path.filename().string() + ": the solver would need " + e.describe() +
-                     ", more than the " + formatBytes(limit.bytes) + " this process may use (" +
-                     limit.source + "); use a larger /solver/spacing or a smaller container");
-  }
+void checkMemory(const Scene& scene, const MemoryLimit& limit, bool simulate) {
+  const MemoryEstimate e = estimateMemory(scene, simulate);
+  if (e.bytes() <= limit.bytes) return;
+  const double largest = std::max({e.solverBytes(), e.surfaceBytes(), e.renderBytes()});
+  const char* hint = largest == e.solverBytes()
+                         ? "use a larger /solver/spacing or a smaller container"
+                     : largest == e.surfaceBytes()
+                         ? "use a larger /surface/voxel_ratio or a larger /solver/spacing"
+                         : "use a smaller /output/width and /output/height, another "
+                           "/render/antialias or a smaller /render/shadow_map_size";
+  throw InputError(scene.path.filename().string() + ": the run would need " + e.describe() +
+                   ", more than the " + formatBytes(limit.bytes) + " this process may use (" +
+                   limit.source + "); " + hint);
 }
 
 }  // namespace sluice::app

@@ -596,7 +596,8 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
     // Refuse a different physics before anything is written.
     readCachedFrame(sourceCache, cached.first, scene);
   }
-  if (!rerender) checkMemory(scene, memoryLimit());
+  // A re-render runs no solver: its frames and surfaces must still fit.
+  checkMemory(scene, memoryLimit(), !rerender);
   if (plan.probes) checkProbeReferences(scene);
   // Throws before anything is written: an earlier run stays untouched.
   prepareOutputFolder(dir, options.overwrite, plan.write && scene.output.frames,

@@ -108,7 +108,7 @@ TEST(CliBadScenes, MemoryGuardFollowsUlimitV) {
     ASSERT_TRUE(WIFEXITED(status));
     const std::string err = readFile(dir.path() / "err.txt");
     EXPECT_EQ(WEXITSTATUS(status), 2) << err;
-    EXPECT_EQ(err.rfind("sluice: error: big.json: the solver would need about ", 0), 0u) << err;
+    EXPECT_EQ(err.rfind("sluice: error: big.json: the run would need about ", 0), 0u) << err;
     EXPECT_NE(err.find("3375000 fluid particles x 800 B"), std::string::npos) << err;
     EXPECT_NE(err.find("(RLIMIT_AS (ulimit -v))"), std::string::npos) << err;
     EXPECT_FALSE(fs::exists(dir.path() / "out"));
