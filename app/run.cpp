@@ -796,12 +796,19 @@ void runScene(const Scene& scene, const RunOptions& options, std::ostream& out, 
         continue;
       }
       auto t0 = Clock::now();
-      const sim::ParticleFrame frame =
+      sim::ParticleFrame frame =
           simulation ? simulation->frame() : readCachedFrame(sourceCache, i, scene);
       cacheFrame(frame, i);
+      // The tagging stage: one set of surface tags on the frame for the exports and the
+      // reconstruction.
+      if (plan.exports || plan.surface) {
+        t0 = Clock::now();
+        surface::tagFrame(frame, scene.surface.tagging);
+        (plan.surface ? report.tagSeconds : report.exportSeconds) += secondsSince(t0);
+      }
       if (plan.exports) {
         t0 = Clock::now();
-        const std::vector<std::uint8_t> tags = surface::tagSurface(frame, scene.surface.tagging);
+        const std::vector<std::uint8_t>& tags = frame.surfaceTags;
         const std::string stem = "particles_" + frameStem(i);
         if (scene.output.particlesVtu) {
           writeFileAtomic(dir / "particles" / (stem + ".vtu"), vtuOf(frame, tags));

@@ -31,6 +31,11 @@ struct ParticleFrame {
   std::vector<Eigen::Vector3f> velocities;  ///< m/s
   std::vector<float> densities;             ///< kg/m^3
   std::vector<float> pressures;             ///< Pa
+  /// Free-surface tag per particle, in frame order: 1 at the free surface, 0 inside. Filled by
+  /// the tagging stage (surface::tagFrame, kernel density deficit, docs/surface.md); empty when
+  /// no tagging ran (a frame is tagged only when it is reconstructed or exported). The surface
+  /// reconstruction rasterises the tagged particles and fills the interior from the others.
+  std::vector<std::uint8_t> surfaceTags;
 
   std::size_t size() const { return positions.size(); }
 };

@@ -258,21 +258,21 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
   const double isolation = params.method == SmoothMethod::FilterChain
                                ? 2.0 * (radius + dilation)
                                : 2.0 * std::max(radius, params.averagingRatio * dp);
-  std::vector<std::uint8_t> isolated;
-  {
-    const std::vector<float> relative = relativeDensity(frame, params.tagging);
-    st.surfaceTags = tagSurface(relative, params.tagging.threshold);
-    st.particlesTagged = static_cast<std::size_t>(
-        std::count(st.surfaceTags.begin(), st.surfaceTags.end(), std::uint8_t{1}));
-    // A particle alone within the tagging support has exactly the self-term as its density: only
-    // those can be isolated, so the search at `isolation` runs for them alone.
-    const float alone =
-        static_cast<float>((1.0 + 1e-4) / latticeDensity(3, params.tagging.supportRatio));
-    std::vector<std::uint8_t> candidates(relative.size());
-    for (std::size_t i = 0; i < relative.size(); ++i)
-      candidates[i] = relative[i] < alone ? 1 : 0;
-    isolated = isolatedParticles(frame, isolation, candidates);
+  // The tags: the frame's (the app's tagging stage, shared with the particle exports), or
+  // computed here for an untagged frame.
+  std::vector<std::uint8_t> ownTags;
+  if (frame.surfaceTags.empty()) {
+    ownTags = tagSurface(frame, params.tagging);
+  } else if (frame.surfaceTags.size() != frame.positions.size()) {
+    throw Error("surface reconstruction: " + std::to_string(frame.surfaceTags.size()) +
+                " surface tags for " + std::to_string(frame.positions.size()) + " particles");
   }
+  const std::vector<std::uint8_t>& tags = frame.surfaceTags.empty() ? ownTags : frame.surfaceTags;
+  st.particlesTagged =
+      static_cast<std::size_t>(std::count_if(tags.begin(), tags.end(), [](auto t) { return t; }));
+  // An isolated particle is a surface particle (its density is the self-term alone), so the
+  // search at `isolation` runs for the tagged ones, and stops at the first neighbour.
+  const std::vector<std::uint8_t> isolated = isolatedParticles(frame, isolation, tags);
   std::vector<Eigen::Vector3f> drops;
   for (std::size_t i = 0; i < frame.positions.size(); ++i)
     if (isolated[i]) drops.push_back(frame.positions[i]);
@@ -289,8 +289,8 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
     // off the all-particle one (measured 1.17 voxels on the dam-break test frame).
     const std::vector<std::uint8_t> rasterTags =
         params.method == SmoothMethod::AveragedPositions
-            ? expandTags(frame, st.surfaceTags, params.averagingRatio * dp)
-            : st.surfaceTags;
+            ? expandTags(frame, tags, params.averagingRatio * dp)
+            : tags;
     for (std::size_t i = 0; i < frame.positions.size(); ++i) {
       if (!isolated[i]) (rasterTags[i] ? shell : interior).push_back(frame.positions[i]);
     }

@@ -46,24 +46,25 @@ struct SurfaceParams {
 struct SurfaceStats {
   std::size_t particlesRasterized = 0;
   std::size_t particlesDropped = 0;  ///< particles OpenVDB ignored (too small for the voxel)
-  std::size_t particlesTagged = 0;   ///< surface particles (tagSurface)
+  std::size_t particlesTagged = 0;   ///< surface particles (frame.surfaceTags or tagSurface)
   /// Spray particles given their own volume-equivalent sphere instead of the smoothing (no other
   /// particle within 2 (r + dp/2) for the filter chain, 2 averaging supports for averaged
   /// positions; see docs/surface.md). Included in particlesRasterized.
   std::size_t particlesIsolated = 0;
-  /// Per particle of the frame, 1 = surface (see tagSurface), in frame order.
-  std::vector<std::uint8_t> surfaceTags;
   std::size_t activeVoxels = 0;
   std::size_t triangles = 0;
-  double tagSeconds = 0.0;     ///< s, wall time: surface tagging
+  double tagSeconds = 0.0;  ///< s, wall time: surface tagging (when the frame had no tags), spray
   double rasterSeconds = 0.0;  ///< s, wall time: particles to level set (and interior trim)
   double smoothSeconds = 0.0;  ///< s, wall time: normalisation, smoothing chain, volume erosion
   double meshSeconds = 0.0;    ///< s, wall time: volumeToMesh, triangles, normals
 };
 
 /// Reconstructs the free surface of a 3D frame as a closed triangle mesh (CCW from outside).
+/// The surface particles are `frame.surfaceTags` when the frame carries them (tagFrame), else
+/// tagSurface(frame, params.tagging) computed here (and not kept: tag the frame first to see them).
 /// Throws InputError (every problem of `params`, or a frame without a spacing), NumericalError (a
-/// non-finite position) or Error (a 2D frame). An empty frame gives an empty mesh.
+/// non-finite position) or Error (a 2D frame, or tags not one per particle). An empty frame gives
+/// an empty mesh.
 render::Mesh reconstructSurface(const sim::ParticleFrame& frame, const SurfaceParams& params,
                                 SurfaceStats* stats = nullptr);
 

@@ -21,77 +21,126 @@ namespace {
 using detail::formatNumber;
 using detail::poly6;
 
-/// Calls `visit(i, j, d2)` for every pair of particles i, j (including i == j) closer than
-/// `radius`, i in parallel chunks, the j of one i in a fixed order; `visit` may write slot i only.
-/// `only`, when given, limits the i to the particles with only[i] != 0.
-template <class Visit>
-void forEachNeighbour(const std::vector<Eigen::Vector3f>& positions, bool is3d, double radius,
-                      Visit&& visit, const std::vector<std::uint8_t>* only = nullptr) {
-  const std::size_t n = positions.size();
-  if (n == 0) return;
-  // Uniform grid of cells half a radius wide, particles sorted by cell (counting sort): the
-  // neighbours of a particle are within two cells of its own. Half-radius cells scan 0.58x the
-  // candidates of radius-wide ones (5^3 x 1/8 against 3^3 cells).
-  Eigen::Vector3f lo = positions[0], hi = positions[0];
-  for (const auto& p : positions) {
-    if (!p.allFinite())
-      throw NumericalError("surface tagging: a particle has a non-finite position");
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
-  constexpr long kReach = 2;
-  const float inv = static_cast<float>(kReach / radius);
-  std::array<long, 3> dims{};
-  for (int a = 0; a < 3; ++a)
-    dims[a] = static_cast<long>((hi[a] - lo[a]) * inv) + 1;
-  if (!is3d) dims[2] = 1;
-  const long cells = dims[0] * dims[1] * dims[2];
-  if (cells > 1L << 31) throw InputError("surface tagging: particles spread over too many cells");
-  const auto cellOf = [&](const Eigen::Vector3f& p) {
-    long c[3];
+/// Uniform grid of cells half a radius wide over a set of particles, sorted by cell (counting
+/// sort): the neighbours of a particle within `radius` are within two cells of its own.
+/// Half-radius cells scan 0.58x the candidates of radius-wide ones (5^3 x 1/8 against 3^3 cells).
+class CellGrid {
+ public:
+  static constexpr long kReach = 2;
+
+  CellGrid(const std::vector<Eigen::Vector3f>& positions, bool is3d, double radius)
+      : mIs3d(is3d), mRadius2(static_cast<float>(radius * radius)) {
+    const std::size_t n = positions.size();
+    mLo = positions[0];
+    Eigen::Vector3f hi = positions[0];
+    for (const auto& p : positions) {
+      if (!p.allFinite())
+        throw NumericalError("surface tagging: a particle has a non-finite position");
+      mLo = mLo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    mInv = static_cast<float>(kReach / radius);
     for (int a = 0; a < 3; ++a)
-      c[a] = std::clamp(static_cast<long>((p[a] - lo[a]) * inv), 0L, dims[a] - 1);
-    if (!is3d) c[2] = 0;
-    return (c[2] * dims[1] + c[1]) * dims[0] + c[0];
-  };
-  std::vector<std::uint32_t> start(static_cast<std::size_t>(cells) + 1, 0);
-  std::vector<std::uint32_t> cellIndex(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    cellIndex[i] = static_cast<std::uint32_t>(cellOf(positions[i]));
-    ++start[cellIndex[i] + 1];
-  }
-  std::partial_sum(start.begin(), start.end(), start.begin());
-  std::vector<std::uint32_t> order(n);
-  std::vector<Eigen::Vector3f> sorted(n);
-  {
-    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+      mDims[a] = static_cast<long>((hi[a] - mLo[a]) * mInv) + 1;
+    if (!is3d) mDims[2] = 1;
+    const long cells = mDims[0] * mDims[1] * mDims[2];
+    if (cells > 1L << 31) throw InputError("surface tagging: particles spread over too many cells");
+    mStart.assign(static_cast<std::size_t>(cells) + 1, 0);
+    std::vector<std::uint32_t> cellIndex(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      cellIndex[i] = static_cast<std::uint32_t>(cellOf(positions[i]));
+      ++mStart[cellIndex[i] + 1];
+    }
+    std::partial_sum(mStart.begin(), mStart.end(), mStart.begin());
+    mOrder.resize(n);
+    mSorted.resize(n);
+    std::vector<std::uint32_t> fill(mStart.begin(), mStart.end() - 1);
     for (std::size_t i = 0; i < n; ++i) {
       const std::uint32_t slot = fill[cellIndex[i]]++;
-      order[slot] = static_cast<std::uint32_t>(i);
-      sorted[slot] = positions[i];
+      mOrder[slot] = static_cast<std::uint32_t>(i);
+      mSorted[slot] = positions[i];
     }
   }
-  const float radius2 = static_cast<float>(radius * radius);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
-    for (std::size_t s = r.begin(); s < r.end(); ++s) {
-      if (only && !(*only)[order[s]]) continue;
-      const Eigen::Vector3f p = sorted[s];
-      long c[3];
-      for (int a = 0; a < 3; ++a)
-        c[a] = std::clamp(static_cast<long>((p[a] - lo[a]) * inv), 0L, dims[a] - 1);
-      const long z0 = is3d ? std::max(0L, c[2] - kReach) : 0,
-                 z1 = is3d ? std::min(dims[2] - 1, c[2] + kReach) : 0;
-      for (long z = z0; z <= z1; ++z) {
-        for (long y = std::max(0L, c[1] - kReach); y <= std::min(dims[1] - 1, c[1] + kReach); ++y) {
-          const long row = (z * dims[1] + y) * dims[0];
-          const long x0 = std::max(0L, c[0] - kReach), x1 = std::min(dims[0] - 1, c[0] + kReach);
-          // Cells x0..x1 of one row are contiguous in the sorted order.
-          for (std::uint32_t t = start[row + x0]; t < start[row + x1 + 1]; ++t) {
-            const float d2 = (sorted[t] - p).squaredNorm();
-            if (d2 < radius2) visit(order[s], order[t], d2);
-          }
-        }
+
+  std::size_t size() const { return mOrder.size(); }
+  /// Frame index of the particle in sorted slot s.
+  std::uint32_t order(std::size_t s) const { return mOrder[s]; }
+  const Eigen::Vector3f& sorted(std::size_t s) const { return mSorted[s]; }
+
+  /// Calls `visit(slot, d2)` for every particle closer than the radius to `p` (itself included
+  /// when it is one of the particles), in a fixed order, until `visit` returns true; returns
+  /// whether it did.
+  template <class Visit>
+  bool scan(const Eigen::Vector3f& p, Visit&& visit) const {
+    long c[3];
+    cellCoords(p, c);
+    const long z0 = mIs3d ? std::max(0L, c[2] - kReach) : 0,
+               z1 = mIs3d ? std::min(mDims[2] - 1, c[2] + kReach) : 0;
+    for (long z = z0; z <= z1; ++z) {
+      for (long y = std::max(0L, c[1] - kReach); y <= std::min(mDims[1] - 1, c[1] + kReach); ++y) {
+        const long row = (z * mDims[1] + y) * mDims[0];
+        const long x0 = std::max(0L, c[0] - kReach), x1 = std::min(mDims[0] - 1, c[0] + kReach);
+        // Cells x0..x1 of one row are contiguous in the sorted order.
+        if (scanSlots(p, mStart[row + x0], mStart[row + x1 + 1], visit)) return true;
       }
+    }
+    return false;
+  }
+
+  /// Same, but the cell of `p` first: a particle in a crowd finds a neighbour in a few distance
+  /// tests, and an early exit skips the other 124 cells.
+  template <class Visit>
+  bool scanOwnCellFirst(const Eigen::Vector3f& p, Visit&& visit) const {
+    const long cell = cellOf(p);
+    if (scanSlots(p, mStart[cell], mStart[cell + 1], visit)) return true;
+    return scan(p, visit);
+  }
+
+ private:
+  void cellCoords(const Eigen::Vector3f& p, long* c) const {
+    for (int a = 0; a < 3; ++a)
+      c[a] = std::clamp(static_cast<long>((p[a] - mLo[a]) * mInv), 0L, mDims[a] - 1);
+    if (!mIs3d) c[2] = 0;
+  }
+  long cellOf(const Eigen::Vector3f& p) const {
+    long c[3];
+    cellCoords(p, c);
+    return (c[2] * mDims[1] + c[1]) * mDims[0] + c[0];
+  }
+  template <class Visit>
+  bool scanSlots(const Eigen::Vector3f& p, std::uint32_t begin, std::uint32_t end,
+                 Visit& visit) const {
+    for (std::uint32_t t = begin; t < end; ++t) {
+      const float d2 = (mSorted[t] - p).squaredNorm();
+      if (d2 < mRadius2 && visit(t, d2)) return true;
+    }
+    return false;
+  }
+
+  bool mIs3d;
+  float mRadius2;
+  Eigen::Vector3f mLo;
+  float mInv = 0.0f;
+  std::array<long, 3> mDims{};
+  std::vector<std::uint32_t> mStart;  ///< first sorted slot of each cell, and the end
+  std::vector<std::uint32_t> mOrder;
+  std::vector<Eigen::Vector3f> mSorted;
+};
+
+/// Calls `visit(i, j, d2)` for every pair of particles i, j (including i == j) closer than
+/// `radius`, i in parallel chunks, the j of one i in a fixed order; `visit` may write slot i only.
+template <class Visit>
+void forEachNeighbour(const std::vector<Eigen::Vector3f>& positions, bool is3d, double radius,
+                      Visit&& visit) {
+  if (positions.empty()) return;
+  const CellGrid grid(positions, is3d, radius);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, grid.size(), 4096), [&](const auto& r) {
+    for (std::size_t s = r.begin(); s < r.end(); ++s) {
+      const std::uint32_t i = grid.order(s);
+      grid.scan(grid.sorted(s), [&](std::uint32_t t, float d2) {
+        visit(i, grid.order(t), d2);
+        return false;
+      });
     }
   });
 }
@@ -156,6 +205,10 @@ std::vector<std::uint8_t> tagSurface(const sim::ParticleFrame& frame, const Tagg
   return tagSurface(relativeDensity(frame, params), params.threshold);
 }
 
+void tagFrame(sim::ParticleFrame& frame, const TaggingParams& params) {
+  frame.surfaceTags = tagSurface(frame, params);
+}
+
 }  // namespace sluice::surface
 
 namespace sluice::surface {
@@ -184,12 +237,18 @@ std::vector<std::uint8_t> isolatedParticles(const sim::ParticleFrame& frame, dou
     out[i] = candidates[i] != 0 ? 1 : 0;
   if (!(radius > 0.0) || std::none_of(out.begin(), out.end(), [](auto c) { return c != 0; }))
     return out;
-  forEachNeighbour(
-      frame.positions, frame.dimension == 3, radius,
-      [&](std::uint32_t i, std::uint32_t j, float) {
-        if (i != j) out[i] = 0;
-      },
-      &candidates);
+  // Early exit at the first neighbour found, own cell first: a candidate in a crowd costs a few
+  // distance tests, only a truly isolated one scans every cell.
+  const CellGrid grid(frame.positions, frame.dimension == 3, radius);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, grid.size(), 4096), [&](const auto& r) {
+    for (std::size_t s = r.begin(); s < r.end(); ++s) {
+      const std::uint32_t i = grid.order(s);
+      if (!out[i]) continue;
+      if (grid.scanOwnCellFirst(grid.sorted(s),
+                                [&](std::uint32_t t, float) { return grid.order(t) != i; }))
+        out[i] = 0;
+    }
+  });
   return out;
 }
 

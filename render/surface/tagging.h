@@ -34,6 +34,11 @@ std::vector<float> relativeDensity(const sim::ParticleFrame& frame, const Taggin
 /// 1 for surface particles (relative density < 1 - threshold), 0 for interior ones.
 std::vector<std::uint8_t> tagSurface(const sim::ParticleFrame& frame, const TaggingParams& params);
 
+/// The tagging stage: fills `frame.surfaceTags` with tagSurface(frame, params), one per particle.
+/// The app runs it for every frame it reconstructs or exports; reconstructSurface and the
+/// particle exports then read the tags from the frame.
+void tagFrame(sim::ParticleFrame& frame, const TaggingParams& params);
+
 /// Same, from densities relativeDensity() already computed.
 std::vector<std::uint8_t> tagSurface(const std::vector<float>& relative, double threshold);
 
@@ -45,8 +50,9 @@ std::vector<std::uint8_t> expandTags(const sim::ParticleFrame& frame,
 /// 1 for every particle with no other particle closer than `radius` (m), 0 for the others: the
 /// isolated drops of a spray, which reconstructSurface gives their own sphere instead of sending
 /// them through the smoothing. Only particles with `candidates[i]` != 0 are examined (the others
-/// are 0): tagging already knows which particles have no neighbour within its support, so the
-/// search runs for those few only. Throws Error when the sizes differ.
+/// are 0; reconstructSurface passes the surface tags: an interior particle has neighbours). The
+/// search stops at the first neighbour found, so a candidate in a crowd costs a few distance
+/// tests. Throws Error when the sizes differ.
 std::vector<std::uint8_t> isolatedParticles(const sim::ParticleFrame& frame, double radius,
                                             const std::vector<std::uint8_t>& candidates);
 

@@ -107,8 +107,11 @@ TEST(Tagging, LatticeDensityIsOneInsideAndAboutHalfOnAFace) {
 
 TEST(Tagging, StillBlockInteriorUntaggedFacesTagged) {
   const int n = 12;
-  const sim::ParticleFrame f = block(n, n, n);
-  const std::vector<std::uint8_t> tags = tagSurface(f, TaggingParams{});
+  sim::ParticleFrame f = block(n, n, n);
+  EXPECT_TRUE(f.surfaceTags.empty());  // no tagging stage ran yet
+  tagFrame(f, TaggingParams{});
+  // The tag as the particle frame carries it (what the exports and the reconstruction read).
+  const std::vector<std::uint8_t>& tags = f.surfaceTags;
   ASSERT_EQ(tags.size(), f.size());
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j)
@@ -224,21 +227,58 @@ TEST(TaggedRaster, MatchesAllParticlesWithAveragedPositions) {
   expectTaggedMatchesAll(damBreakFrame(), SmoothMethod::AveragedPositions);
 }
 
-TEST(TaggedRaster, StatsCarryTheTagsAndRunsAreIdentical) {
-  const sim::ParticleFrame f = damBreakFrame();
-  SurfaceStats a, b;
+TEST(TaggedRaster, ReadsTheFrameTagsAndRunsAreIdentical) {
+  const sim::ParticleFrame untagged = damBreakFrame();
+  sim::ParticleFrame f = untagged;
+  tagFrame(f, TaggingParams{});
+  ASSERT_EQ(f.surfaceTags.size(), f.size());
+  EXPECT_EQ(f.surfaceTags, tagSurface(f, TaggingParams{}));
+  SurfaceStats a, b, u;
   const render::Mesh ma = reconstructSurface(f, SurfaceParams{}, &a);
   const render::Mesh mb = reconstructSurface(f, SurfaceParams{}, &b);
-  ASSERT_EQ(a.surfaceTags.size(), f.size());
-  EXPECT_EQ(a.surfaceTags, tagSurface(f, TaggingParams{}));
+  // An untagged frame is tagged inside the reconstruction with the same params: same mesh.
+  const render::Mesh mu = reconstructSurface(untagged, SurfaceParams{}, &u);
   EXPECT_EQ(a.particlesTagged,
-            std::size_t(std::count(a.surfaceTags.begin(), a.surfaceTags.end(), 1)));
-  ASSERT_EQ(ma.vertices.size(), mb.vertices.size());
-  ASSERT_EQ(ma.triangles.size(), mb.triangles.size());
-  EXPECT_EQ(0, std::memcmp(ma.vertices.data(), mb.vertices.data(),
-                           ma.vertices.size() * sizeof(Eigen::Vector3f)));
-  EXPECT_EQ(0, std::memcmp(ma.triangles.data(), mb.triangles.data(),
-                           ma.triangles.size() * sizeof(ma.triangles[0])));
+            std::size_t(std::count(f.surfaceTags.begin(), f.surfaceTags.end(), 1)));
+  EXPECT_EQ(u.particlesTagged, a.particlesTagged);
+  for (const render::Mesh* m : {&mb, &mu}) {
+    ASSERT_EQ(ma.vertices.size(), m->vertices.size());
+    ASSERT_EQ(ma.triangles.size(), m->triangles.size());
+    EXPECT_EQ(0, std::memcmp(ma.vertices.data(), m->vertices.data(),
+                             ma.vertices.size() * sizeof(Eigen::Vector3f)));
+    EXPECT_EQ(0, std::memcmp(ma.triangles.data(), m->triangles.data(),
+                             ma.triangles.size() * sizeof(ma.triangles[0])));
+  }
+
+  // The reconstruction uses the frame's tags as they are: every particle tagged is the
+  // all-particle raster (no interior fill), the same mesh as tagged_raster: false.
+  sim::ParticleFrame allTagged = untagged;
+  allTagged.surfaceTags.assign(allTagged.size(), 1);
+  SurfaceParams allParams;
+  allParams.taggedRaster = false;
+  SurfaceStats t;
+  const render::Mesh mt = reconstructSurface(allTagged, SurfaceParams{}, &t);
+  const render::Mesh mall = reconstructSurface(untagged, allParams);
+  EXPECT_EQ(t.particlesTagged, allTagged.size());
+  ASSERT_EQ(mt.vertices.size(), mall.vertices.size());
+  EXPECT_EQ(0, std::memcmp(mt.vertices.data(), mall.vertices.data(),
+                           mt.vertices.size() * sizeof(Eigen::Vector3f)));
+  // No particle tagged: no shell, only the interior fill's voxel mask, a different surface.
+  sim::ParticleFrame noneTagged = untagged;
+  noneTagged.surfaceTags.assign(noneTagged.size(), 0);
+  SurfaceStats z;
+  const render::Mesh mz = reconstructSurface(noneTagged, SurfaceParams{}, &z);
+  EXPECT_EQ(z.particlesTagged, 0u);
+  EXPECT_EQ(z.particlesIsolated, 0u);  // only tagged particles can be spray
+  ASSERT_FALSE(mz.empty());
+  EXPECT_TRUE(mz.vertices.size() != ma.vertices.size() ||
+              std::memcmp(mz.vertices.data(), ma.vertices.data(),
+                          ma.vertices.size() * sizeof(Eigen::Vector3f)) != 0);
+
+  // Tags that are not one per particle are a caller's error, not a guess.
+  sim::ParticleFrame stale = untagged;
+  stale.surfaceTags.assign(stale.size() - 1, 0);
+  EXPECT_THROW(reconstructSurface(stale, SurfaceParams{}), Error);
 }
 
 TEST(AveragedPositions, LoneDropSurvivesAndTwoDropsStaySeparate) {
