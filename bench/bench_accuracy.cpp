@@ -6,10 +6,10 @@
 //   bench_accuracy [--case NAME]... [--options NAME]... [--quick] [--threads N]
 //                  [--out DIR] [--data DIR]
 //
-// Cases: dam_break_2d, hydrostatic_2d, dam_break_3d (accuracy); cfl_sweep, still_tank, impact,
-// perturbed (stress). Default: all; fit_shift (the lag of Martin & Moyce's data, fitted once)
-// only on request. Runs use one thread (--threads), so that cpu_s is the cost
-// of the run whatever else the machine does; wall_s is reported beside it.
+// Cases: dam_break_2d, hydrostatic_2d, taylor_green_2d, poiseuille_2d, dam_break_3d (accuracy);
+// cfl_sweep, still_tank, impact, perturbed (stress). Default: all; fit_shift (the lag of Martin &
+// Moyce's data, fitted once) only on request. Runs use one thread (--threads), so that cpu_s is the
+// cost of the run whatever else the machine does; wall_s is reported beside it.
 // bench/accuracy/run.sh runs everything at low priority and makes the plots.
 #include <cstdio>
 #include <cstring>
@@ -76,11 +76,31 @@ std::string runColumns(const RunInfo& i) {
          "," + num(i.cpuSeconds);
 }
 
-std::vector<OptionSet> selected(const Config& c) {
+std::vector<OptionSet> selected(const Config& c, std::vector<OptionSet> all = allOptionSets()) {
   std::vector<OptionSet> out;
-  for (auto& o : standardOptionSets()) {
+  for (auto& o : all) {
     if (c.options.empty() || c.options.count(o.name)) out.push_back(o);
   }
+  return out;
+}
+
+bool isCandidate(const std::string& name) {
+  for (const auto& o : candidateOptionSets()) {
+    if (o.name == name) return true;
+  }
+  return false;
+}
+
+/// Option sets for the viscous validation flows (Taylor-Green, Poiseuille): their physics fixes
+/// the laminar viscosity, so the viscosity sets do not apply; `extra` are the case's own.
+std::vector<OptionSet> viscousFlowSets(const std::vector<OptionSet>& extra) {
+  std::vector<OptionSet> out;
+  for (auto& o : allOptionSets()) {
+    if (o.name == "alpha_0.05" || o.name == "laminar") continue;
+    out.push_back(o);
+  }
+  for (auto& e : extra)
+    out.push_back(e);
   return out;
 }
 
@@ -90,7 +110,7 @@ std::vector<OptionSet> selected(const Config& c) {
 /// integrator, density treatment): it costs 8 times the one below.
 bool finestFor(const std::string& options) {
   return options == "default" || options == "wendland" || options == "verlet" ||
-         options == "delta_0.1";
+         options == "delta_0.1" || isCandidate(options);
 }
 
 /// Every option set at every resolution against Martin & Moyce, errors with the one time shift
@@ -184,8 +204,7 @@ void damBreak3d(const Config& c) {
   std::vector<OptionSet> options;
   for (auto& o : selected(c)) {
     // 3D costs ~30x a 2D run: the defaults and one alternative per axis.
-    if (!c.options.empty() || o.name == "default" || o.name == "wendland" || o.name == "verlet" ||
-        o.name == "delta_0.1") {
+    if (!c.options.empty() || finestFor(o.name)) {
       options.push_back(o);
     }
   }
@@ -217,6 +236,71 @@ void damBreak3d(const Config& c) {
   }
 }
 
+/// The Taylor-Green vortex at Re = 100 (scenes/taylor_green_2d.json) at 25, 50 and 100 particles
+/// per side, to t = 2 s; the no-shifting and Skillen series show what the shifting buys.
+void taylorGreen2d(const Config& c) {
+  using sluice::sim::ParticleShifting;
+  Csv csv(c, "taylor_green_2d",
+          "options,resolution,spacing,particles,steps,wall_s,cpu_s,err_speed_t1,err_speed_t2,"
+          "err_rms_t2,speed_ratio_t1,speed_ratio_t2,rms_t1,status");
+  const std::vector<OptionSet> extra = {
+      {"no_shifting", [](SimParams& p) { p.shifting = ParticleShifting::None; }},
+      {"skillen", [](SimParams& p) { p.shifting = ParticleShifting::Skillen; }}};
+  const std::vector<int> resolutions =
+      c.quick ? std::vector<int>{25} : std::vector<int>{25, 50, 100};
+  for (const auto& o : selected(c, viscousFlowSets(extra))) {
+    for (int res : resolutions) {
+      // 100 per side costs 8 times 50 (4 times the particles, twice the steps): the defaults,
+      // the candidates for them and the unshifted vortex (the lattice tears at every resolution).
+      if (res == resolutions.back() && resolutions.size() > 2 && c.options.empty() &&
+          o.name != "default" && !isCandidate(o.name) && o.name != "no_shifting") {
+        continue;
+      }
+      SimParams p = taylorGreenParams(res);
+      p.threads = c.threads;
+      o.apply(p);
+      const TaylorGreenResult r = runTaylorGreen(p, {1.0, 2.0});
+      const auto& s1 = r.samples[0];
+      const auto& s2 = r.samples[1];
+      csv.row(o.name + "," + std::to_string(res) + "," + num(p.spacing) + "," + runColumns(r.info) +
+              "," + num(std::abs(s1.maxSpeed - 1.0)) + "," + num(std::abs(s2.maxSpeed - 1.0)) +
+              "," + num(s2.rms) + "," + num(s1.maxSpeed) + "," + num(s2.maxSpeed) + "," +
+              num(s1.rms) + "," + field(r.info.status));
+    }
+  }
+}
+
+/// Poiseuille flow (validation_poiseuille) at 10, 20, 40 and 80 layers, steady state at t = 1 s.
+void poiseuille2d(const Config& c) {
+  using sluice::sim::LaminarForm;
+  Csv csv(c, "poiseuille_2d",
+          "options,resolution,spacing,particles,steps,wall_s,cpu_s,err_profile_l2,"
+          "err_profile_l2_layer,max_plates,max_layer,crossed,removed,status");
+  const std::vector<OptionSet> extra = {
+      {"morris", [](SimParams& p) { p.laminarForm = LaminarForm::Morris; }},
+      {"monaghan", [](SimParams& p) { p.laminarForm = LaminarForm::Monaghan; }}};
+  const std::vector<int> resolutions =
+      c.quick ? std::vector<int>{10, 20} : std::vector<int>{10, 20, 40, 80};
+  for (const auto& o : selected(c, viscousFlowSets(extra))) {
+    for (int res : resolutions) {
+      if (res == resolutions.back() && resolutions.size() > 2 && c.options.empty() &&
+          !finestFor(o.name)) {
+        continue;
+      }
+      PoiseuilleSetup s;
+      s.layers = res;
+      SimParams p = poiseuilleParams(s);
+      p.threads = c.threads;
+      o.apply(p);
+      const PoiseuilleResult r = runPoiseuille(p, s);
+      csv.row(o.name + "," + std::to_string(res) + "," + num(p.spacing) + "," + runColumns(r.info) +
+              "," + num(r.l2Plates) + "," + num(r.l2Layer) + "," + num(r.maxPlates) + "," +
+              num(r.maxLayer) + "," + std::to_string(r.crossed) + "," +
+              std::to_string(r.info.removed) + "," + field(r.info.status));
+    }
+  }
+}
+
 // ------------------------------------------------------------------------------------------------
 // Stress: the full versions of tests/sim/stress_*.cpp
 
@@ -225,17 +309,26 @@ void damBreak3d(const Config& c) {
 /// Stable: no NumericalError, no particle through a wall, density deviation below 30 %.
 void cflSweep(const Config& c) {
   Csv csv(c, "cfl_sweep",
-          "integrator,cfl,particles,steps,wall_s,cpu_s,crossed,removed,max_density_dev,stable,"
-          "status");
-  const std::vector<std::pair<std::string, Integrator>> integrators = {
-      {"symplectic", Integrator::Symplectic},
-      {"predictor_corrector", Integrator::PredictorCorrector},
-      {"verlet", Integrator::Verlet},
-      {"beeman", Integrator::Beeman}};
+          "integrator,delta,cfl,particles,steps,wall_s,cpu_s,crossed,removed,max_density_dev,"
+          "stable,status");
+  struct Scheme {
+    std::string name;
+    Integrator integrator;
+    double delta;  ///< delta-SPH coefficient, 0: off
+  };
+  // Every integrator, and with delta-SPH the two that the candidate defaults use.
+  const std::vector<Scheme> integrators = {
+      {"symplectic", Integrator::Symplectic, 0.0},
+      {"predictor_corrector", Integrator::PredictorCorrector, 0.0},
+      {"verlet", Integrator::Verlet, 0.0},
+      {"beeman", Integrator::Beeman, 0.0},
+      {"symplectic", Integrator::Symplectic, 0.1},
+      {"beeman", Integrator::Beeman, 0.1}};
   const std::vector<double> cfls =
       c.quick ? std::vector<double>{0.2, 0.6}
               : std::vector<double>{0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0};
-  for (const auto& [name, integrator] : integrators) {
+  for (const auto& [name, integrator, delta] : integrators) {
+    if (!c.options.empty() && !c.options.count(name)) continue;
     int unstable = 0;  // ascending: stop after two unstable values in a row
     for (double cfl : cfls) {
       if (unstable >= 2) break;
@@ -246,6 +339,7 @@ void cflSweep(const Config& c) {
       p.threads = c.threads;
       p.container.max.y() = 0.6;
       p.integrator = integrator;
+      p.densityDiffusion = delta;
       p.cfl = cfl;
       ImpactSetup is;
       is.endTime = 1.0;
@@ -253,9 +347,10 @@ void cflSweep(const Config& c) {
       const bool stable =
           r.info.status == "ok" && r.crossed == 0 && r.info.maxDensityDeviation < 0.3;
       unstable = stable ? 0 : unstable + 1;
-      csv.row(name + "," + num(cfl) + "," + runColumns(r.info) + "," + std::to_string(r.crossed) +
-              "," + std::to_string(r.info.removed) + "," + num(r.info.maxDensityDeviation) + "," +
-              (stable ? "1" : "0") + "," + field(r.info.status));
+      csv.row(name + "," + num(delta) + "," + num(cfl) + "," + runColumns(r.info) + "," +
+              std::to_string(r.crossed) + "," + std::to_string(r.info.removed) + "," +
+              num(r.info.maxDensityDeviation) + "," + (stable ? "1" : "0") + "," +
+              field(r.info.status));
     }
   }
 }
@@ -267,8 +362,8 @@ void stillTank(const Config& c) {
           "final_kinetic_ratio,max_density_error,crossed,removed,status");
   const std::uint64_t steps = c.quick ? 10000 : 100000;
   for (const auto& o : selected(c)) {
-    if (c.options.empty() && o.name != "default" && o.name != "verlet" && o.name != "delta_0.1" &&
-        o.name != "wendland") {
+    if (c.options.empty() && !finestFor(o.name) && o.name != "beeman" &&
+        o.name != "predictor_corrector") {
       continue;
     }
     TankSetup s;
@@ -286,11 +381,13 @@ void stillTank(const Config& c) {
   }
 }
 
-/// A column thrown at a wall at 5 and 10 m/s (2D), and at 5 m/s in 3D.
+/// A column thrown at 5 and 10 m/s (2D), and at 5 m/s in 3D, over an obstacle (a box on the
+/// floor in 2D, a vertical cylinder in 3D) at the wall.
 void impact(const Config& c) {
   Csv csv(c, "impact",
-          "options,dimension,speed,resolution,particles,steps,wall_s,cpu_s,crossed,removed,"
-          "unaccounted,mass_change,max_height,max_density_dev,status");
+          "options,dimension,speed,resolution,particles,steps,wall_s,cpu_s,crossed,"
+          "into_obstacle,obstacle_contact,removed,unaccounted,mass_change,max_height,"
+          "max_density_dev,status");
   struct Run {
     int dim;
     double speed, resolution;
@@ -299,9 +396,11 @@ void impact(const Config& c) {
       c.quick ? std::vector<Run>{{2, 5, 10}}
               : std::vector<Run>{{2, 5, 20}, {2, 10, 20}, {2, 5, 40}, {2, 10, 40}, {3, 5, 10}};
   for (const auto& o : selected(c)) {
-    if (c.options.empty() && o.name != "default" && o.name != "delta_0.1") continue;
+    if (c.options.empty() && o.name != "default" && o.name != "delta_0.1" && !isCandidate(o.name))
+      continue;
     for (const Run& run : runs) {
       ImpactSetup s;
+      s.obstacle = true;
       s.speed = run.speed;
       s.resolution = run.resolution;
       SimParams p = impactParams(s, run.dim);
@@ -310,7 +409,8 @@ void impact(const Config& c) {
       const ImpactResult r = runImpact(p, s);
       csv.row(o.name + "," + std::to_string(run.dim) + "," + num(run.speed) + "," +
               num(run.resolution) + "," + runColumns(r.info) + "," + std::to_string(r.crossed) +
-              "," + std::to_string(r.info.removed) + "," + std::to_string(r.unaccounted) + "," +
+              "," + std::to_string(r.intoObstacle) + "," + std::to_string(r.obstacleContact) + "," +
+              std::to_string(r.info.removed) + "," + std::to_string(r.unaccounted) + "," +
               num(r.massChange) + "," + num(r.maxHeight) + "," + num(r.info.maxDensityDeviation) +
               "," + field(r.info.status));
     }
@@ -323,31 +423,36 @@ void impact(const Config& c) {
 void perturbed(const Config& c) {
   const MartinMoyce ref(c.data);
   Csv csv(c, "perturbed",
-          "resolution,position_jitter,dt_jitter,seed,particles,steps,wall_s,cpu_s,err_front_rms,"
-          "err_height_rms,status");
+          "options,resolution,position_jitter,dt_jitter,seed,particles,steps,wall_s,cpu_s,"
+          "err_front_rms,err_height_rms,status");
   const int seeds = c.quick ? 2 : 5;
-  for (double res : {10.0, 20.0}) {
-    for (int seed = 0; seed <= seeds; ++seed) {
-      DamBreakSetup s;
-      s.resolution = res;
-      SimParams p = damBreakParams(s);
-      p.threads = c.threads;
-      const bool perturb = seed > 0;
-      p.positionJitter = perturb ? 0.1 : 0.0;
-      p.jitterSeed = static_cast<std::uint64_t>(seed);
-      std::mt19937_64 rng(1000 + seed);
-      const auto hook = [&](Simulation& sim, double t) {
-        // Random intermediate stops: each one shortens a step to land on it.
-        std::uniform_real_distribution<double> u(0.0, 1.0);
-        while (sim.stats().time < t) {
-          const double next = sim.stats().time + 3.0 * u(rng) * sim.estimateTimeStep();
-          sim.advanceTo(std::min(next, t));
-        }
-      };
-      const DamBreakResult r = perturb ? runDamBreak(p, s, ref, hook) : runDamBreak(p, s, ref);
-      csv.row(num(res) + "," + num(p.positionJitter) + "," + (perturb ? "1" : "0") + "," +
-              std::to_string(seed) + "," + runColumns(r.info) + "," + num(r.errors.frontRms) + "," +
-              num(r.errors.heightRms) + "," + field(r.info.status));
+  for (const auto& o : selected(c)) {
+    if (c.options.empty() && o.name != "default" && !isCandidate(o.name)) continue;
+    for (double res : {10.0, 20.0}) {
+      for (int seed = 0; seed <= seeds; ++seed) {
+        DamBreakSetup s;
+        s.resolution = res;
+        SimParams p = damBreakParams(s);
+        p.threads = c.threads;
+        o.apply(p);
+        const bool perturb = seed > 0;
+        p.positionJitter = perturb ? 0.1 : 0.0;
+        p.jitterSeed = static_cast<std::uint64_t>(seed);
+        std::mt19937_64 rng(1000 + seed);
+        const auto hook = [&](Simulation& sim, double t) {
+          // Random intermediate stops: each one shortens a step to land on it.
+          std::uniform_real_distribution<double> u(0.0, 1.0);
+          while (sim.stats().time < t) {
+            const double next = sim.stats().time + 3.0 * u(rng) * sim.estimateTimeStep();
+            sim.advanceTo(std::min(next, t));
+          }
+        };
+        const DamBreakResult r = perturb ? runDamBreak(p, s, ref, hook) : runDamBreak(p, s, ref);
+        csv.row(o.name + "," + num(res) + "," + num(p.positionJitter) + "," +
+                (perturb ? "1" : "0") + "," + std::to_string(seed) + "," + runColumns(r.info) +
+                "," + num(r.errors.frontRms) + "," + num(r.errors.heightRms) + "," +
+                field(r.info.status));
+      }
     }
   }
 }
@@ -385,9 +490,16 @@ int main(int argc, char** argv) {
     }
   }
   const std::vector<std::pair<std::string, void (*)(const Config&)>> cases = {
-      {"fit_shift", fitShift},      {"dam_break_2d", damBreak2d}, {"hydrostatic_2d", hydrostatic2d},
-      {"dam_break_3d", damBreak3d}, {"cfl_sweep", cflSweep},      {"still_tank", stillTank},
-      {"impact", impact},           {"perturbed", perturbed}};
+      {"fit_shift", fitShift},
+      {"dam_break_2d", damBreak2d},
+      {"hydrostatic_2d", hydrostatic2d},
+      {"taylor_green_2d", taylorGreen2d},
+      {"poiseuille_2d", poiseuille2d},
+      {"dam_break_3d", damBreak3d},
+      {"cfl_sweep", cflSweep},
+      {"still_tank", stillTank},
+      {"impact", impact},
+      {"perturbed", perturbed}};
   try {
     std::filesystem::create_directories(c.out);
     for (const auto& name : c.cases) {

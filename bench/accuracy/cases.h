@@ -14,6 +14,14 @@
 ///   Errors are RMS and max of Z - Z_ref (Z = front / a) and H - H_ref (H = height / 2a) over
 ///   every published time (the run sampled every 5 ms, interpolated linearly), as published
 ///   and with one time shift for the lag of the experiment's gate (fitTimeShift).
+/// - Taylor-Green vortex, Re = 100 (scenes/taylor_green_2d.json,
+/// tests/sim/validation_taylor_green.cpp):
+///   the relative error of the largest particle speed against U exp(-8 pi^2 t / Re) at t = 1 and
+///   2 s, and the RMS of u - u_exact over the particles over the exact largest speed.
+/// - Poiseuille flow (Morris et al. 1997, tests/sim/validation_poiseuille.cpp): the L2 (RMS over
+///   particle layers) error of the mean layer velocity against the series solution at t = 1 s
+///   (steady state: 10 decay times), over u_max, with no-slip at the plates and at the first
+///   boundary layer (where dynamic boundary particles hold v = 0).
 /// - hydrostatic tank, run for 2 s: settling time = the first sample time from which the largest
 ///   fluid speed stays below 2 % of sqrt(g H) to the end; the mean pressure over the last 0.2 s
 ///   in bins of 2 dp over the central half of the tank, from 3 dp above the floor to
@@ -27,6 +35,8 @@
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <map>
+#include <numbers>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -77,6 +87,49 @@ inline std::vector<OptionSet> standardOptionSets() {
       {"laminar", [](SimParams& p) { p.viscosity = ViscosityType::Laminar; }},
       {"delta_0.1", [](SimParams& p) { p.densityDiffusion = 0.1; }},
   };
+}
+
+/// Candidates for the defaults (docs/validation.md, "The defaults and the Pareto front"): a
+/// larger Courant number for the integrators whose stable range allows it, with and without
+/// delta-SPH. Each changes the integrator, CFL and density treatment together.
+inline std::vector<OptionSet> candidateOptionSets() {
+  using sim::Integrator;
+  return {
+      {"cfl_0.3", [](SimParams& p) { p.cfl = 0.3; }},
+      {"beeman_cfl_0.4",
+       [](SimParams& p) {
+         p.integrator = Integrator::Beeman;
+         p.cfl = 0.4;
+       }},
+      {"beeman_cfl_0.5",
+       [](SimParams& p) {
+         p.integrator = Integrator::Beeman;
+         p.cfl = 0.5;
+       }},
+      {"beeman_cfl_0.4_delta_0.1",
+       [](SimParams& p) {
+         p.integrator = Integrator::Beeman;
+         p.cfl = 0.4;
+         p.densityDiffusion = 0.1;
+       }},
+      {"cfl_0.3_delta_0.1",
+       [](SimParams& p) {
+         p.cfl = 0.3;
+         p.densityDiffusion = 0.1;
+       }},
+  };
+}
+
+/// Every option set the bench knows: the defaults, the candidates for them, then the other
+/// standard sets (the order of the runs: what decides the defaults first).
+inline std::vector<OptionSet> allOptionSets() {
+  std::vector<OptionSet> standard = standardOptionSets();
+  std::vector<OptionSet> all = {standard.front()};
+  for (auto& o : candidateOptionSets())
+    all.push_back(o);
+  for (std::size_t i = 1; i < standard.size(); ++i)
+    all.push_back(standard[i]);
+  return all;
 }
 
 /// Wall and CPU seconds of a piece of work (CPU: the process, which on a shared machine says
@@ -522,6 +575,9 @@ struct ImpactSetup {
   double resolution = 20;  ///< column width / dp
   double speed = 5.0;      ///< m/s towards +x
   double endTime = 0.4;    ///< s
+  /// An obstacle in the column's path, 0.15 m before the wall: a 5 cm x 8 cm box on the floor
+  /// (2D), a vertical cylinder of radius 4 cm and 0.3 m high (3D).
+  bool obstacle = false;
 };
 
 /// A 0.2 m x 0.2 m column moving at `speed` in a 1 m x 1.5 m tank, 0.4 m from the far wall (the
@@ -535,6 +591,19 @@ inline SimParams impactParams(const ImpactSetup& s, int dimension = 2) {
   p.container = Box{{0, 0, 0}, {1.0, 1.5, depth}};
   p.fluid = {{Box{{0.4, 0, 0}, {0.6, 0.2, depth}}, Eigen::Vector3d(s.speed, 0, 0)}};
   p.soundSpeed = 10.0 * std::max(s.speed, std::sqrt(2 * 9.81 * 0.2));
+  if (s.obstacle) {
+    sim::Obstacle o;
+    if (dimension == 2) {
+      o.box = Box{{0.8, 0, 0}, {0.85, 0.08, 0}};
+    } else {
+      o.shape = sim::ObstacleShape::Cylinder;
+      o.centre = {0.825, 0.15, 0.1};
+      o.radius = 0.04;
+      o.length = 0.3;
+      o.axis = 1;
+    }
+    p.obstacles = {o};
+  }
   return p;
 }
 
@@ -546,6 +615,8 @@ struct ImpactResult {
                           ///< without being counted (must be 0)
   double maxHeight = 0;   ///< m, highest particle (the run-up jet)
   double maxDensityDeviation = 0;
+  int intoObstacle = 0;     ///< fluid particles seen inside an obstacle by more than dp/2
+  int obstacleContact = 0;  ///< max over samples of fluid particles within 2 dp of an obstacle
 };
 
 inline ImpactResult runImpact(const SimParams& params, const ImpactSetup& s,
@@ -574,6 +645,15 @@ inline ImpactResult runImpact(const SimParams& params, const ImpactSetup& s,
         if (through) ++r.crossed;
         r.maxHeight = std::max(r.maxHeight, static_cast<double>(x.y()));
       }
+      int contact = 0;
+      for (const sim::Obstacle& ob : params.obstacles) {
+        for (const auto& xf : f.positions) {
+          const double sd = ob.signedDistance(xf.cast<double>(), dim);
+          if (sd < -tol) ++r.intoObstacle;
+          if (sd < 2.0 * f.spacing) ++contact;
+        }
+      }
+      r.obstacleContact = std::max(r.obstacleContact, contact);
       // Only the fluid still in the domain counts: a particle lost through a wall (and removed)
       // is mass lost.
       const double mass = f.particleMass * static_cast<double>(f.size());
@@ -587,6 +667,168 @@ inline ImpactResult runImpact(const SimParams& params, const ImpactSetup& s,
   }
   finish(r.info, *sim, timer);
   r.maxDensityDeviation = r.info.maxDensityDeviation;
+  return r;
+}
+
+// ------------------------------------------------------------------------------------------------
+// Taylor-Green vortex, Re = 100 (2D, periodic): the case of scenes/taylor_green_2d.json
+
+/// The scene's vortex (U = L = 1, nu = 0.01, c0 = 10 U, laminar Lo & Shao, Sun et al. 2017
+/// shifting) at `perSide` particles per side. Option sets apply on top of it.
+inline SimParams taylorGreenParams(int perSide) {
+  SimParams p;
+  p.dimension = 2;
+  p.gravity = Eigen::Vector3d::Zero();
+  p.container = Box{{0, 0, 0}, {1, 1, 0}};
+  p.periodic = {true, true, false};
+  sim::FluidBlock block;
+  block.box = p.container;
+  block.taylorGreenSpeed = 1.0;
+  p.fluid = {block};
+  p.spacing = 1.0 / perSide;
+  p.soundSpeed = 10.0;  // Mach 0.1
+  p.viscosity = sim::ViscosityType::Laminar;
+  p.laminarViscosity = 0.01;  // Re = U L / nu = 100
+  p.shifting = sim::ParticleShifting::Sun;
+  return p;
+}
+
+struct TaylorGreenSample {
+  double t = 0;
+  double maxSpeed = kNaN;  ///< largest particle speed / U exp(-8 pi^2 t / Re)
+  double rms = kNaN;       ///< RMS of |u - u_exact| over the particles / U exp(-8 pi^2 t / Re)
+};
+
+struct TaylorGreenResult {
+  RunInfo info;
+  std::vector<TaylorGreenSample> samples;  ///< one per requested time (NaN after a blow-up)
+};
+
+inline TaylorGreenResult runTaylorGreen(const SimParams& params, const std::vector<double>& times) {
+  TaylorGreenResult r;
+  const Timer timer;
+  const auto sim = Simulation::create(params);
+  r.info.particles = sim->stats().fluidParticles;
+  const double k = 2.0 * std::numbers::pi, nu = params.laminarViscosity;
+  try {
+    for (double t : times) {
+      sim->advanceTo(t);
+      const ParticleFrame f = sim->frame();
+      const double decay = std::exp(-2.0 * nu * k * k * t);
+      double top = 0, err2 = 0;
+      for (std::size_t i = 0; i < f.size(); ++i) {
+        const double x = f.positions[i].x(), y = f.positions[i].y();
+        const double ue = -decay * std::cos(k * x) * std::sin(k * y);
+        const double ve = decay * std::sin(k * x) * std::cos(k * y);
+        const double u = f.velocities[i].x(), v = f.velocities[i].y();
+        top = std::max(top, std::hypot(u, v));
+        err2 += (u - ue) * (u - ue) + (v - ve) * (v - ve);
+      }
+      TaylorGreenSample s;
+      s.t = t;
+      s.maxSpeed = top / decay;
+      s.rms = std::sqrt(err2 / static_cast<double>(f.size())) / decay;
+      r.samples.push_back(s);
+    }
+  } catch (const NumericalError& e) {
+    r.info.status = std::string("blow-up: ") + e.what();
+  }
+  while (r.samples.size() < times.size()) {
+    TaylorGreenSample s;
+    s.t = times[r.samples.size()];
+    r.samples.push_back(s);
+  }
+  finish(r.info, *sim, timer);
+  return r;
+}
+
+// ------------------------------------------------------------------------------------------------
+// Poiseuille flow (Morris, Fox & Zhu 1997): the case of tests/sim/validation_poiseuille.cpp
+
+struct PoiseuilleSetup {
+  int layers = 40;       ///< particle layers across the channel
+  double width = 1e-3;   ///< m, L
+  double nu = 1e-6;      ///< m^2/s
+  double force = 2e-4;   ///< m/s^2, body force along x
+  double endTime = 1.0;  ///< s: 10 decay times L^2 / (pi^2 nu) of the slowest mode
+  double uMax() const { return force * width * width / (8.0 * nu); }
+};
+
+/// Plates at y = 0 and L (`lid`), periodic in x over 12 spacings, water at rest pushed by a body
+/// force, laminar viscosity (Lo & Shao), c0 = 10 u_max (the viscous limit sets the step).
+inline SimParams poiseuilleParams(const PoiseuilleSetup& s) {
+  SimParams p;
+  p.dimension = 2;
+  p.gravity = Eigen::Vector3d::Zero();
+  p.bodyForce = Eigen::Vector3d(s.force, 0.0, 0.0);
+  p.spacing = s.width / s.layers;
+  const double period = 12.0 * p.spacing;  // at least 3 kernel supports
+  p.container = Box{{0.0, 0.0, 0.0}, {period, s.width, 0.0}};
+  p.periodic = {true, false, false};
+  p.lid = true;
+  p.fluid = {{Box{{0.0, 0.0, 0.0}, {period, s.width, 0.0}}, Eigen::Vector3d::Zero()}};
+  p.soundSpeed = 10.0 * s.uMax();
+  p.viscosity = sim::ViscosityType::Laminar;
+  p.laminarViscosity = s.nu;
+  return p;
+}
+
+/// The series solution (Morris et al. 1997) for plates at y = 0 and y = width.
+inline double poiseuilleSeries(const PoiseuilleSetup& s, double y, double t, double width) {
+  const double pi = std::numbers::pi;
+  double u = s.force / (2.0 * s.nu) * y * (width - y);
+  for (int n = 0; n < 200; ++n) {
+    const double m = 2.0 * n + 1.0;
+    u -= 4.0 * s.force * width * width / (s.nu * pi * pi * pi * m * m * m) *
+         std::sin(m * pi * y / width) * std::exp(-m * m * pi * pi * s.nu * t / (width * width));
+  }
+  return u;
+}
+
+struct PoiseuilleResult {
+  RunInfo info;
+  double l2Plates = kNaN, maxPlates = kNaN;  ///< no-slip at the plates, / u_max
+  double l2Layer = kNaN, maxLayer = kNaN;    ///< no-slip at the first boundary layer, / u_max
+  int crossed = 0;                           ///< fluid particles past a plate's first layer
+};
+
+inline PoiseuilleResult runPoiseuille(const SimParams& params, const PoiseuilleSetup& s) {
+  PoiseuilleResult r;
+  const Timer timer;
+  const auto sim = Simulation::create(params);
+  r.info.particles = sim->stats().fluidParticles;
+  const double dp = params.spacing;
+  try {
+    sim->advanceTo(s.endTime);
+    const ParticleFrame f = sim->frame();
+    std::map<long, std::pair<double, double>> sum;  // layer -> (sum u, sum y)
+    std::map<long, int> count;
+    for (std::size_t i = 0; i < f.size(); ++i) {
+      const double y = f.positions[i].y();
+      if (y < -0.5 * dp || y > s.width + 0.5 * dp) ++r.crossed;
+      const long layer = std::lround(y / dp - 0.5);
+      sum[layer].first += f.velocities[i].x();
+      sum[layer].second += y;
+      count[layer] += 1;
+    }
+    auto errors = [&](double offset, double& l2, double& worst) {
+      double sq = 0;
+      worst = 0;
+      for (const auto& [layer, su] : sum) {
+        const double u = su.first / count[layer], y = su.second / count[layer];
+        const double exact = poiseuilleSeries(s, y + offset, f.time, s.width + 2.0 * offset);
+        const double e = std::abs(u - exact) / s.uMax();
+        sq += e * e;
+        worst = std::max(worst, e);
+      }
+      l2 = std::sqrt(sq / static_cast<double>(sum.size()));
+    };
+    errors(0.0, r.l2Plates, r.maxPlates);
+    errors(0.5 * dp, r.l2Layer, r.maxLayer);
+  } catch (const NumericalError& e) {
+    r.info.status = std::string("blow-up: ") + e.what();
+  }
+  finish(r.info, *sim, timer);
   return r;
 }
 

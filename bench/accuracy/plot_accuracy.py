@@ -38,8 +38,16 @@ LABELS = {
     "err_height_max": "max error of column height H",
     "err_speed_t1": "relative error of max |u| at t = 1",
     "err_speed_t2": "relative error of max |u| at t = 2",
-    "err_profile_l2": "L2 error of u(y) / u_max at steady state",
+    "err_rms_t2": "RMS velocity error / exact max |u| at t = 2",
+    "err_profile_l2": "L2 error of u(y) / u_max, no-slip at the plates",
+    "err_profile_l2_layer": "L2 error of u(y) / u_max, no-slip at the first boundary layer",
 }
+# The candidates for the defaults (bench/accuracy/cases.h, candidateOptionSets) and the sets the
+# stress cases also run: drawn bold in the plots, compared with the defaults in the table.
+CANDIDATES = ["cfl_0.3", "beeman_cfl_0.4", "beeman_cfl_0.5", "beeman_cfl_0.4_delta_0.1",
+              "cfl_0.3_delta_0.1"]
+# Stress bounds (docs/validation.md, "Stability stress tests"): still tank, CFL margin.
+STILL_KE, STILL_DENSITY, CFL_MARGIN = 1e-4, 0.02, 2.0
 
 
 def read(path):
@@ -92,12 +100,13 @@ def fmt(v, digits=3):
     return f"{v:.{digits}g}"
 
 
-def plot_case(case, rows, errs, out):
+def plot_case(case, rows, errs, out, passing=None):
     options = list(dict.fromkeys(r["options"] for r in rows))
     ncol = min(2, len(errs))
     nrow = (len(errs) + ncol - 1) // ncol
-    fig, axes = plt.subplots(nrow, ncol, figsize=(6.2 * ncol, 4.6 * nrow), squeeze=False)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(6.8 * ncol, 5.0 * nrow), squeeze=False)
     markers = "os^vD<>pPX*h"
+    colors = plt.get_cmap("tab20").colors
     for k, err in enumerate(errs):
         ax = axes[k // ncol][k % ncol]
         for i, o in enumerate(options):
@@ -107,9 +116,13 @@ def plot_case(case, rows, errs, out):
                 continue
             xs = [max(value(r, "cpu_s"), 1e-3) for r in pts]
             ys = [value(r, err) for r in pts]
-            style = dict(marker=markers[i % len(markers)], label=o)
+            style = dict(marker=markers[i % len(markers)], label=o,
+                         color=colors[(2 * i + i // 10) % len(colors)], linewidth=0.9,
+                         markersize=4)
+            if o in CANDIDATES:
+                style.update(linewidth=1.8, markersize=6, linestyle="--")
             if o == "default":
-                style.update(color="black", linewidth=2.2, markersize=7, zorder=5)
+                style.update(color="black", linewidth=2.4, markersize=7, zorder=5)
             ax.plot(xs, ys, **style)
             for x, y, r in zip(xs, ys, pts):
                 ax.annotate(fmt(value(r, "resolution")), (x, y), textcoords="offset points",
@@ -118,6 +131,12 @@ def plot_case(case, rows, errs, out):
         if front:
             ax.plot([max(value(r, "cpu_s"), 1e-3) for r in front], [value(r, err) for r in front],
                     color="grey", linestyle=":", linewidth=1, label="Pareto front")
+        if passing is not None:
+            front = pareto([r for r in rows if r["options"] in passing], err)
+            if front:
+                ax.plot([max(value(r, "cpu_s"), 1e-3) for r in front],
+                        [value(r, err) for r in front], color="red", linestyle=":",
+                        linewidth=1.2, label="front of the stress-passing sets")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("run time (CPU s, 1 thread)")
@@ -127,7 +146,7 @@ def plot_case(case, rows, errs, out):
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
         if k == 0:
-            ax.legend(fontsize=7, ncol=2)
+            ax.legend(fontsize=6, ncol=2)
     for k in range(len(errs), nrow * ncol):
         axes[k // ncol][k % ncol].axis("off")
     fig.suptitle(TITLES.get(case, case) + " (labels: resolution)")
@@ -207,7 +226,137 @@ def table(rows, columns):
     return "\n".join(lines)
 
 
-def summarize(case, rows, errs):
+def stress_screen(results):
+    """Per option set, the stress checks it was run through and whether it passed each: still
+    tank (100k steps: KE, density, no escape), impact (every run completes, nothing through a
+    wall or into the obstacle, every particle accounted for), CFL margin (the largest stable
+    Courant number of its integrator and density treatment at least CFL_MARGIN times its own)
+    and perturbed start (every perturbed front RMS within one spacing, 0.1 a at a/dp = 10, of
+    the unperturbed run of the same set). Returns {options: {check: (passed, detail)}}."""
+    screen = {}
+    path = os.path.join(results, "still_tank.csv")
+    if os.path.exists(path):
+        for r in read(path):
+            ke, dens = value(r, "max_kinetic_ratio"), value(r, "max_density_error")
+            passed = (ok(r) and ke < STILL_KE and dens < STILL_DENSITY
+                      and r["crossed"] == "0" and r["removed"] == "0")
+            screen.setdefault(r["options"], {})["still tank"] = (
+                passed, f"KE {fmt(ke, 2)}, density {fmt(100 * dens, 2)} %")
+    path = os.path.join(results, "impact.csv")
+    if os.path.exists(path):
+        by = {}
+        for r in read(path):
+            by.setdefault(r["options"], []).append(r)
+        for o, rs in by.items():
+            passed = all(ok(r) and r["crossed"] == "0" and r.get("into_obstacle", "0") == "0"
+                         and r["unaccounted"] == "0" for r in rs)
+            worst = max(value(r, "max_density_dev") for r in rs)
+            screen.setdefault(o, {})["impact"] = (
+                passed, f"{len(rs)} runs, max density dev {fmt(100 * worst, 2)} %")
+    path = os.path.join(results, "cfl_sweep.csv")
+    if os.path.exists(path):
+        limit = {}
+        for r in read(path):
+            key = (r["integrator"], value(r, "delta"))
+            if r["stable"] == "1":
+                limit[key] = max(limit.get(key, 0.0), value(r, "cfl"))
+            else:
+                limit.setdefault(key, 0.0)
+        # The integrator, CFL and delta of each option set (cases.h).
+        sets = {"default": ("symplectic", 0.2, 0.0), "verlet": ("verlet", 0.2, 0.0),
+                "predictor_corrector": ("predictor_corrector", 0.2, 0.0),
+                "beeman": ("beeman", 0.2, 0.0), "delta_0.1": ("symplectic", 0.2, 0.1),
+                "cfl_0.3": ("symplectic", 0.3, 0.0), "beeman_cfl_0.4": ("beeman", 0.4, 0.0),
+                "beeman_cfl_0.5": ("beeman", 0.5, 0.0),
+                "beeman_cfl_0.4_delta_0.1": ("beeman", 0.4, 0.1),
+                "cfl_0.3_delta_0.1": ("symplectic", 0.3, 0.1)}
+        for o, (integ, cfl, delta) in sets.items():
+            if (integ, delta) not in limit:
+                continue
+            lim = limit[(integ, delta)]
+            screen.setdefault(o, {})["CFL margin"] = (
+                lim >= CFL_MARGIN * cfl - 1e-9, f"stable to {fmt(lim)}: {fmt(lim / cfl, 2)}x")
+    path = os.path.join(results, "perturbed.csv")
+    if os.path.exists(path):
+        by = {}
+        for r in read(path):
+            if "options" in r:
+                by.setdefault(r["options"], []).append(r)
+        for o, rs in by.items():
+            base = [r for r in rs if r["seed"] == "0" and value(r, "resolution") == 10]
+            pert = [r for r in rs if r["seed"] != "0" and value(r, "resolution") == 10]
+            if not base or not pert:
+                continue
+            b = value(base[0], "err_front_rms")
+            dev = max(abs(value(r, "err_front_rms") - b) for r in pert)
+            passed = all(ok(r) for r in rs) and dev <= 0.1
+            screen.setdefault(o, {})["perturbed"] = (passed, f"front RMS within {fmt(dev, 2)}")
+    return screen
+
+
+def passing_sets(screen):
+    """Option sets run through every stress check there is, and passed them all."""
+    checks = {c for v in screen.values() for c in v}
+    return {o for o, v in screen.items() if set(v) == checks and all(p for p, _ in v.values())}
+
+
+def print_screen(screen):
+    checks = ["CFL margin", "still tank", "impact", "perturbed"]
+    print("### Stress screening of the option sets\n")
+    print("| options | " + " | ".join(checks) + " | passes all |")
+    print("|---|" + "---|" * (len(checks) + 1))
+    passing = passing_sets(screen)
+    for o in screen:
+        cells = []
+        for c in checks:
+            if c in screen[o]:
+                p, d = screen[o][c]
+                cells.append(("pass" if p else "**fail**") + f" ({d})")
+            else:
+                cells.append("not run")
+        print(f"| {o} | " + " | ".join(cells) + f" | {'yes' if o in passing else 'no'} |")
+    print()
+
+
+def defaults_table(all_rows):
+    """Per case, error measure and option set among the default and the candidates: the CPU
+    time and the error against the defaults' at the same resolution (geometric means over the
+    resolutions both ran)."""
+    sets = ["default", "verlet", "beeman", "delta_0.1"] + CANDIDATES
+    print("### The candidates against the defaults\n")
+    print("Ratios to the defaults at the same resolution, geometric mean over the resolutions "
+          "both ran (below 1: cheaper, or more accurate).\n")
+    print("| case | error | " + " | ".join(f"{o} CPU / err" for o in sets[1:]) + " |")
+    print("|---|---|" + "---|" * (len(sets) - 1))
+    for case, rows, errs in all_rows:
+        base = {value(r, "resolution"): r for r in rows if r["options"] == "default" and ok(r)}
+        for err in errs:
+            cells = []
+            for o in sets[1:]:
+                lc, le, n = 0.0, 0.0, 0
+                failed = False
+                for r in rows:
+                    if r["options"] != o:
+                        continue
+                    if not ok(r):
+                        failed = True
+                        continue
+                    b = base.get(value(r, "resolution"))
+                    if not b or value(r, err) <= 0 or value(b, err) <= 0:
+                        continue
+                    lc += math.log(value(r, "cpu_s") / value(b, "cpu_s"))
+                    le += math.log(value(r, err) / value(b, err))
+                    n += 1
+                if n == 0:
+                    cells.append("failed" if failed else "-")
+                else:
+                    cells.append(f"{math.exp(lc / n):.2f} / {math.exp(le / n):.2f}"
+                                 + (" (a run failed)" if failed else ""))
+            print(f"| {case} | `{err}` | " + " | ".join(cells) + " |")
+    print()
+
+
+def summarize(case, rows, errs, passing=None):
     print(f"### {case}\n")
     base = ["options", "resolution", "particles", "steps", "cpu_s"]
     extra = [c for c in rows[0].keys() if c not in base and c not in ("spacing", "wall_s")]
@@ -224,6 +373,12 @@ def summarize(case, rows, errs):
         on = [fmt(value(r, "resolution")) for r in front if r["options"] == "default"]
         print(f"  Best per unit time (most points on the front): **{best}**; defaults on the "
               f"front at resolution {', '.join(on) if on else 'none'}.")
+        if passing is not None:
+            front = pareto([r for r in rows if r["options"] in passing], err)
+            names = ", ".join(f"{r['options']}@{fmt(value(r, 'resolution'))}" for r in front)
+            on = [fmt(value(r, "resolution")) for r in front if r["options"] == "default"]
+            print(f"  Front of the stress-passing sets: {names}; defaults on it at resolution "
+                  f"{', '.join(on) if on else 'none'}.")
         orders = ", ".join(f"{o} {fmt(order([r for r in rows if r['options'] == o], err), 2)}"
                            for o in options)
         print(f"  Observed order (error ~ dp^p): {orders}.")
@@ -241,6 +396,11 @@ def main():
         return 2
     results, images = args
     os.makedirs(images, exist_ok=True)
+    screen = stress_screen(results)
+    passing = passing_sets(screen) if screen else None
+    if screen:
+        print_screen(screen)
+    all_rows = []
     for case in CASES:
         path = os.path.join(results, case + ".csv")
         if not os.path.exists(path):
@@ -249,8 +409,10 @@ def main():
         errs = [c for c in rows[0].keys() if c.startswith("err_")]
         if not rows or not errs:
             continue
-        plot_case(case, rows, errs, os.path.join(images, f"accuracy_{case}.png"))
-        summarize(case, rows, errs)
+        all_rows.append((case, rows, errs))
+        plot_case(case, rows, errs, os.path.join(images, f"accuracy_{case}.png"), passing)
+        summarize(case, rows, errs, passing)
+    defaults_table(all_rows)
     curves = os.path.join(results, "dam_break_2d_curves.csv")
     if os.path.exists(curves):
         self_convergence(curves)

@@ -24,7 +24,9 @@ void expectContained(double speed, double resolution, int dimension, double maxR
   EXPECT_EQ(r.crossed, 0) << speed << " m/s";
   EXPECT_EQ(r.unaccounted, 0) << speed << " m/s";
   EXPECT_LE(static_cast<double>(r.info.removed), maxRemoved * r.info.particles) << speed << " m/s";
-  if (maxRemoved == 0) EXPECT_EQ(r.massChange, 0.0) << speed << " m/s";
+  if (maxRemoved == 0) {
+    EXPECT_EQ(r.massChange, 0.0) << speed << " m/s";
+  }
   // It was an impact: the water ran up the wall well above the column's height.
   EXPECT_GT(r.maxHeight, 0.4) << speed << " m/s";
   std::printf(
