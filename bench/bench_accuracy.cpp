@@ -7,9 +7,9 @@
 //                  [--out DIR] [--data DIR]
 //
 // Cases: dam_break_2d, hydrostatic_2d, taylor_green_2d, poiseuille_2d, dam_break_3d (accuracy);
-// cfl_sweep, still_tank, impact, perturbed (stress). Default: all; fit_shift (the lag of Martin &
-// Moyce's data, fitted once) only on request. Runs use one thread (--threads), so that cpu_s is the
-// cost of the run whatever else the machine does; wall_s is reported beside it.
+// cfl_sweep, still_tank_cfl, still_tank, impact, perturbed (stress). Default: all; fit_shift (the
+// lag of Martin & Moyce's data, fitted once) only on request. Runs use one thread (--threads), so
+// that cpu_s is the cost of the run whatever else the machine does; wall_s is reported beside it.
 // bench/accuracy/run.sh runs everything at low priority and makes the plots.
 #include <cstdio>
 #include <cstring>
@@ -355,6 +355,55 @@ void cflSweep(const Config& c) {
   }
 }
 
+/// The still tank of stillTank at rising Courant numbers, per integrator (with and without
+/// delta-SPH): the largest CFL at which 100k steps (--quick: 10k) stay within the still-tank
+/// bounds (kinetic energy below 1e-4 M g H, density error below 2 %, nothing escapes). The dam
+/// break's sweep finds where a violent flow breaks; this one where a quiet flow starts to move
+/// by itself.
+void stillTankCfl(const Config& c) {
+  Csv csv(c, "still_tank_cfl",
+          "integrator,delta,cfl,steps,particles,wall_s,cpu_s,simulated_s,max_kinetic_ratio,"
+          "final_kinetic_ratio,max_density_error,crossed,removed,stable,status");
+  struct Scheme {
+    std::string name;
+    Integrator integrator;
+    double delta;
+  };
+  const std::vector<Scheme> schemes = {{"symplectic", Integrator::Symplectic, 0.0},
+                                       {"predictor_corrector", Integrator::PredictorCorrector, 0.0},
+                                       {"beeman", Integrator::Beeman, 0.0},
+                                       {"symplectic", Integrator::Symplectic, 0.1},
+                                       {"beeman", Integrator::Beeman, 0.1}};
+  const std::uint64_t steps = c.quick ? 10000 : 100000;
+  const std::vector<double> cfls =
+      c.quick ? std::vector<double>{0.2, 0.6}
+              : std::vector<double>{0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0};
+  for (const auto& [name, integrator, delta] : schemes) {
+    if (!c.options.empty() && !c.options.count(name)) continue;
+    int unstable = 0;  // ascending: stop after two unstable values in a row
+    for (double cfl : cfls) {
+      if (unstable >= 2) break;
+      TankSetup s;
+      s.resolution = 10;
+      SimParams p = tankParams(s);
+      p.threads = c.threads;
+      p.integrator = integrator;
+      p.densityDiffusion = delta;
+      p.cfl = cfl;
+      const StillTankResult r = runStillTank(p, s, steps, 500);
+      const bool stable = r.info.status == "ok" && r.maxKineticRatio < 1e-4 &&
+                          r.maxDensityError < 0.02 && r.crossed == 0 && r.info.removed == 0;
+      unstable = stable ? 0 : unstable + 1;
+      csv.row(name + "," + num(delta) + "," + num(cfl) + "," + std::to_string(r.info.steps) + "," +
+              std::to_string(r.info.particles) + "," + num(r.info.wallSeconds) + "," +
+              num(r.info.cpuSeconds) + "," + num(r.simulatedTime) + "," + num(r.maxKineticRatio) +
+              "," + num(r.finalKineticRatio) + "," + num(r.maxDensityError) + "," +
+              std::to_string(r.crossed) + "," + std::to_string(r.info.removed) + "," +
+              (stable ? "1" : "0") + "," + field(r.info.status));
+    }
+  }
+}
+
 /// A still tank stepped 100k times (--quick: 10k): spurious currents, density drift, escapes.
 void stillTank(const Config& c) {
   Csv csv(c, "still_tank",
@@ -490,15 +539,11 @@ int main(int argc, char** argv) {
     }
   }
   const std::vector<std::pair<std::string, void (*)(const Config&)>> cases = {
-      {"fit_shift", fitShift},
-      {"dam_break_2d", damBreak2d},
-      {"hydrostatic_2d", hydrostatic2d},
-      {"taylor_green_2d", taylorGreen2d},
-      {"poiseuille_2d", poiseuille2d},
-      {"dam_break_3d", damBreak3d},
-      {"cfl_sweep", cflSweep},
-      {"still_tank", stillTank},
-      {"impact", impact},
+      {"fit_shift", fitShift},           {"dam_break_2d", damBreak2d},
+      {"hydrostatic_2d", hydrostatic2d}, {"taylor_green_2d", taylorGreen2d},
+      {"poiseuille_2d", poiseuille2d},   {"dam_break_3d", damBreak3d},
+      {"cfl_sweep", cflSweep},           {"still_tank_cfl", stillTankCfl},
+      {"still_tank", stillTank},         {"impact", impact},
       {"perturbed", perturbed}};
   try {
     std::filesystem::create_directories(c.out);

@@ -253,15 +253,24 @@ def stress_screen(results):
             worst = max(value(r, "max_density_dev") for r in rs)
             screen.setdefault(o, {})["impact"] = (
                 passed, f"{len(rs)} runs, max density dev {fmt(100 * worst, 2)} %")
-    path = os.path.join(results, "cfl_sweep.csv")
-    if os.path.exists(path):
-        limit = {}
+    def limits(name):
+        """Largest stable CFL per (integrator, delta) of a sweep: the last stable value below
+        the first unstable one (sweeps ascend and stop after two failures)."""
+        path = os.path.join(results, name)
+        limit, broken = {}, set()
+        if not os.path.exists(path):
+            return limit
         for r in read(path):
             key = (r["integrator"], value(r, "delta"))
-            if r["stable"] == "1":
-                limit[key] = max(limit.get(key, 0.0), value(r, "cfl"))
-            else:
-                limit.setdefault(key, 0.0)
+            limit.setdefault(key, 0.0)
+            if r["stable"] == "1" and key not in broken:
+                limit[key] = value(r, "cfl")
+            elif r["stable"] != "1":
+                broken.add(key)
+        return limit
+
+    dam, still = limits("cfl_sweep.csv"), limits("still_tank_cfl.csv")
+    if dam:
         # The integrator, CFL and delta of each option set (cases.h).
         sets = {"default": ("symplectic", 0.2, 0.0), "verlet": ("verlet", 0.2, 0.0),
                 "predictor_corrector": ("predictor_corrector", 0.2, 0.0),
@@ -271,11 +280,15 @@ def stress_screen(results):
                 "beeman_cfl_0.4_delta_0.1": ("beeman", 0.4, 0.1),
                 "cfl_0.3_delta_0.1": ("symplectic", 0.3, 0.1)}
         for o, (integ, cfl, delta) in sets.items():
-            if (integ, delta) not in limit:
+            if (integ, delta) not in dam:
                 continue
-            lim = limit[(integ, delta)]
+            lim = dam[(integ, delta)]
+            detail = f"dam break to {fmt(lim)}"
+            if (integ, delta) in still:
+                lim = min(lim, still[(integ, delta)])
+                detail += f", still tank to {fmt(still[(integ, delta)])}"
             screen.setdefault(o, {})["CFL margin"] = (
-                lim >= CFL_MARGIN * cfl - 1e-9, f"stable to {fmt(lim)}: {fmt(lim / cfl, 2)}x")
+                lim >= CFL_MARGIN * cfl - 1e-9, f"{detail}: {fmt(lim / cfl, 2)}x")
     path = os.path.join(results, "perturbed.csv")
     if os.path.exists(path):
         by = {}
@@ -325,15 +338,16 @@ def defaults_table(all_rows):
     sets = ["default", "verlet", "beeman", "delta_0.1"] + CANDIDATES
     print("### The candidates against the defaults\n")
     print("Ratios to the defaults at the same resolution, geometric mean over the resolutions "
-          "both ran (below 1: cheaper, or more accurate).\n")
-    print("| case | error | " + " | ".join(f"{o} CPU / err" for o in sets[1:]) + " |")
+          "both ran (below 1: cheaper, or more accurate): CPU seconds / steps / error. Steps "
+          "are exact; CPU seconds on a loaded machine carry about +-20 % of noise.\n")
+    print("| case | error | " + " | ".join(f"{o}" for o in sets[1:]) + " |")
     print("|---|---|" + "---|" * (len(sets) - 1))
     for case, rows, errs in all_rows:
         base = {value(r, "resolution"): r for r in rows if r["options"] == "default" and ok(r)}
         for err in errs:
             cells = []
             for o in sets[1:]:
-                lc, le, n = 0.0, 0.0, 0
+                lc, ls, le, n = 0.0, 0.0, 0.0, 0
                 failed = False
                 for r in rows:
                     if r["options"] != o:
@@ -345,12 +359,14 @@ def defaults_table(all_rows):
                     if not b or value(r, err) <= 0 or value(b, err) <= 0:
                         continue
                     lc += math.log(value(r, "cpu_s") / value(b, "cpu_s"))
+                    ls += math.log(value(r, "steps") / value(b, "steps"))
                     le += math.log(value(r, err) / value(b, err))
                     n += 1
                 if n == 0:
                     cells.append("failed" if failed else "-")
                 else:
-                    cells.append(f"{math.exp(lc / n):.2f} / {math.exp(le / n):.2f}"
+                    cells.append(f"{math.exp(lc / n):.2f} / {math.exp(ls / n):.2f} / "
+                                 f"{math.exp(le / n):.2f}"
                                  + (" (a run failed)" if failed else ""))
             print(f"| {case} | `{err}` | " + " | ".join(cells) + " |")
     print()
