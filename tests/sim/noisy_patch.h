@@ -1,8 +1,9 @@
 #pragma once
 
-// The density-noise patch shared by the density-treatment tests (diffusion and filters): a 2D
-// square of still water with no gravity and no wall within reach, given a random velocity
-// field so that the continuity equation builds particle-scale density noise.
+// The density-noise patch shared by the density-treatment tests (diffusion and filters) and the
+// viscosity tests (laminar and SPS): a 2D square of still water with no gravity and no wall within
+// reach, given a random velocity field so that the continuity equation builds particle-scale
+// density noise.
 
 #include <algorithm>
 #include <cmath>

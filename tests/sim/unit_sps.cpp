@@ -7,12 +7,12 @@
 #include <numbers>
 #include <random>
 
+#include "noisy_patch.h"
 #include "sim/simulation.h"
 #include "sim/sps.h"
 
 namespace {
 
-using sluice::sim::Box;
 using sluice::sim::SimParams;
 using sluice::sim::Simulation;
 using sluice::sim::ViscosityType;
@@ -41,23 +41,12 @@ TEST(Sps, StressOfASimpleShear) {
   EXPECT_NEAR(t(0, 0), -2.0 / 3.0 * ci * d * d * g * g, 1e-15);
 }
 
-SimParams patch() {
-  SimParams p;
-  p.dimension = 2;
-  p.gravity = Eigen::Vector3d::Zero();
-  p.soundSpeed = 10.0;
-  p.spacing = 0.01;
-  p.container = Box{{0, 0, 0}, {1, 1, 0}};
-  p.fluid.push_back({Box{{0.3, 0.3, 0}, {0.7, 0.7, 0}}, Eigen::Vector3d::Zero()});
-  return p;
-}
-
 // With C_s = C_I = 0 the SPS stress is identically zero: the run must equal the laminar run to
 // float rounding (the SPS variant sums its pairs in another order, so not bit for bit), which
 // pins the SPS pass to add nothing else (no stray factor, no extra term).
 TEST(Sps, ReducesToLaminarWithoutTurbulenceConstants) {
   auto run = [](ViscosityType type, double cs) {
-    SimParams p = patch();
+    SimParams p = sluice::test::noisyPatchParams();
     p.viscosity = type;
     p.laminarViscosity = 1e-3;
     p.spsSmagorinsky = cs;
@@ -94,7 +83,7 @@ TEST(Sps, ReducesToLaminarWithoutTurbulenceConstants) {
 // d/dy(tau_xy/rho) = d/dy((Cs dp)^2 A^2 k^2 |cos| cos) = -2 (Cs dp)^2 A^2 k^3 |cos| sin, on top
 // of the laminar -nu k^2 u. The Blin term is isotropic and constant along x: no x force.
 TEST(Sps, EddyViscosityMatchesTheContinuumOnSineShear) {
-  SimParams p = patch();
+  SimParams p = sluice::test::noisyPatchParams();
   p.viscosity = ViscosityType::LaminarSps;
   p.laminarViscosity = 1e-6;
   p.spsSmagorinsky = 0.5;  // large, so that the SPS term dominates the laminar one 100:1
@@ -135,7 +124,7 @@ TEST(Sps, EddyViscosityMatchesTheContinuumOnSineShear) {
 }
 
 TEST(Sps, ConstantsAreValidated) {
-  SimParams p = patch();
+  SimParams p = sluice::test::noisyPatchParams();
   p.viscosity = ViscosityType::LaminarSps;
   p.spsSmagorinsky = -0.1;
   p.spsBlin = 2.0;

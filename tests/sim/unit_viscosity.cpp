@@ -10,25 +10,14 @@
 #include <numbers>
 #include <random>
 
+#include "noisy_patch.h"
 #include "sim/simulation.h"
 
 namespace {
 
-using sluice::sim::Box;
 using sluice::sim::SimParams;
 using sluice::sim::Simulation;
 using sluice::sim::ViscosityType;
-
-SimParams patch() {
-  SimParams p;
-  p.dimension = 2;
-  p.gravity = Eigen::Vector3d::Zero();
-  p.soundSpeed = 10.0;
-  p.spacing = 0.01;
-  p.container = Box{{0, 0, 0}, {1, 1, 0}};
-  p.fluid.push_back({Box{{0.3, 0.3, 0}, {0.7, 0.7, 0}}, Eigen::Vector3d::Zero()});
-  return p;
-}
 
 struct Momenta {
   Eigen::Vector2d linear = Eigen::Vector2d::Zero();
@@ -56,7 +45,7 @@ void randomise(Simulation& sim) {
 }
 
 TEST(Viscosity, ArtificialConservesLinearAndAngularMomentum) {
-  SimParams p = patch();
+  SimParams p = sluice::test::noisyPatchParams();
   p.alpha = 0.2;
   const auto sim = Simulation::create(p);
   randomise(*sim);
@@ -72,7 +61,7 @@ TEST(Viscosity, ArtificialConservesLinearAndAngularMomentum) {
 }
 
 TEST(Viscosity, LaminarConservesLinearMomentum) {
-  SimParams p = patch();
+  SimParams p = sluice::test::noisyPatchParams();
   p.viscosity = ViscosityType::Laminar;
   p.laminarViscosity = 1e-3;
   const auto sim = Simulation::create(p);
@@ -88,7 +77,7 @@ TEST(Viscosity, LaminarConservesLinearMomentum) {
 // u_x = A sin(k y): the continuum acceleration is -nu k^2 u_x. The first step starts from
 // uniform density (no pressure), so the velocity change over it is the viscous term.
 double sineShearRatio(sluice::sim::LaminarForm form) {
-  SimParams p = patch();
+  SimParams p = sluice::test::noisyPatchParams();
   p.viscosity = ViscosityType::Laminar;
   p.laminarViscosity = 2e-3;
   p.laminarForm = form;
@@ -139,7 +128,7 @@ TEST(Viscosity, LaminarMatchesContinuumOnSineShear) {
 }
 
 TEST(Viscosity, LaminarNeedsPositiveNu) {
-  SimParams p = patch();
+  SimParams p = sluice::test::noisyPatchParams();
   p.viscosity = ViscosityType::Laminar;
   p.laminarViscosity = 0.0;
   const auto errors = p.validate();
