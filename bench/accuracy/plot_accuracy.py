@@ -339,7 +339,7 @@ def defaults_table(all_rows):
     print("### The candidates against the defaults\n")
     print("Ratios to the defaults at the same resolution, geometric mean over the resolutions "
           "both ran (below 1: cheaper, or more accurate): CPU seconds / steps / error. Steps "
-          "are exact; CPU seconds on a loaded machine carry about +-20 % of noise.\n")
+          "are exact; CPU seconds on a loaded machine vary by up to 1.7x for identical work.\n")
     print("| case | error | " + " | ".join(f"{o}" for o in sets[1:]) + " |")
     print("|---|---|" + "---|" * (len(sets) - 1))
     for case, rows, errs in all_rows:
