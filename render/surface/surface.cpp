@@ -332,9 +332,15 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
     openvdb::tools::LevelSetFilter<GridT> filter(*grid);
     // A union of spheres is a signed distance only outside: inside a block the values never go
     // below -(r - 0.87 dp), so an erosion would open bubbles at the lattice cell centres. Two
-    // reinitialisation sweeps make the band a distance field before anything moves it.
-    filter.setNormCount(kInitialNormalizations);
-    filter.normalize();
+    // reinitialisation sweeps make the band a distance field before anything erodes it. With a
+    // dilation first, the re-tracking after the dilation's shift is that normalisation (the
+    // shift of the union's exact outside distance is the exact dilation): two sweeps fewer
+    // (measured: meshes within 0.1 voxel on average, docs/surface.md "Session 4").
+    const bool chain = params.method == SmoothMethod::FilterChain;
+    if (!(chain && dilation > 0.0)) {
+      filter.setNormCount(kInitialNormalizations);
+      filter.normalize();
+    }
     filter.setNormCount(kTrackNormalizations);
 
     // Moves the surface by `distance` (world units, > 0 inward) in steps of at most one voxel,
@@ -362,10 +368,16 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
     // outer particle centres, the fluid's face is at dp/2 (each particle owns a cube of side
     // dp): the erosion goes h(r) - dp/2 further, so the mesh encloses N dp^3.
     const double volumeErosion = std::max(0.0, meanFaceHeight(radius, dp) - 0.5 * dp);
-    if (params.method == SmoothMethod::FilterChain) {
+    if (chain) {
       if (dilation > 0.0) offset(-dilation, false);
-      for (int i = 0; i < params.smoothIterations; ++i)
+      // A curvature step moves the surface by dt * kappa, a fraction of a voxel (dt = dx^2/3,
+      // |kappa| <= 2/r): the band is re-tracked after the last step only (LevelSetFilter still
+      // grows and prunes the band after each, a normalisation count of 0 skips the sweeps).
+      for (int i = 0; i < params.smoothIterations; ++i) {
+        filter.setNormCount(i + 1 < params.smoothIterations ? 0 : kTrackNormalizations);
         filter.meanCurvature();
+      }
+      filter.setNormCount(kTrackNormalizations);
       offset(dilation + volumeErosion, false);
     } else {
       // Averaged spheres put a flat face a full radius beyond the outer particle centres (the
