@@ -1,13 +1,13 @@
-# Sanitizer and fuzz builds of Sluice's light translation units (docs/robustness.md).
+# Sanitizer and fuzz builds of Sluice (docs/robustness.md).
 #
 # A project of its own, configured by scripts/test into build-asan/ and build-tsan/ with clang:
 #   cmake -S tests/sanitize -B build-asan -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DSLUICE_SANITIZER=address
 #   cmake -S tests/sanitize -B build-tsan -G Ninja -DCMAKE_CXX_COMPILER=clang++ -DSLUICE_SANITIZER=thread
-# It compiles a named list of sources instead of the main tree's libraries: under a sanitizer
-# the OpenVDB translation units and the solver's kernel x dimension instantiations take many
-# minutes each, and the code they hold is exercised by the Release suite. What runs here is what
-# handles untrusted bytes (the scene loader, the cache reader: ASan + UBSan + libFuzzer) and
-# what runs in parallel (the neighbour search and the solver's stage loop: TSan).
+# The address tree compiles what handles untrusted bytes (sluice_light: the scene loader, the
+# cache reader, with libFuzzer coverage) and runs its unit tests, solver_threads and the fuzzers;
+# with -DSLUICE_ASAN_ALL_UNITS=ON it compiles every other library source too, once per module,
+# and runs every unit test of the main suite on them. The thread tree compiles only the
+# neighbour search and the solver's stage loop, the code that runs in parallel.
 cmake_minimum_required(VERSION 3.25)
 project(sluice_sanitize LANGUAGES CXX)
 
@@ -49,7 +49,8 @@ elseif(SLUICE_SANITIZER STREQUAL "thread")
 else()
   message(FATAL_ERROR "SLUICE_SANITIZER must be address or thread, got '${SLUICE_SANITIZER}'")
 endif()
-add_compile_options(-O1 -gline-tables-only -fno-omit-frame-pointer)
+set(SLUICE_SANITIZE_OPT "-O1" CACHE STRING "Optimisation of the sanitizer trees (-O0 compiles the solver about 6x faster and runs slower)")
+add_compile_options(${SLUICE_SANITIZE_OPT} -gline-tables-only -fno-omit-frame-pointer)
 add_link_options(${sanitize})
 
 configure_file(${SLUICE_ROOT}/common/version.h.in
@@ -113,12 +114,78 @@ endfunction()
 
 if(SLUICE_SANITIZER STREQUAL "address")
   set(SLUICE_LABEL asan)
+  # Off: the unit tests of the light units below and solver_threads (what CI runs today). On:
+  # every unit test of the main suite (label unit), against the rest of the library sources
+  # compiled once per module. Not on in CI yet: at -O1 the library alone takes about 1360 CPU s
+  # to compile, at -O0 the solver tests run some 14 times slower than in Release, either over
+  # the few minutes CI may add (docs/robustness.md).
+  option(SLUICE_ASAN_ALL_UNITS "Build and run every unit test under ASan + UBSan" OFF)
+endif()
+if(SLUICE_SANITIZER STREQUAL "address" AND NOT SLUICE_ASAN_ALL_UNITS)
   foreach(t tests/app/unit_cache.cpp tests/app/unit_scene.cpp tests/app/unit_sha256.cpp
             tests/sim/unit_kernels.cpp tests/sim/unit_integrators.cpp
             tests/sim/unit_neighbor_grid.cpp)
     sluice_sanitized_test(${t})
   endforeach()
   sluice_solver_test()
+elseif(SLUICE_SANITIZER STREQUAL "address")
+  # The other library sources of the main tree, one static library per module as there
+  # (sim/, render/surface/, render/gl/, app/ but main.cpp; the light units are sluice_light's):
+  # each translation unit costs its sanitized compile once, not once per test, and a test
+  # links only the modules its folder names (tests/CMakeLists.txt).
+  find_path(SLUICE_OPENVDB_MODULE_DIR FindOpenVDB.cmake
+            PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB /usr/lib/cmake/OpenVDB
+                  /usr/local/lib/cmake/OpenVDB)
+  if(SLUICE_OPENVDB_MODULE_DIR)
+    list(APPEND CMAKE_MODULE_PATH ${SLUICE_OPENVDB_MODULE_DIR})
+  endif()
+  find_package(OpenVDB REQUIRED)
+  find_package(PNG REQUIRED)
+  find_package(CLI11 REQUIRED)
+  find_library(SLUICE_OSMESA_LIBRARY NAMES OSMesa REQUIRED)
+  find_path(SLUICE_OSMESA_INCLUDE_DIR GL/osmesa.h REQUIRED)
+  set(SLUICE_PLOT_SCRIPT_FILE ${SLUICE_ROOT}/scripts/plot_probes.py)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SLUICE_PLOT_SCRIPT_FILE})
+  file(READ ${SLUICE_PLOT_SCRIPT_FILE} SLUICE_PLOT_SCRIPT)
+  configure_file(${SLUICE_ROOT}/app/plot_script.h.in
+                 ${CMAKE_CURRENT_BINARY_DIR}/generated/app/plot_script.h @ONLY)
+
+  get_target_property(light_sources sluice_light SOURCES)
+  function(sluice_module name folder)
+    file(GLOB sources CONFIGURE_DEPENDS ${SLUICE_ROOT}/${folder}/*.cpp)
+    list(REMOVE_ITEM sources ${light_sources} ${SLUICE_ROOT}/app/main.cpp)
+    add_library(${name} STATIC ${sources})
+    target_link_libraries(${name} PUBLIC sluice_light ${ARGN})
+    target_compile_options(${name} PRIVATE ${sanitize} -fno-math-errno -fopenmp-simd)
+  endfunction()
+  sluice_module(asan_sim sim)
+  sluice_module(asan_surface render/surface asan_sim OpenVDB::openvdb)
+  sluice_module(asan_render render/gl PNG::PNG ${SLUICE_OSMESA_LIBRARY})
+  target_include_directories(asan_render PRIVATE ${SLUICE_OSMESA_INCLUDE_DIR})
+  sluice_module(asan_app app asan_sim asan_surface asan_render CLI11::CLI11)
+  # The solver instantiations as the main build compiles them (sim/CMakeLists.txt).
+  if(SLUICE_HAVE_MARCH_NATIVE)
+    set_source_files_properties(
+      ${SLUICE_ROOT}/sim/wcsph_2d.cpp ${SLUICE_ROOT}/sim/wcsph_3d.cpp
+      ${SLUICE_ROOT}/sim/dfsph_solver.cpp PROPERTIES COMPILE_OPTIONS -march=native)
+  endif()
+
+  # Every unit test of the main suite (tests/CMakeLists.txt: label unit = file prefix unit_).
+  foreach(folder sim surface render app)
+    file(GLOB unit_tests CONFIGURE_DEPENDS RELATIVE ${SLUICE_ROOT}
+         ${SLUICE_ROOT}/tests/${folder}/unit_*.cpp)
+    foreach(t ${unit_tests})
+      sluice_sanitized_test(${t})
+      get_filename_component(name ${t} NAME_WE)
+      target_link_libraries(${name} PRIVATE asan_${folder})
+    endforeach()
+  endforeach()
+  sluice_solver_test()
+  # The solvers are in asan_sim already: through Simulation::create, not instantiated again.
+  target_link_libraries(solver_threads PRIVATE asan_sim)
+  target_compile_definitions(solver_threads PRIVATE SLUICE_SOLVER_THREADS_VIA_CREATE)
+endif()
+if(SLUICE_SANITIZER STREQUAL "address")
   add_subdirectory(${SLUICE_ROOT}/tests/fuzz ${CMAKE_CURRENT_BINARY_DIR}/fuzz)
 else()
   set(SLUICE_LABEL tsan)

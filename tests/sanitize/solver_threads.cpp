@@ -6,7 +6,8 @@
 // eddy viscosity, delta-SPH diffusion, wall forces. One kernel per dimension is instantiated
 // directly (WcsphSolver<Dim, Kernel>), not through Simulation::create: under a sanitizer each
 // instantiation costs about a minute of compilation, and the pair loops are the same template
-// code for every kernel.
+// code for every kernel. The address tree, which builds every solver anyway, goes through
+// Simulation::create to the same instantiations.
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -51,7 +52,12 @@ std::unique_ptr<Simulation> make(SimParams p, int threads) {
   p.threads = threads;
   const auto errors = p.validate();
   EXPECT_TRUE(errors.empty()) << (errors.empty() ? "" : errors.front());
+#ifdef SLUICE_SOLVER_THREADS_VIA_CREATE
+  // The address tree links every solver (sluice_full): the same instantiation, compiled once.
+  return Simulation::create(p);
+#else
   return std::make_unique<sluice::sim::WcsphSolver<Dim, Kernel>>(p);
+#endif
 }
 
 template <int Dim, class Kernel>
