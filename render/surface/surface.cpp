@@ -378,7 +378,14 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
         filter.meanCurvature();
       }
       filter.setNormCount(kTrackNormalizations);
-      offset(dilation + volumeErosion, false);
+      // The erosion: whole voxels as tracked steps, the rest (0.82 voxel at the defaults) as a
+      // plain shift of the just re-tracked distance field, as for averaged positions (the band
+      // keeps 2.2 voxels inside). Two sweeps fewer; measured on the 98k dam-break frame: mean
+      // vertex shift 0.02 voxel, volume -0.1 %, 20 % less CPU (docs/surface.md, "Session 4").
+      const double erosion = dilation + volumeErosion;
+      const double tracked = std::floor(erosion / voxel + 1e-6) * voxel;
+      if (tracked > 0.0) offset(tracked, false);
+      if (erosion - tracked > 0.0) offset(erosion - tracked, true);
     } else {
       // Averaged spheres put a flat face a full radius beyond the outer particle centres (the
       // mean position just outside a face is the outer layer's; measured: the top of a 16^3
