@@ -87,6 +87,23 @@ class CellGrid {
     return false;
   }
 
+  /// Calls `rows(begin, end)` for the sorted slot ranges of the cells within reach of `p` (one
+  /// range per row of cells), in a fixed order: for loops that want the distances themselves.
+  template <class Rows>
+  void forEachRange(const Eigen::Vector3f& p, Rows&& rows) const {
+    long c[3];
+    cellCoords(p, c);
+    const long z0 = mIs3d ? std::max(0L, c[2] - kReach) : 0,
+               z1 = mIs3d ? std::min(mDims[2] - 1, c[2] + kReach) : 0;
+    for (long z = z0; z <= z1; ++z) {
+      for (long y = std::max(0L, c[1] - kReach); y <= std::min(mDims[1] - 1, c[1] + kReach); ++y) {
+        const long row = (z * mDims[1] + y) * mDims[0];
+        const long x0 = std::max(0L, c[0] - kReach), x1 = std::min(mDims[0] - 1, c[0] + kReach);
+        rows(mStart[row + x0], mStart[row + x1 + 1]);
+      }
+    }
+  }
+
   /// Same, but the cell of `p` first: a particle in a crowd finds a neighbour in a few distance
   /// tests, and an early exit skips the other 124 cells.
   template <class Visit>
@@ -183,13 +200,25 @@ std::vector<float> relativeDensity(const sim::ParticleFrame& frame, const Taggin
   const double norm = 1.0 / latticeDensity(is3d ? 3 : 2, params.supportRatio);
 
   const float invSupport2 = static_cast<float>(1.0 / (support * support));
-  // Partial sums per particle, in the helper's fixed neighbour order: deterministic.
-  std::vector<double> sums(n, 0.0);
-  forEachNeighbour(frame.positions, is3d, support, [&](std::uint32_t i, std::uint32_t, float d2) {
-    sums[i] += poly6(d2 * invSupport2);
+  // The poly6 sum of each particle in a local accumulator over contiguous slot ranges, without a
+  // branch (a = max(0, 1 - q^2) is 0 beyond the support), in the grid's fixed order:
+  // deterministic.
+  const CellGrid grid(frame.positions, is3d, support);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
+    for (std::size_t s = r.begin(); s < r.end(); ++s) {
+      const Eigen::Vector3f p = grid.sorted(s);
+      double sum = 0.0;
+      grid.forEachRange(p, [&](std::uint32_t begin, std::uint32_t end) {
+        float row = 0.0f;
+        for (std::uint32_t t = begin; t < end; ++t) {
+          const float a = std::max(0.0f, 1.0f - (grid.sorted(t) - p).squaredNorm() * invSupport2);
+          row += a * a * a;
+        }
+        sum += row;
+      });
+      out[grid.order(s)] = static_cast<float>(sum * norm);
+    }
   });
-  for (std::size_t i = 0; i < n; ++i)
-    out[i] = static_cast<float>(sums[i] * norm);
   return out;
 }
 
