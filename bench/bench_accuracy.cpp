@@ -143,7 +143,7 @@ void damBreak2d(const Config& c) {
               num(u.heightRms) + "," + num(u.frontMax) + "," + num(u.heightMax) + "," +
               std::to_string(r.info.removed) + "," + num(r.info.maxDensityDeviation) + "," +
               field(r.info.status));
-      if (o.name != "default") continue;
+      if (o.name != "default" && o.name != "symplectic_cfl_0.2") continue;
       for (std::size_t i = 0; i < r.t.size(); i += 2) {
         curves.row(o.name + "," + num(res) + "," + num(r.t[i]) + "," +
                    num(r.t[i] * std::sqrt(r.g / r.a)) + "," + num(r.front[i]) + "," +

@@ -65,58 +65,63 @@ struct OptionSet {
   std::function<void(SimParams&)> apply;
 };
 
+/// The scene-format defaults until session 4 (symplectic at CFL 0.2): the base of the
+/// one-change-at-a-time sets, so that their rows keep the meaning they were measured with.
+inline void sessionThreeDefaults(SimParams& p) {
+  p.integrator = sim::Integrator::Symplectic;
+  p.cfl = 0.2;
+}
+
 /// The option sets compared on every case: the defaults, then one change at a time (kernel,
-/// integrator, viscosity, density treatment), so each row says what that one choice buys.
+/// integrator, viscosity, density treatment) from the session-3 defaults (symplectic, CFL 0.2),
+/// so each row says what that one choice buys.
 inline std::vector<OptionSet> standardOptionSets() {
   using sim::Integrator;
   using sim::KernelType;
   using sim::ViscosityType;
+  auto from = [](std::function<void(SimParams&)> change) {
+    return [change](SimParams& p) {
+      sessionThreeDefaults(p);
+      change(p);
+    };
+  };
   return {
       {"default", [](SimParams&) {}},
-      {"wendland", [](SimParams& p) { p.kernel = KernelType::Wendland; }},
-      {"quadratic", [](SimParams& p) { p.kernel = KernelType::Quadratic; }},
-      {"gaussian",
-       [](SimParams& p) {
+      {"wendland", from([](SimParams& p) { p.kernel = KernelType::Wendland; })},
+      {"quadratic", from([](SimParams& p) { p.kernel = KernelType::Quadratic; })},
+      {"gaussian", from([](SimParams& p) {
          p.kernel = KernelType::Gaussian;
          p.boundaryLayers = 4;  // support 3h = 3.9 dp
-       }},
-      {"verlet", [](SimParams& p) { p.integrator = Integrator::Verlet; }},
-      {"predictor_corrector", [](SimParams& p) { p.integrator = Integrator::PredictorCorrector; }},
-      {"beeman", [](SimParams& p) { p.integrator = Integrator::Beeman; }},
-      {"alpha_0.05", [](SimParams& p) { p.alpha = 0.05; }},
-      {"laminar", [](SimParams& p) { p.viscosity = ViscosityType::Laminar; }},
-      {"delta_0.1", [](SimParams& p) { p.densityDiffusion = 0.1; }},
+       })},
+      {"verlet", from([](SimParams& p) { p.integrator = Integrator::Verlet; })},
+      {"predictor_corrector",
+       from([](SimParams& p) { p.integrator = Integrator::PredictorCorrector; })},
+      {"beeman", from([](SimParams& p) { p.integrator = Integrator::Beeman; })},
+      {"alpha_0.05", from([](SimParams& p) { p.alpha = 0.05; })},
+      {"laminar", from([](SimParams& p) { p.viscosity = ViscosityType::Laminar; })},
+      {"delta_0.1", from([](SimParams& p) { p.densityDiffusion = 0.1; })},
   };
 }
 
-/// Candidates for the defaults (docs/validation.md, "The defaults and the Pareto front"): a
-/// larger Courant number for the integrators whose stable range allows it, with and without
-/// delta-SPH. Each changes the integrator, CFL and density treatment together.
+/// The other candidates for the defaults (docs/validation.md, "The defaults and the Pareto
+/// front"), each an integrator, Courant number and density treatment: the session-3 defaults,
+/// larger Courant numbers where the integrator's stable range allows them, with and without
+/// delta-SPH. (The defaults themselves, Beeman at CFL 0.4, were the candidate beeman_cfl_0.4.)
 inline std::vector<OptionSet> candidateOptionSets() {
   using sim::Integrator;
+  auto set = [](Integrator integrator, double cfl, double delta) {
+    return [=](SimParams& p) {
+      p.integrator = integrator;
+      p.cfl = cfl;
+      p.densityDiffusion = delta;
+    };
+  };
   return {
-      {"cfl_0.3", [](SimParams& p) { p.cfl = 0.3; }},
-      {"beeman_cfl_0.4",
-       [](SimParams& p) {
-         p.integrator = Integrator::Beeman;
-         p.cfl = 0.4;
-       }},
-      {"beeman_cfl_0.5",
-       [](SimParams& p) {
-         p.integrator = Integrator::Beeman;
-         p.cfl = 0.5;
-       }},
-      {"beeman_cfl_0.4_delta_0.1",
-       [](SimParams& p) {
-         p.integrator = Integrator::Beeman;
-         p.cfl = 0.4;
-         p.densityDiffusion = 0.1;
-       }},
-      {"cfl_0.3_delta_0.1",
-       [](SimParams& p) {
-         p.cfl = 0.3;
-         p.densityDiffusion = 0.1;
-       }},
+      {"symplectic_cfl_0.2", set(Integrator::Symplectic, 0.2, 0.0)},
+      {"symplectic_cfl_0.3", set(Integrator::Symplectic, 0.3, 0.0)},
+      {"beeman_cfl_0.5", set(Integrator::Beeman, 0.5, 0.0)},
+      {"beeman_cfl_0.4_delta_0.1", set(Integrator::Beeman, 0.4, 0.1)},
+      {"symplectic_cfl_0.3_delta_0.1", set(Integrator::Symplectic, 0.3, 0.1)},
   };
 }
 

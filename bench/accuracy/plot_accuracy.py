@@ -44,8 +44,8 @@ LABELS = {
 }
 # The candidates for the defaults (bench/accuracy/cases.h, candidateOptionSets) and the sets the
 # stress cases also run: drawn bold in the plots, compared with the defaults in the table.
-CANDIDATES = ["cfl_0.3", "beeman_cfl_0.4", "beeman_cfl_0.5", "beeman_cfl_0.4_delta_0.1",
-              "cfl_0.3_delta_0.1"]
+CANDIDATES = ["symplectic_cfl_0.2", "symplectic_cfl_0.3", "beeman_cfl_0.5",
+              "beeman_cfl_0.4_delta_0.1", "symplectic_cfl_0.3_delta_0.1"]
 # Stress bounds (docs/validation.md, "Stability stress tests"): still tank, CFL margin.
 STILL_KE, STILL_DENSITY, CFL_MARGIN = 1e-4, 0.02, 2.0
 
@@ -77,6 +77,48 @@ def pareto(rows, err):
             front.append(r)
             best = value(r, err)
     return front
+
+
+# Integrator, CFL and delta of the option sets the stress cases screen (bench/accuracy/cases.h).
+SCHEMES = {"default": ("beeman", 0.4, 0.0), "verlet": ("verlet", 0.2, 0.0),
+           "predictor_corrector": ("predictor_corrector", 0.2, 0.0),
+           "beeman": ("beeman", 0.2, 0.0), "delta_0.1": ("symplectic", 0.2, 0.1),
+           "symplectic_cfl_0.2": ("symplectic", 0.2, 0.0),
+           "symplectic_cfl_0.3": ("symplectic", 0.3, 0.0),
+           "beeman_cfl_0.5": ("beeman", 0.5, 0.0),
+           "beeman_cfl_0.4_delta_0.1": ("beeman", 0.4, 0.1),
+           "symplectic_cfl_0.3_delta_0.1": ("symplectic", 0.3, 0.1)}
+# Relative cost of a step, per particle: force evaluations per step (Verlet 1, the others 2)
+# times 1.04 with delta-SPH (docs/validation.md, session-2 measurement of its cost per step).
+DELTA_STEP_COST = 1.04
+# Two runs closer than this (relative) in cost or in error are not told apart.
+FRONT_TOLERANCE = 0.02
+
+
+def work(r):
+    """Deterministic cost of a run of a screened set: fluid particles x steps x evaluations per
+    step (x DELTA_STEP_COST with delta-SPH). CPU seconds under load vary by up to 1.7x for
+    identical work; this does not."""
+    integ, _, delta = SCHEMES[r["options"]]
+    evals = 1.0 if integ == "verlet" else 2.0
+    return (value(r, "particles") * value(r, "steps") * evals
+            * (DELTA_STEP_COST if delta > 0 else 1.0))
+
+
+def work_front(rows, err):
+    """Runs of the screened sets that no other is both cheaper in work and more accurate by
+    more than FRONT_TOLERANCE; and for the runs off it, the run that dominates them most."""
+    pts = [r for r in rows if r["options"] in SCHEMES and ok(r) and value(r, err) > 0]
+    on, off = [], []
+    for r in pts:
+        worst = None
+        for q in pts:
+            if (work(q) < (1 - FRONT_TOLERANCE) * work(r)
+                    and value(q, err) < (1 - FRONT_TOLERANCE) * value(r, err)):
+                if worst is None or value(q, err) < value(worst, err):
+                    worst = q
+        (on if worst is None else off).append((r, worst))
+    return on, off
 
 
 def order(rows, err):
@@ -158,12 +200,12 @@ def plot_case(case, rows, errs, out, passing=None):
 def plot_dam_curves(curves, data_dir, out):
     rows = read(curves)
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.4))
-    for res in dict.fromkeys(r["resolution"] for r in rows):
-        pts = [r for r in rows if r["resolution"] == res]
+    for key in dict.fromkeys((r["options"], r["resolution"]) for r in rows):
+        pts = [r for r in rows if (r["options"], r["resolution"]) == key]
         tau = [value(r, "tau") for r in pts]
         a1.plot([t * math.sqrt(2) for t in tau], [value(r, "Z") for r in pts],
-                label=f"default, a/dp = {res}")
-        a2.plot(tau, [value(r, "H") for r in pts], label=f"default, a/dp = {res}")
+                label=f"{key[0]}, a/dp = {key[1]}")
+        a2.plot(tau, [value(r, "H") for r in pts], label=f"{key[0]}, a/dp = {key[1]}")
     if data_dir:
         for ax, name, col in ((a1, "front", ("T", "Z")), (a2, "height", ("tau", "H"))):
             path = os.path.join(data_dir, f"martin_moyce_1952_{name}_n2_2.csv")
@@ -187,29 +229,32 @@ def plot_dam_curves(curves, data_dir, out):
 
 
 def self_convergence(curves):
-    """Three-grid observed order of the defaults, independent of the experiment: with e(r1, r2)
-    the RMS over the common sample times of the difference of two resolutions' curves,
-    p = log2(e(10, 20) / e(20, 40)) for the front Z and the height H (resolutions doubling)."""
+    """Three-grid observed order per option set of the curves file, independent of the
+    experiment: with e(r1, r2) the RMS over the common sample times of the difference of two
+    resolutions' curves, p = log2(e(10, 20) / e(20, 40)) for the front Z and the height H."""
     rows = read(curves)
-    series = {}
-    for r in rows:
-        series.setdefault(value(r, "resolution"), {})[round(value(r, "t_s"), 6)] = (
-            value(r, "Z"), value(r, "H"))
-    res = sorted(series)
-    if len(res) < 3:
-        return
-    def diff(a, b, k):
-        common = sorted(set(series[a]) & set(series[b]))
-        return math.sqrt(sum((series[a][t][k] - series[b][t][k]) ** 2 for t in common)
-                         / len(common))
-    print("Self-convergence of the defaults (three grids, no reference data):\n")
-    for k, name in ((0, "front Z"), (1, "height H")):
-        e1, e2 = diff(res[0], res[1], k), diff(res[1], res[2], k)
-        ratio = res[1] / res[0]
-        p = math.log(e1 / e2) / math.log(ratio) if e1 > 0 and e2 > 0 else math.nan
-        print(f"- {name}: RMS difference a/dp {fmt(res[0])} vs {fmt(res[1])}: {fmt(e1)}, "
-              f"{fmt(res[1])} vs {fmt(res[2])}: {fmt(e2)}; observed order {fmt(p, 2)}")
-    print()
+    for options in dict.fromkeys(r["options"] for r in rows):
+        series = {}
+        for r in rows:
+            if r["options"] == options:
+                series.setdefault(value(r, "resolution"), {})[round(value(r, "t_s"), 6)] = (
+                    value(r, "Z"), value(r, "H"))
+        res = sorted(series)
+        if len(res) < 3:
+            continue
+
+        def diff(a, b, k):
+            common = sorted(set(series[a]) & set(series[b]))
+            return math.sqrt(sum((series[a][t][k] - series[b][t][k]) ** 2 for t in common)
+                             / len(common))
+        print(f"Self-convergence of `{options}` (three grids, no reference data):\n")
+        for k, name in ((0, "front Z"), (1, "height H")):
+            e1, e2 = diff(res[0], res[1], k), diff(res[1], res[2], k)
+            ratio = res[1] / res[0]
+            p = math.log(e1 / e2) / math.log(ratio) if e1 > 0 and e2 > 0 else math.nan
+            print(f"- {name}: RMS difference a/dp {fmt(res[0])} vs {fmt(res[1])}: {fmt(e1)}, "
+                  f"{fmt(res[1])} vs {fmt(res[2])}: {fmt(e2)}; observed order {fmt(p, 2)}")
+        print()
 
 
 def table(rows, columns):
@@ -271,14 +316,7 @@ def stress_screen(results):
 
     dam, still = limits("cfl_sweep.csv"), limits("still_tank_cfl.csv")
     if dam:
-        # The integrator, CFL and delta of each option set (cases.h).
-        sets = {"default": ("symplectic", 0.2, 0.0), "verlet": ("verlet", 0.2, 0.0),
-                "predictor_corrector": ("predictor_corrector", 0.2, 0.0),
-                "beeman": ("beeman", 0.2, 0.0), "delta_0.1": ("symplectic", 0.2, 0.1),
-                "cfl_0.3": ("symplectic", 0.3, 0.0), "beeman_cfl_0.4": ("beeman", 0.4, 0.0),
-                "beeman_cfl_0.5": ("beeman", 0.5, 0.0),
-                "beeman_cfl_0.4_delta_0.1": ("beeman", 0.4, 0.1),
-                "cfl_0.3_delta_0.1": ("symplectic", 0.3, 0.1)}
+        sets = SCHEMES
         for o, (integ, cfl, delta) in sets.items():
             if (integ, delta) not in dam:
                 continue
@@ -308,9 +346,11 @@ def stress_screen(results):
 
 
 def passing_sets(screen):
-    """Option sets run through every stress check there is, and passed them all."""
-    checks = {c for v in screen.values() for c in v}
-    return {o for o, v in screen.items() if set(v) == checks and all(p for p, _ in v.values())}
+    """Option sets that passed every stress check they were run through, among them at least
+    the CFL margin and the long still tank (the checks every set of the screen runs; the impact
+    and the perturbed start run for the defaults and the closest candidates only)."""
+    return {o for o, v in screen.items()
+            if {"CFL margin", "still tank"} <= set(v) and all(p for p, _ in v.values())}
 
 
 def print_screen(screen):
@@ -335,7 +375,7 @@ def defaults_table(all_rows):
     """Per case, error measure and option set among the default and the candidates: the CPU
     time and the error against the defaults' at the same resolution (geometric means over the
     resolutions both ran)."""
-    sets = ["default", "verlet", "beeman", "delta_0.1"] + CANDIDATES
+    sets = ["default"] + CANDIDATES + ["verlet", "beeman", "delta_0.1"]
     print("### The candidates against the defaults\n")
     print("Ratios to the defaults at the same resolution, geometric mean over the resolutions "
           "both ran (below 1: cheaper, or more accurate): CPU seconds / steps / error. Steps "
@@ -390,11 +430,18 @@ def summarize(case, rows, errs, passing=None):
         print(f"  Best per unit time (most points on the front): **{best}**; defaults on the "
               f"front at resolution {', '.join(on) if on else 'none'}.")
         if passing is not None:
-            front = pareto([r for r in rows if r["options"] in passing], err)
-            names = ", ".join(f"{r['options']}@{fmt(value(r, 'resolution'))}" for r in front)
-            on = [fmt(value(r, "resolution")) for r in front if r["options"] == "default"]
-            print(f"  Front of the stress-passing sets: {names}; defaults on it at resolution "
-                  f"{', '.join(on) if on else 'none'}.")
+            sub = [r for r in rows if r["options"] in passing]
+            on, off = work_front(sub, err)
+            names = ", ".join(f"{r['options']}@{fmt(value(r, 'resolution'))}" for r, _ in on)
+            dflt = [fmt(value(r, "resolution")) for r, _ in on if r["options"] == "default"]
+            print(f"  Work front of the stress-passing sets (particle-steps x evaluations, "
+                  f"{int(100 * FRONT_TOLERANCE)} % tolerance): {names}; defaults on it at "
+                  f"resolution {', '.join(dflt) if dflt else 'none'}.")
+            for r, q in off:
+                if r["options"] == "default":
+                    print(f"  Defaults@{fmt(value(r, 'resolution'))} dominated by "
+                          f"{q['options']}@{fmt(value(q, 'resolution'))}: work "
+                          f"{work(q) / work(r):.2f}x, error {value(q, err) / value(r, err):.2f}x.")
         orders = ", ".join(f"{o} {fmt(order([r for r in rows if r['options'] == o], err), 2)}"
                            for o in options)
         print(f"  Observed order (error ~ dp^p): {orders}.")
