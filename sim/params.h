@@ -86,7 +86,10 @@ struct SimParams {
   double restDensity = 1000.0;     ///< kg/m^3
   double soundSpeed = 0.0;         ///< m/s; 0: soundSpeedFactor * sqrt(2 g H)
   double soundSpeedFactor = 10.0;  ///< c0 / sqrt(2 g H), H = highest fluid top above the floor
-  double cfl = 0.2;                ///< Courant number (dimensionless); DFSPH: dt = cfl dp / max |v|
+  /// Courant number (dimensionless); DFSPH: dt = cfl dp / max |v|. The default 0.4 with Beeman
+  /// is at most 0.4 of Beeman's stable limit on the stress cases (docs/validation.md, "The
+  /// defaults and the Pareto front")
+  double cfl = 0.4;
   SolverMethod method = SolverMethod::Wcsph;
   DfsphParams dfsph;
   KernelType kernel = KernelType::CubicSpline;
@@ -96,7 +99,7 @@ struct SimParams {
   /// no force, but with SPH's symmetric gradient it keeps particles ordered where the pressure
   /// would turn negative: the tensile instability); 0: off.
   double backgroundPressure = 0.0;
-  Integrator integrator = Integrator::Symplectic;
+  Integrator integrator = Integrator::Beeman;
   int verletEulerEvery = 40;  ///< Verlet: an Euler step every N steps (SPHysics uses 40)
   ViscosityType viscosity = ViscosityType::Artificial;
   double alpha = 0.01;               ///< artificial viscosity alpha

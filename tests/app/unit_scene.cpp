@@ -243,7 +243,8 @@ TEST(SceneExamples, DefaultsOfAMinimalScene) {
   EXPECT_EQ(s.name, "min");  // the file stem
   EXPECT_DOUBLE_EQ(s.sim.gravity.y(), -9.81);
   EXPECT_DOUBLE_EQ(s.sim.restDensity, 1000.0);
-  EXPECT_DOUBLE_EQ(s.sim.cfl, 0.2);
+  EXPECT_DOUBLE_EQ(s.sim.cfl, 0.4);
+  EXPECT_EQ(s.sim.integrator, sluice::sim::Integrator::Beeman);
   EXPECT_DOUBLE_EQ(s.sim.endTime, 1.0);
   EXPECT_DOUBLE_EQ(s.fps, 30.0);
   EXPECT_EQ(s.view.width, 640);

@@ -67,6 +67,12 @@ namespace {
 
 double hydrostaticDrift(double delta, sluice::sim::DensityDiffusion form) {
   SimParams p;
+  // The step the drifts were measured with (symplectic, CFL 0.2, the defaults until session 4):
+  // the diffusion term is under test, and 10 steps of the Beeman defaults at CFL 0.4 cover twice
+  // the time, so the settling drift without diffusion doubles (0.049 kg/m^3) and hides the
+  // Molteni drift the test must see (docs/validation.md).
+  p.integrator = sluice::sim::Integrator::Symplectic;
+  p.cfl = 0.2;
   p.dimension = 2;
   p.spacing = 0.01;
   p.densityDiffusion = delta;

@@ -122,10 +122,12 @@ TEST(SimParams, CreateReportsSoundSpeedAndTimeStep) {
   const auto sim = sluice::sim::Simulation::create(p);
   // c0 = 10 sqrt(2 g H), H = 0.5 m.
   EXPECT_NEAR(sim->soundSpeed(), 10.0 * std::sqrt(2.0 * 9.81 * 0.5), 1e-9);
-  // The acoustic limit dominates at rest: dt = CFL h / c0 (the viscous term is 0 at rest).
+  // The acoustic limit dominates at rest: dt = CFL h / c0 (the viscous term is 0 at rest), with
+  // the default CFL 0.4.
   const double h = 1.3 * 0.02;
-  EXPECT_NEAR(sim->estimateTimeStep(), 0.2 * h / sim->soundSpeed(),
-              1e-3 * 0.2 * h / sim->soundSpeed());
+  EXPECT_DOUBLE_EQ(p.cfl, 0.4);
+  EXPECT_NEAR(sim->estimateTimeStep(), 0.4 * h / sim->soundSpeed(),
+              1e-3 * 0.4 * h / sim->soundSpeed());
   // 0.25 m / 0.02 m = 12.5 columns: the nearest whole number, 13, stretched to fill the block.
   EXPECT_EQ(sim->stats().fluidParticles, 13u * 25u);
   p.soundSpeed = 50.0;

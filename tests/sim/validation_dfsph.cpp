@@ -321,14 +321,17 @@ StabilityResult runDamBreak(const SimParams& p, double end) {
 }
 
 // The issue: DFSPH stays stable where default-step WCSPH blew up (SPlisHSPlasH's dam break).
-// Sluice's WCSPH is stable at its default Courant number (0.2, stress_cfl); at the largest the
-// scene format allows (1.0, five times its default step) the 2D dam break of the Martin & Moyce
-// test blows up when the surge hits the far wall (NumericalError, exit 3 from the CLI), while
-// DFSPH runs the same second with steps several times longer still.
+// Sluice's symplectic WCSPH is stable at Courant number 0.2 (stress_cfl); at the largest the
+// scene format allows (1.0, five times that step) the 2D dam break of the Martin & Moyce test
+// blows up when the surge hits the far wall (NumericalError, exit 3 from the CLI), while DFSPH
+// runs the same second with steps several times longer still. The symplectic scheme is pinned:
+// Beeman, the default integrator since session 4, was chosen because it is stable at CFL 1.0 on
+// the dam break (docs/validation.md, "The defaults and the Pareto front").
 TEST(DfsphStability, StableWhereWcsphAtItsLargestStepBlowsUp) {
   constexpr double kSpacing = 0.00625;
   SimParams w;
   w.threads = 2;
+  w.integrator = sluice::sim::Integrator::Symplectic;
   w.cfl = 1.0;
   // Walls of 1.2 m: the run-up at the far wall (about 0.9 m) stays inside.
   auto tall = [&](SimParams p) {
