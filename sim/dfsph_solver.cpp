@@ -18,10 +18,6 @@
 // contract multiply-adds differently), so the velocities differed in the last bit from run to
 // run; the average density error then stopped a solve an iteration earlier or later, and a
 // still tank's floor pressure varied by several percent.
-// Determinism: every sum over particles is a tbb::parallel_deterministic_reduce (a split tree
-// fixed by the range and grain, not by scheduling or the thread count). The average density
-// error decides when a solve stops, so a sum whose rounding followed the scheduler made one more
-// or one fewer iteration now and then, and a still tank drifted apart from run to run.
 #include "sim/dfsph_solver.h"
 
 #include <tbb/blocked_range.h>
@@ -863,8 +859,10 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::diverge
   } else {
     std::fill(mKappaV.begin(), mKappaV.end(), 0.0f);
   }
-  // SPlisHSPlasH iterates at least once.
-  return iterate(n, dtf, &mKappaV, opt.maxDivergenceError, 1, opt.maxDivergenceIterations,
+  // No iteration when the warm start already meets the bound (SPlisHSPlasH iterates at least
+  // once): the warm-started divergence is usually within it, and the forced iteration cost two
+  // of the step's pair passes (docs/benchmarks.md).
+  return iterate(n, dtf, &mKappaV, opt.maxDivergenceError, 0, opt.maxDivergenceIterations,
                  [&](std::size_t i, ErrorSum& e) {
                    const float div =
                        mNeighbours[i] < surface ? 0.0f : std::max(divergenceOf(i), 0.0f);

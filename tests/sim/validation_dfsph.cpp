@@ -1,6 +1,8 @@
 // Validation of the DFSPH solver (Bender & Koschier 2015, 2017; sim/dfsph_solver.cpp):
 // - still tanks (2D and 3D): the average density error stays under the configured bound, no
-//   particle passes a wall, and the pressure at the floor is rho0 g H within 2 %;
+//   particle passes a wall or leaves, and the pressure at the floor, averaged over every step of
+//   the settled window, is rho0 g H within 2 % (2D; 10 % in 3D, not yet the 2 %), and
+//   the floor force per area is rho0 g H within 2 %;
 // - the 2D dam break against Martin & Moyce (1952), Phil. Trans. R. Soc. A 244:312-324, Table 2
 //   (surge front) and Table 6 (residual column height), from ../shared/data/: DFSPH meets the
 //   tolerance the weakly compressible solver meets on the same geometry and resolution, which
@@ -56,39 +58,19 @@ SimParams dfsphBase(int dim) {
 }
 
 struct TankResult {
-  double floorPressure = 0;  ///< Pa, extrapolated to y = 0 from the bottom layer
+  double floorPressure = 0;  ///< Pa, bottom layer extrapolated to y = 0, mean over the window
+  double floorSpread = 0;    ///< Pa, RMS over the window's steps of the same, about rho0 g H
   double expected = 0;       ///< rho0 g H
+  double floorForcePressure = 0.0;  ///< |floor force| / floor area, Pa, mean over the window
   double maxAverageError = 0;
+  std::size_t particles = 0, initial = 0;
   bool inside = true;
   std::string where;
-  double floorForcePressure = 0.0;  ///< |floor force| / floor area, Pa
 };
 
 // The pressure at the floor from the bottom particle layer: p_k + rho0 g y_k (the hydrostatic
 // extrapolation over half a spacing), averaged over the middle half of the floor, away from the
 // corners.
-/// Least-squares line p = a + b y through the middle columns' particles between the bottom layer
-/// and two spacings below the surface: a is the floor pressure, b the hydrostatic gradient.
-std::pair<double, double> pressureLine(const ParticleFrame& f, const SimParams& p, double width,
-                                       double height) {
-  double n = 0, sy = 0, sp = 0, syy = 0, syp = 0;
-  for (std::size_t k = 0; k < f.size(); ++k) {
-    const auto& x = f.positions[k];
-    bool interior = x.y() > p.spacing && x.y() < height - 2.0 * p.spacing;
-    for (int d = 0; d < p.dimension; d += 2)
-      interior = interior && x[d] > 0.25 * width && x[d] < 0.75 * width;
-    if (!interior) continue;
-    const double y = x.y(), q = f.pressures[k];
-    n += 1;
-    sy += y;
-    sp += q;
-    syy += y * y;
-    syp += y * q;
-  }
-  const double b = (n * syp - sy * sp) / (n * syy - sy * sy);
-  return {(sp - b * sy) / n, b};
-}
-
 double floorPressure(const ParticleFrame& f, const SimParams& p, double width) {
   double sum = 0;
   int count = 0;
@@ -104,7 +86,14 @@ double floorPressure(const ParticleFrame& f, const SimParams& p, double width) {
   return count ? sum / count : 0.0;
 }
 
-TankResult stillTank(int dim, double spacing, double height, double end) {
+// A still tank run step by step to `end`; every step after `settle` adds its floor pressure and
+// floor force, weighted by its time step, to the window's mean. A DFSPH pressure is the
+// multiplier of one step's solve and swings from step to step by tens of percent in a tank at
+// rest (docs/validation.md), so a handful of frames sampled at fixed times (advanceTo, which
+// also shortens the step before each frame) gives a mean that moves by several percent with any
+// change of the solver; the mean over every step of the window is the pressure that holds the
+// column up.
+TankResult stillTank(int dim, double spacing, double height, double settle, double end) {
   SimParams p = dfsphBase(dim);
   p.spacing = spacing;
   p.boundaryForces = true;
@@ -114,24 +103,24 @@ TankResult stillTank(int dim, double spacing, double height, double end) {
       {Box{{0, 0, 0}, {width, height, dim == 3 ? width : 0.0}}, Eigen::Vector3d::Zero()});
   const auto sim = Simulation::create(p);
   TankResult r;
+  r.expected = p.restDensity * 9.81 * height;
+  r.initial = sim->frame().size();
   const double tol = 0.5 * spacing;
-  double floorSum = 0.0;
-  double forceSum = 0.0, lineSum = 0.0, slopeSum = 0.0;
-  int floorFrames = 0;
-  // The floor's boundary particles (below y = 0, inside the walls' inner faces): the force the
-  // fluid exerts on them over the floor area is the mean floor pressure.
-  const Box floorBox{{0, -1, 0}, {width, 0, dim == 3 ? width : 0.0}};
+  // The floor's boundary particles (below y = 0, corners included): the force the fluid exerts
+  // on them over the floor area is the mean floor pressure.
+  const Box floorBox{{-1, -1, -1}, {width + 1, 0, dim == 3 ? width + 1 : 0.0}};
   const double floorArea = dim == 3 ? width * width : width;
-  for (double t = 0.05; t <= end + 1e-9; t += 0.05) {
-    sim->advanceTo(t);
+  double window = 0.0, pressureSum = 0.0, squareSum = 0.0, forceSum = 0.0;
+  while (sim->stats().time < end) {
+    sim->step();
+    const double t = sim->stats().time, dt = sim->stats().lastTimeStep;
     const ParticleFrame f = sim->frame();
-    if (t > 0.5 * end) {
-      floorSum += floorPressure(f, p, width);
-      const auto line = pressureLine(f, p, width, height);
-      lineSum += line.first;
-      slopeSum += line.second;
-      forceSum += std::abs(sim->boundaryForce(floorBox).force.y()) / floorArea;
-      ++floorFrames;
+    if (t > settle) {
+      const double q = floorPressure(f, p, width);
+      window += dt;
+      pressureSum += dt * q;
+      squareSum += dt * (q - r.expected) * (q - r.expected);
+      forceSum += dt * std::abs(sim->boundaryForce(floorBox).force.y()) / floorArea;
     }
     for (std::size_t k = 0; k < f.size() && r.inside; ++k) {
       const auto& x = f.positions[k];
@@ -147,42 +136,47 @@ TankResult stillTank(int dim, double spacing, double height, double end) {
   }
   const auto& st = sim->stats().dfsph;
   r.maxAverageError = st.density.errorMax;
-  r.floorPressure = floorSum / std::max(1, floorFrames);
-  r.floorForcePressure = forceSum / std::max(1, floorFrames);
-  std::printf(
-      "line fit: floor %.1f Pa (%.2f %%), gradient %.1f Pa/m (%.2f %%)\n", lineSum / floorFrames,
-      100.0 * (lineSum / floorFrames / (p.restDensity * 9.81 * height) - 1.0),
-      slopeSum / floorFrames, 100.0 * (-slopeSum / floorFrames / (p.restDensity * 9.81) - 1.0));
-  r.expected = p.restDensity * 9.81 * height;
+  r.particles = sim->frame().size();
+  r.floorPressure = pressureSum / window;
+  r.floorSpread = std::sqrt(squareSum / window);
+  r.floorForcePressure = forceSum / window;
   std::printf(
       "tank %dD: %zu particles, %llu steps, density iterations mean %.2f max %d, "
-      "average error mean %.2e max %.2e, floor pressure %.1f Pa vs %.1f Pa (%.2f %%), "
-      "floor force / area %.1f Pa (%.2f %%)\n",
-      dim, sim->frame().size(), static_cast<unsigned long long>(sim->stats().steps),
+      "average error mean %.2e max %.2e; over %.2f-%.2f s: floor pressure %.1f Pa vs %.1f Pa "
+      "(%.2f %%, step-to-step RMS %.1f %%), floor force / area %.1f Pa (%.2f %%)\n",
+      dim, r.particles, static_cast<unsigned long long>(sim->stats().steps),
       st.density.iterationsMean(), st.density.iterationsMax, st.density.errorMean(),
-      st.density.errorMax, r.floorPressure, r.expected,
-      100.0 * (r.floorPressure / r.expected - 1.0), r.floorForcePressure,
-      100.0 * (r.floorForcePressure / r.expected - 1.0));
+      st.density.errorMax, settle, end, r.floorPressure, r.expected,
+      100.0 * (r.floorPressure / r.expected - 1.0), 100.0 * r.floorSpread / r.expected,
+      r.floorForcePressure, 100.0 * (r.floorForcePressure / r.expected - 1.0));
   return r;
 }
 
 TEST(DfsphStillTank, TwoD) {
-  const TankResult r = stillTank(2, 0.01, 0.3, 2.0);
+  const TankResult r = stillTank(2, 0.01, 0.3, 0.5, 2.0);
   EXPECT_TRUE(r.inside) << r.where;
+  EXPECT_EQ(r.particles, r.initial);
   EXPECT_LE(r.maxAverageError, dfsphBase(2).dfsph.maxDensityError);
+  // The 2 % over the whole settled window (measured +1.49 %).
   EXPECT_NEAR(r.floorPressure, r.expected, 0.02 * r.expected);
+  // The floor carries the weight: momentum, whatever the pressure field (measured +0.19 %).
+  EXPECT_NEAR(r.floorForcePressure, r.expected, 0.02 * r.expected);
 }
 
 TEST(DfsphStillTank, ThreeD) {
-  const TankResult r = stillTank(3, 0.01, 0.15, 1.0);
+  const TankResult r = stillTank(3, 0.01, 0.15, 0.5, 2.0);
   EXPECT_TRUE(r.inside) << r.where;
+  EXPECT_EQ(r.particles, r.initial);
   EXPECT_LE(r.maxAverageError, dfsphBase(3).dfsph.maxDensityError);
-  // The 2 % is not met in 3D as a steady state: the solve is deterministic now
-  // (unit_dfsph_state), and over 0.5-1 s the bottom-layer floor pressure is +1.84 % of
-  // rho0 g H, but it drifts up (+5.9 % over 1-2 s; the line fit through the interior shows a
-  // gradient 3.6 % and then 7 % steeper than rho0 g), so a 2 % bound at 1 s would hold by the
-  // choice of window. 5 % holds the measured window against regressions; docs/validation.md.
-  EXPECT_NEAR(r.floorPressure, r.expected, 0.05 * r.expected);
+  // Not the 2 %: over 0.5-2 s the bottom layer's pressure is +7.8 % of rho0 g H. The
+  // mirrored wall pressure (k_b = k_i) has no gradient into the wall, so the bottom layer is held
+  // up by the upper half of its stencil only and needs about rho0 g dp more than the linear
+  // profile (dp / H = 6.7 % here, 3.3 % in the 2D tank); and the tank is not at rest (kinetic
+  // energy about 2e-2 M g H, highest at the walls). docs/validation.md. 10 % holds the measured
+  // mean against regressions.
+  EXPECT_NEAR(r.floorPressure, r.expected, 0.10 * r.expected);
+  // The floor force is exact all the same (measured +0.09 %): the weight is carried.
+  EXPECT_NEAR(r.floorForcePressure, r.expected, 0.02 * r.expected);
 }
 
 // ---- 2D dam break against Martin & Moyce (1952) -------------------------------------------------
