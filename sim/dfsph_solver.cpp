@@ -5,7 +5,9 @@
 //   rho^_i = rho_i / rho0 = V sum_j W_ij + sum_b V_b W_ib        V = dp^d, V_b = 1 / sum_k W_bk
 //   S_i = V sum_j grad W_ij + s_i,   s_i = sum_b V_b grad W_ib    (boundary part, fixed per step)
 //   alpha_i = 1 / (|S_i|^2 + V^2 sum_j |grad W_ij|^2)
-//   pressure velocity update: v_i -= dt (V sum_j (k_i + k_j) grad W_ij + k_i s_i),  k = p / rho0
+//   pressure velocity update: v_i -= dt (V sum_j (k_i + k_j) grad W_ij + c k_i s_i),  k = p / rho0
+//     (c = 2 on thick walls, pressure mirroring, whose hydrostatic extrapolation into the wall adds
+//     a_i = sum_b V_b (g . x_ib) grad W_ib to the velocity with gravity; c = 1 on thin walls)
 //   density solve: rho*_i = rho^_i + dt div_i,  k_i = max(rho*_i - 1, 0) alpha_i / dt^2
 //   divergence solve: k_i = max(div_i, 0) alpha_i / dt,  div_i = V sum_j v_ij.grad W_ij + v_i.s_i
 // Every pair loop reads the neighbour lists built once per step: the solves iterate many times
@@ -205,6 +207,9 @@ class DfsphSolver final : public Simulation {
   /// Boundary pressure term k_b = factor k_i: 2 on thick walls (pressure mirroring, both terms
   /// of the symmetric pressure force), 1 on thin walls (Akinci et al. 2012, eq. 10).
   float mBoundaryFactor = 1.0f;
+  /// Thick walls mirror the pressure with its hydrostatic extrapolation into the wall,
+  /// k_b = k_i + g . (x_b - x_i) (Adami et al. 2012, eq. 27, pairwise): see mWallHydro.
+  bool mHydro = false;
 
   // Fluid state, sorted by cell every step.
   std::vector<Eigen::Vector3d> mX;  ///< m
@@ -218,9 +223,12 @@ class DfsphSolver final : public Simulation {
   std::vector<Rec4> mRec;  ///< x, y, z (float), w = k of the current solve; far record at end
   std::array<std::vector<float>, 3> mSoA;
   std::vector<std::uint32_t> mKeys, mOrder, mFluidStart, mCell;
-  std::vector<float> mRho;                 ///< rho / rho0
-  std::vector<float> mAlpha;               ///< m^-2 ... see alpha above (units m^2)
-  std::vector<Eigen::Vector3f> mSb;        ///< s_i, 1/m
+  std::vector<float> mRho;           ///< rho / rho0
+  std::vector<float> mAlpha;         ///< m^-2 ... see alpha above (units m^2)
+  std::vector<Eigen::Vector3f> mSb;  ///< s_i, 1/m
+  /// a_i = sum_b V_b (g . x_ib) grad W_ib, m/s^2: the hydrostatic part of the mirrored wall
+  /// pressure (thick walls; zero otherwise), added to the velocity with gravity each step.
+  std::vector<Eigen::Vector3f> mWallHydro;
   std::vector<Eigen::Vector3f> mVisc;      ///< laminar: acceleration; XSPH: velocity increment
   std::vector<std::uint16_t> mNeighbours;  ///< fluid + boundary neighbours, self excluded
   std::vector<std::uint32_t> mList;        ///< stride entries per particle, padded to 8
@@ -448,6 +456,7 @@ void DfsphSolver<Dim, Kernel>::computeBoundaryVolumes() {
     for (std::size_t b = 0; b < mBoundaryCount; ++b)
       mB[b].w = static_cast<float>(mVolume);
     mBoundaryFactor = 2.0f;
+    mHydro = true;
     return;
   }
   forRanges(mBoundaryCount, 256, [&](const auto& r) {
@@ -521,6 +530,7 @@ void DfsphSolver<Dim, Kernel>::sortFluid() {
   mRho.resize(kept);
   mAlpha.resize(kept);
   mSb.resize(kept);
+  mWallHydro.resize(kept);
   mVisc.resize(kept);
   mNeighbours.resize(kept);
   mListCount.resize(kept);
@@ -563,6 +573,7 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
   const float xsphScale = static_cast<float>(mParams.xsphEpsilon);
   const float minDenominator = static_cast<float>(1e-6 / (mH * mH));
   const float boundaryFactor = mBoundaryFactor;
+  const bool hydro = mHydro;
   constexpr bool xsph = Visc == ViscosityType::Xsph;
   constexpr bool laminar = Visc == ViscosityType::Laminar;
   std::atomic<bool> overflow{false};
@@ -686,6 +697,8 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
       }
       // Boundary sums (V_b in w).
       Lane rhoB = zero, bx = zero, by = zero, bz = zero, lx = zero, ly = zero, lz = zero;
+      Lane hx = zero, hy = zero, hz = zero;
+      const Lane gxv(mGravity[0]), gyv(mGravity[1]), gzv(mGravity[2]);
       for (std::size_t k = 0; k < bpadded; k += kLanes) {
         Lane X, Y, Z, VB;
         gather(mB.data(), bhits.data() + k, X, Y, Z, VB);
@@ -697,6 +710,12 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
         bx = bx + f * dx;
         by = by + f * dy;
         bz = bz + f * dz;
+        // The hydrostatic part of k_b: the pair term V_b (k_i + k_b) grad W_ib with
+        // k_b = k_i - g . x_ib contributes -V_b (g . x_ib) grad W_ib, fixed for the step.
+        const Lane gd = f * (gxv * dx + gyv * dy + gzv * dz);
+        hx = hx + gd * dx;
+        hy = hy + gd * dy;
+        hz = hz + gd * dz;
         if constexpr (laminar) {
           // Walls at rest: v_ib = v_i.
           const Lane c = f * (ui * dx + vvi * dy + wi * dz) / (r2 + eta2v);
@@ -716,6 +735,9 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
       // |S|^2 is of order 1/h^2 inside the fluid; an isolated particle gets no pressure.
       mAlpha[i] = denominator > minDenominator ? 1.0f / denominator : 0.0f;
       mSb[i] = sb;
+      mWallHydro[i] =
+          hydro ? Eigen::Vector3f(laneSum(hx), laneSum(hy), laneSum(hz)) : Eigen::Vector3f::Zero();
+      if constexpr (Dim == 2) mWallHydro[i][2] = 0.0f;
       if constexpr (xsph) {
         mVisc[i] = xsphScale * volume * Eigen::Vector3f(laneSum(ax), laneSum(ay), laneSum(az));
       } else if constexpr (laminar) {
@@ -859,10 +881,10 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::diverge
   } else {
     std::fill(mKappaV.begin(), mKappaV.end(), 0.0f);
   }
-  // No iteration when the warm start already meets the bound (SPlisHSPlasH iterates at least
-  // once): the warm-started divergence is usually within it, and the forced iteration cost two
-  // of the step's pair passes (docs/benchmarks.md).
-  return iterate(n, dtf, &mKappaV, opt.maxDivergenceError, 0, opt.maxDivergenceIterations,
+  // At least one iteration, as SPlisHSPlasH: stopping at none when the warm start met the bound
+  // was measured on the 3D dam break (97 % of the steps skipped the solve) and lost, since the
+  // looser velocities threw more spray and shortened the steps (docs/benchmarks.md).
+  return iterate(n, dtf, &mKappaV, opt.maxDivergenceError, 1, opt.maxDivergenceIterations,
                  [&](std::size_t i, ErrorSum& e) {
                    const float div =
                        mNeighbours[i] < surface ? 0.0f : std::max(divergenceOf(i), 0.0f);
@@ -958,9 +980,9 @@ void DfsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
   forRanges(n, 4096, [&](const auto& r) {
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       Rec4& v = mV[i];
-      v.x += dv[0] + viscScale * mVisc[i][0];
-      v.y += dv[1] + viscScale * mVisc[i][1];
-      v.z += dv[2] + viscScale * mVisc[i][2];
+      v.x += dv[0] + viscScale * mVisc[i][0] + dtf * mWallHydro[i][0];
+      v.y += dv[1] + viscScale * mVisc[i][1] + dtf * mWallHydro[i][1];
+      v.z += dv[2] + viscScale * mVisc[i][2] + dtf * mWallHydro[i][2];
     }
   });
   addStage("integrate", t0);
@@ -1328,7 +1350,8 @@ void DfsphSolver<Dim, Kernel>::restoreState(const SolverState& s) {
 template <int Dim, class Kernel>
 BoundaryForce DfsphSolver<Dim, Kernel>::boundaryForce(const Box& region) const {
   // The reaction of the boundary pressure term: the fluid particle i feels
-  // a_i = -c k_i V_b grad W_ib from wall particle b, so b feels m c k_i V_b grad W_ib, with k the
+  // a_i = -(c k_i - h g . x_ib) V_b grad W_ib from wall particle b (h = 1 with the hydrostatic
+  // extrapolation of thick walls), so b feels m (c k_i - h g . x_ib) V_b grad W_ib, with k the
   // pressure of both solves of the last step (each acts as dt grad k), at the current positions.
   // Computed on request: a run without wall-force probes pays nothing.
   auto inside = [&](const Rec4& b) {
@@ -1351,7 +1374,7 @@ BoundaryForce DfsphSolver<Dim, Kernel>::boundaryForce(const Box& region) const {
       [&](const auto& r, Eigen::Vector3d f) {
         for (std::size_t i = r.begin(); i < r.end(); ++i) {
           const double k = mKappa[i] + (divergence ? mKappaV[i] : 0.0f);
-          if (k == 0.0) continue;
+          if (k == 0.0 && !mHydro) continue;
           const Rec4 pi = mRec[i];
           mGrid.forEachNeighbourRow(mCell[i], [&](std::uint32_t first, std::uint32_t end) {
             for (std::uint32_t b = mBStart[first]; b < mBStart[end]; ++b) {
@@ -1360,7 +1383,9 @@ BoundaryForce DfsphSolver<Dim, Kernel>::boundaryForce(const Box& region) const {
                                       double(pi.z) - pb.z);
               const double r2 = d.squaredNorm();
               if (r2 >= s2 || !inside(pb)) continue;
-              f += mMass * mBoundaryFactor * k * pb.w * kernel.gradientFactor(std::sqrt(r2)) * d;
+              const double kb =
+                  mBoundaryFactor * k - (mHydro ? mGravity.cast<double>().dot(d) : 0.0);
+              f += mMass * kb * pb.w * kernel.gradientFactor(std::sqrt(r2)) * d;
             }
           });
         }
