@@ -190,7 +190,9 @@ VtuContents readVtu(const fs::path& path) {
       if (type != "Float32" || bytes != points * components * 4)
         throw InputError(name + ": " + array + " has the wrong type or size");
       std::vector<float> v(points * components);
-      std::memcpy(v.data(), data, bytes);
+      // An empty frame has no data: memcpy from or to a null pointer is undefined even for 0
+      // bytes (UBSan, unit_particle_export under -DSLUICE_ASAN_ALL_UNITS=ON).
+      if (bytes > 0) std::memcpy(v.data(), data, bytes);
       return v;
     };
     auto vectors = [&](std::vector<Eigen::Vector3f>& target) {
