@@ -72,25 +72,15 @@ class CellGrid {
   /// whether it did.
   template <class Visit>
   bool scan(const Eigen::Vector3f& p, Visit&& visit) const {
-    long c[3];
-    cellCoords(p, c);
-    const long z0 = mIs3d ? std::max(0L, c[2] - kReach) : 0,
-               z1 = mIs3d ? std::min(mDims[2] - 1, c[2] + kReach) : 0;
-    for (long z = z0; z <= z1; ++z) {
-      for (long y = std::max(0L, c[1] - kReach); y <= std::min(mDims[1] - 1, c[1] + kReach); ++y) {
-        const long row = (z * mDims[1] + y) * mDims[0];
-        const long x0 = std::max(0L, c[0] - kReach), x1 = std::min(mDims[0] - 1, c[0] + kReach);
-        // Cells x0..x1 of one row are contiguous in the sorted order.
-        if (scanSlots(p, mStart[row + x0], mStart[row + x1 + 1], visit)) return true;
-      }
-    }
-    return false;
+    return forEachRange(
+        p, [&](std::uint32_t begin, std::uint32_t end) { return scanSlots(p, begin, end, visit); });
   }
 
   /// Calls `rows(begin, end)` for the sorted slot ranges of the cells within reach of `p` (one
-  /// range per row of cells), in a fixed order: for loops that want the distances themselves.
+  /// range per row of cells; cells x0..x1 of a row are contiguous in the sorted order), in a fixed
+  /// order, until `rows` returns true; returns whether it did.
   template <class Rows>
-  void forEachRange(const Eigen::Vector3f& p, Rows&& rows) const {
+  bool forEachRange(const Eigen::Vector3f& p, Rows&& rows) const {
     long c[3];
     cellCoords(p, c);
     const long z0 = mIs3d ? std::max(0L, c[2] - kReach) : 0,
@@ -99,9 +89,10 @@ class CellGrid {
       for (long y = std::max(0L, c[1] - kReach); y <= std::min(mDims[1] - 1, c[1] + kReach); ++y) {
         const long row = (z * mDims[1] + y) * mDims[0];
         const long x0 = std::max(0L, c[0] - kReach), x1 = std::min(mDims[0] - 1, c[0] + kReach);
-        rows(mStart[row + x0], mStart[row + x1 + 1]);
+        if (rows(mStart[row + x0], mStart[row + x1 + 1])) return true;
       }
     }
+    return false;
   }
 
   /// Same, but the cell of `p` first: a particle in a crowd finds a neighbour in a few distance
@@ -215,6 +206,7 @@ std::vector<float> relativeDensity(const sim::ParticleFrame& frame, const Taggin
           row += a * a * a;
         }
         sum += row;
+        return false;
       });
       out[grid.order(s)] = static_cast<float>(sum * norm);
     }
