@@ -113,6 +113,15 @@ bool finestFor(const std::string& options) {
          options == "delta_0.1" || isCandidate(options);
 }
 
+/// Whether `res` is the finest of three or more resolutions and `options` does not run there
+/// (finestFor); a run asked for by --options runs at every resolution.
+template <class Resolution>
+bool skipsFinest(const Config& c, const std::string& options, Resolution res,
+                 const std::vector<Resolution>& resolutions) {
+  return res == resolutions.back() && resolutions.size() > 2 && c.options.empty() &&
+         !finestFor(options);
+}
+
 /// Every option set at every resolution against Martin & Moyce, errors with the one time shift
 /// kMartinMoyceLagTau and as published.
 void damBreak2d(const Config& c) {
@@ -126,10 +135,7 @@ void damBreak2d(const Config& c) {
   Csv curves(c, "dam_break_2d_curves", "options,resolution,t_s,tau,Z,H");
   for (const auto& o : selected(c)) {
     for (double res : resolutions) {
-      if (res == resolutions.back() && resolutions.size() > 2 && c.options.empty() &&
-          !finestFor(o.name)) {
-        continue;
-      }
+      if (skipsFinest(c, o.name, res, resolutions)) continue;
       DamBreakSetup s;
       s.resolution = res;
       SimParams p = damBreakParams(s);
@@ -175,10 +181,7 @@ void hydrostatic2d(const Config& c) {
       c.quick ? std::vector<double>{10, 20} : std::vector<double>{10, 20, 40};
   for (const auto& o : selected(c)) {
     for (double res : resolutions) {
-      if (res == resolutions.back() && resolutions.size() > 2 && c.options.empty() &&
-          !finestFor(o.name)) {
-        continue;
-      }
+      if (skipsFinest(c, o.name, res, resolutions)) continue;
       TankSetup s;
       s.resolution = res;
       SimParams p = tankParams(s);
@@ -283,10 +286,7 @@ void poiseuille2d(const Config& c) {
       c.quick ? std::vector<int>{10, 20} : std::vector<int>{10, 20, 40, 80};
   for (const auto& o : selected(c, viscousFlowSets(extra))) {
     for (int res : resolutions) {
-      if (res == resolutions.back() && resolutions.size() > 2 && c.options.empty() &&
-          !finestFor(o.name)) {
-        continue;
-      }
+      if (skipsFinest(c, o.name, res, resolutions)) continue;
       PoiseuilleSetup s;
       s.layers = res;
       SimParams p = poiseuilleParams(s);
