@@ -22,6 +22,10 @@ if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "tests/sanitize needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
 endif()
 
+# A static library's objects need not wait for the libraries it links: the modules compile in
+# parallel instead of one after the other.
+set(CMAKE_OPTIMIZE_DEPENDENCIES ON)
+
 get_filename_component(SLUICE_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/../.. ABSOLUTE)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -36,7 +40,9 @@ enable_testing()
 # stacks and cost far less than full debug info. Every sanitizer report aborts (no recovery),
 # so a report fails its test.
 if(SLUICE_SANITIZER STREQUAL "address")
-  set(sanitize -fsanitize=address,undefined -fno-sanitize-recover=all)
+  # The ignore list exempts one third-party header from one check (see the file).
+  set(sanitize -fsanitize=address,undefined -fno-sanitize-recover=all
+               -fsanitize-ignorelist=${CMAKE_CURRENT_SOURCE_DIR}/ubsan_ignorelist.txt)
   # libFuzzer's coverage instrumentation, linked by the fuzzers only (fuzzer-no-link).
   set(library_flags ${sanitize} -fsanitize=fuzzer-no-link)
 elseif(SLUICE_SANITIZER STREQUAL "thread")
@@ -150,13 +156,22 @@ elseif(SLUICE_SANITIZER STREQUAL "address")
   configure_file(${SLUICE_ROOT}/app/plot_script.h.in
                  ${CMAKE_CURRENT_BINARY_DIR}/generated/app/plot_script.h @ONLY)
 
+  # Optimisation per file (docs/robustness.md, "Every unit test under ASan + UBSan"): UBSan
+  # makes clang's -O1 slow (one WCSPH kernel instantiation: 24 CPU s at -O1 unsanitized, 20 at
+  # -O0 and 75 at -O1 with ASan + UBSan), and at -O0 the solver runs about 14 times slower than
+  # in Release. So the modules and the test files compile at SLUICE_ASAN_MODULE_OPT, and only
+  # the sources where the unit tests spend their time at SLUICE_SANITIZE_OPT.
+  set(SLUICE_ASAN_MODULE_OPT "-O0" CACHE STRING "Optimisation of the modules and test files in the all-units tree")
+  set(SLUICE_ASAN_HOT_SOURCES "sim/wcsph_2d.cpp;sim/wcsph_3d.cpp;sim/dfsph_solver.cpp;tests/sim/unit_neighbor_grid.cpp"
+      CACHE STRING "Sources (relative to the project) compiled at SLUICE_SANITIZE_OPT in the all-units tree")
   get_target_property(light_sources sluice_light SOURCES)
   function(sluice_module name folder)
     file(GLOB sources CONFIGURE_DEPENDS ${SLUICE_ROOT}/${folder}/*.cpp)
     list(REMOVE_ITEM sources ${light_sources} ${SLUICE_ROOT}/app/main.cpp)
     add_library(${name} STATIC ${sources})
     target_link_libraries(${name} PUBLIC sluice_light ${ARGN})
-    target_compile_options(${name} PRIVATE ${sanitize} -fno-math-errno -fopenmp-simd)
+    target_compile_options(${name} PRIVATE ${sanitize} -fno-math-errno -fopenmp-simd
+                                           ${SLUICE_ASAN_MODULE_OPT})
   endfunction()
   sluice_module(asan_sim sim)
   sluice_module(asan_surface render/surface asan_sim OpenVDB::openvdb)
@@ -169,6 +184,11 @@ elseif(SLUICE_SANITIZER STREQUAL "address")
       ${SLUICE_ROOT}/sim/wcsph_2d.cpp ${SLUICE_ROOT}/sim/wcsph_3d.cpp
       ${SLUICE_ROOT}/sim/dfsph_solver.cpp PROPERTIES COMPILE_OPTIONS -march=native)
   endif()
+  # Per-source options come after the target's on the command line: the last -O wins.
+  foreach(hot ${SLUICE_ASAN_HOT_SOURCES})
+    set_property(SOURCE ${SLUICE_ROOT}/${hot} APPEND PROPERTY COMPILE_OPTIONS
+                 ${SLUICE_SANITIZE_OPT})
+  endforeach()
 
   # Every unit test of the main suite (tests/CMakeLists.txt: label unit = file prefix unit_).
   foreach(folder sim surface render app)
@@ -178,6 +198,7 @@ elseif(SLUICE_SANITIZER STREQUAL "address")
       sluice_sanitized_test(${t})
       get_filename_component(name ${t} NAME_WE)
       target_link_libraries(${name} PRIVATE asan_${folder})
+      target_compile_options(${name} PRIVATE ${SLUICE_ASAN_MODULE_OPT})
     endforeach()
   endforeach()
   sluice_solver_test()
@@ -187,6 +208,16 @@ elseif(SLUICE_SANITIZER STREQUAL "address")
 endif()
 if(SLUICE_SANITIZER STREQUAL "address")
   add_subdirectory(${SLUICE_ROOT}/tests/fuzz ${CMAKE_CURRENT_BINARY_DIR}/fuzz)
+  # The UBSan ignore list's scope (see the file): oneTBB's own downcast passes, the same
+  # downcast in our code is still reported.
+  add_executable(ubsan_scope ubsan_scope.cpp)
+  target_link_libraries(ubsan_scope PRIVATE TBB::tbb)
+  target_compile_options(ubsan_scope PRIVATE ${sanitize})
+  add_test(NAME ubsan_scope_tbb COMMAND ubsan_scope tbb)
+  add_test(NAME ubsan_scope_own COMMAND ubsan_scope own)
+  set_tests_properties(ubsan_scope_tbb ubsan_scope_own PROPERTIES LABELS asan)
+  set_tests_properties(ubsan_scope_own PROPERTIES PASS_REGULAR_EXPRESSION
+                       "ubsan_scope.cpp:[0-9]+:[0-9]+: runtime error: downcast of misaligned")
 else()
   set(SLUICE_LABEL tsan)
   # The ITT collector libtbb loads (see tsan_itt_bridge.cpp); not instrumented itself, it calls
