@@ -25,7 +25,8 @@ int main(int argc, char** argv) {
     tbb::concurrent_hash_map<int, int> map;
     map.insert({0, 0});
     int count = 0;
-    for (auto it = map.begin(); it != map.end(); ++it) ++count;
+    for (auto it = map.begin(); it != map.end(); ++it)
+      ++count;
     std::printf("tbb: %d element(s)\n", count);
     return count == 1 ? 0 : 1;
   }
