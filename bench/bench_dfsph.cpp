@@ -5,6 +5,10 @@
 // steps, iterations of both solves and the density errors.
 //
 //   bench_dfsph [--spacing DP] [--end T] [--threads N] [--wcsph-end T] [--splishsplash] [--cfl C]
+//               [--min-iterations N] [--no-warm-start]
+//
+// --min-iterations and --no-warm-start set /solver/dfsph/min_iterations and warm_start (the
+// scene's defaults otherwise: 2 and on).
 //
 // --splishsplash runs SPlisHSPlasH's DamBreakModel.json geometry instead (1 m cube of water at
 // dp = 1/39 m = 59,319 particles in a 4 x 3 x 1.5 m box, 5 cm above the floor), with its
@@ -31,7 +35,9 @@ struct Options {
   double wcsphEnd = 0.02;
   int threads = 2;
   bool splishsplash = false;
-  double cfl = 0.4;  ///< DFSPH's Courant factor (scenes/dam_break_3d_dfsph.json uses 0.4)
+  double cfl = 0.4;        ///< DFSPH's Courant factor (scenes/dam_break_3d_dfsph.json uses 0.4)
+  int minIterations = -1;  ///< density solve; < 0: the default
+  bool warmStart = true;
 };
 
 SimParams dfsphScene(const Options& o) {
@@ -45,6 +51,8 @@ SimParams dfsphScene(const Options& o) {
   p.boundaryLayers = 2;
   p.threads = o.threads;
   p.spacing = o.spacing;
+  if (o.minIterations >= 0) p.dfsph.minIterations = o.minIterations;
+  p.dfsph.warmStart = o.warmStart;
   if (o.splishsplash) {
     p.spacing = 1.0 / 39.0;
     p.container = Box{{-2.0, 0.0, -0.75}, {2.0, 3.0, 0.75}};
@@ -88,10 +96,15 @@ int main(int argc, char** argv) {
       o.splishsplash = true;
     else if (a == "--cfl")
       o.cfl = next();
+    else if (a == "--min-iterations")
+      o.minIterations = static_cast<int>(next());
+    else if (a == "--no-warm-start")
+      o.warmStart = false;
     else {
       std::fprintf(stderr,
                    "usage: bench_dfsph [--spacing DP] [--end T] [--threads N] "
-                   "[--wcsph-end T] [--splishsplash] [--cfl C]\n");
+                   "[--wcsph-end T] [--splishsplash] [--cfl C] [--min-iterations N] "
+                   "[--no-warm-start]\n");
       return 2;
     }
   }

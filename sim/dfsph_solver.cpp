@@ -69,8 +69,10 @@ inline float laneSum(Lane a) {
 inline Lane laneSqrt(Lane a) {
   return sqrt(a);
 }
-/// Eight records by index, transposed to x, y, z, w registers.
-inline void gather(const Rec4* base, const std::uint32_t* idx, Lane& x, Lane& y, Lane& z, Lane& w) {
+/// Eight records by index (an absolute index, or an offset from base), transposed to x, y, z, w
+/// registers.
+template <class Index>
+inline void gather(const Rec4* base, const Index* idx, Lane& x, Lane& y, Lane& z, Lane& w) {
   auto pair = [&](int a, int b) {
     return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_load_ps(&base[idx[a]].x)),
                                 _mm_load_ps(&base[idx[b]].x), 1);
@@ -92,7 +94,8 @@ inline float laneSum(float a) {
 inline float laneSqrt(float a) {
   return std::sqrt(a);
 }
-inline void gather(const Rec4* base, const std::uint32_t* idx, Lane& x, Lane& y, Lane& z, Lane& w) {
+template <class Index>
+inline void gather(const Rec4* base, const Index* idx, Lane& x, Lane& y, Lane& z, Lane& w) {
   const Rec4& r = base[idx[0]];
   x = r.x;
   y = r.y;
@@ -170,8 +173,15 @@ class DfsphSolver final : public Simulation {
   bool computeFactorsWith(std::size_t stride);
   /// The velocity divergence sum of one particle (the first half of an iteration).
   float divergenceOf(std::size_t i) const;
+  /// divergenceOf() over the list `list` of indices into `rec` and `vel` (absolute, or offsets
+  /// from particle i's own records).
+  template <class Index>
+  float divergenceSum(std::size_t i, const Rec4* rec, const Rec4* vel, const Index* list) const;
   /// Applies the pressures k in mRec[.].w to the velocities (the second half).
   void applyPressure(float dt);
+  template <class Index>
+  void applyPressureRange(std::size_t begin, std::size_t end, float dt, const Index* lists,
+                          bool relative);
   /// Writes k into the pair records and adds it to the accumulated pressure `total`.
   void packPressure(const std::vector<float>& k, std::vector<float>* total, float scale);
   SolveResult densitySolve(double dt);
@@ -233,9 +243,18 @@ class DfsphSolver final : public Simulation {
   std::vector<std::uint16_t> mNeighbours;  ///< fluid + boundary neighbours, self excluded
   std::vector<std::uint32_t> mList;        ///< stride entries per particle, padded to 8
   std::vector<std::uint32_t> mListCount;   ///< padded count per particle
+  /// The same lists as offsets j - i, padded with 0 (the particle itself, whose pair terms are
+  /// exact zeros: x_ii = 0, v_ii = 0): half the bytes of mList, which every pass of both solves
+  /// streams (the pair passes are bound by that stream: docs/benchmarks.md). Used when every
+  /// offset of the step fits (mShortList); a scene whose neighbours lie further apart in the
+  /// cell order falls back to mList.
+  std::vector<std::int16_t> mList16;
+  bool mShortList = false;
   std::size_t mStride = 0;
   std::vector<float> mStep;  ///< k of the current iteration
-  std::vector<float> mDiv;   ///< scratch: divergence per particle
+  /// Velocity divergence per particle at the positions and velocities of computeFactors(), i.e.
+  /// at the start of the divergence solve (its warm start reads it instead of a pair pass).
+  std::vector<float> mDiv;
 
   // The state at the start of the step, restored when the step fails.
   std::vector<Eigen::Vector3d> mSaveX;
@@ -562,6 +581,7 @@ template <ViscosityType Visc>
 bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
   const std::size_t n = fluidCount();
   if (mList.size() < n * stride) mList.resize(n * stride);
+  if (mList16.size() < n * stride) mList16.resize(n * stride);
   const Kernel kernel = mKernel;
   const float support2 = static_cast<float>(mSupport * mSupport);
   const float volume = static_cast<float>(mVolume);
@@ -577,6 +597,7 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
   constexpr bool xsph = Visc == ViscosityType::Xsph;
   constexpr bool laminar = Visc == ViscosityType::Laminar;
   std::atomic<bool> overflow{false};
+  std::atomic<bool> wide{false};
 
   forRanges(n, 128, [&](const auto& r) {
     struct Range {
@@ -657,6 +678,18 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
       std::copy(hits.begin(), hits.begin() + static_cast<std::ptrdiff_t>(nf), list);
       for (std::size_t k = nf; k < padded; ++k)
         list[k] = static_cast<std::uint32_t>(n);  // the far record
+      std::int16_t* list16 = mList16.data() + i * stride;
+      bool fits = true;
+      for (std::size_t k = 0; k < nf; ++k) {
+        const std::ptrdiff_t offset =
+            static_cast<std::ptrdiff_t>(hits[k]) - static_cast<std::ptrdiff_t>(i);
+        fits = fits && offset >= std::numeric_limits<std::int16_t>::min() &&
+               offset <= std::numeric_limits<std::int16_t>::max();
+        list16[k] = static_cast<std::int16_t>(offset);
+      }
+      for (std::size_t k = nf; k < padded; ++k)
+        list16[k] = 0;
+      if (!fits) wide.store(true, std::memory_order_relaxed);
       mListCount[i] = static_cast<std::uint32_t>(padded);
       mNeighbours[i] = static_cast<std::uint16_t>(std::min<std::size_t>(nf + nb, 65535));
       const std::size_t bpadded = (nb + 7) / 8 * 8;
@@ -668,6 +701,7 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
       const Lane xi(pi.x), yi(pi.y), zi(pi.z), ui(vi.x), vvi(vi.y), wi(vi.z);
       const Lane zero(0.0f), eta2v(eta2);
       Lane rho = zero, gx = zero, gy = zero, gz = zero, sq = zero, ax = zero, ay = zero, az = zero;
+      Lane div = zero;
       for (std::size_t k = 0; k < padded; k += kLanes) {
         Lane X, Y, Z, K, U, V, W, unused;
         gather(mRec.data(), list + k, X, Y, Z, K);
@@ -680,8 +714,10 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
         gy = gy + f * dy;
         gz = gz + f * dz;
         sq = sq + f * f * r2;
+        // The divergence of divergenceOf(), for the warm start of the divergence solve.
+        gather(mV.data(), list + k, U, V, W, unused);
+        div = div + f * ((ui - U) * dx + (vvi - V) * dy + (wi - W) * dz);
         if constexpr (xsph || laminar) {
-          gather(mV.data(), list + k, U, V, W, unused);
           if constexpr (xsph) {
             const Lane wk = kernel.value(rr);
             ax = ax + wk * (U - ui);
@@ -750,23 +786,34 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
         mSb[i][2] = 0.0f;
         mVisc[i][2] = 0.0f;
       }
+      const Eigen::Vector3f& si = mSb[i];
+      mDiv[i] = volume * laneSum(div) + vi.x * si[0] + vi.y * si[1] + vi.z * si[2];
     }
   });
+  mShortList = !wide.load();
   return !overflow.load();
 }
 
 template <int Dim, class Kernel>
 float DfsphSolver<Dim, Kernel>::divergenceOf(std::size_t i) const {
+  if (mShortList)
+    return divergenceSum(i, mRec.data() + i, mV.data() + i, mList16.data() + i * mStride);
+  return divergenceSum(i, mRec.data(), mV.data(), mList.data() + i * mStride);
+}
+
+template <int Dim, class Kernel>
+template <class Index>
+float DfsphSolver<Dim, Kernel>::divergenceSum(std::size_t i, const Rec4* rec, const Rec4* vel,
+                                              const Index* list) const {
   const Kernel kernel = mKernel;
   const Rec4 pi = mRec[i], vi = mV[i];
   const Lane xi(pi.x), yi(pi.y), zi(pi.z), ui(vi.x), vvi(vi.y), wi(vi.z);
   Lane acc(0.0f);
-  const std::uint32_t* list = mList.data() + i * mStride;
   const std::uint32_t count = mListCount[i];
   for (std::uint32_t k = 0; k < count; k += kLanes) {
     Lane X, Y, Z, K, U, V, W, unused;
-    gather(mRec.data(), list + k, X, Y, Z, K);
-    gather(mV.data(), list + k, U, V, W, unused);
+    gather(rec, list + k, X, Y, Z, K);
+    gather(vel, list + k, U, V, W, unused);
     const Lane dx = xi - X, dy = yi - Y, dz = zi - Z;
     const Lane f = kernel.gradientFactor(laneSqrt(dx * dx + dy * dy + dz * dz));
     acc = acc + f * ((ui - U) * dx + (vvi - V) * dy + (wi - W) * dz);
@@ -777,19 +824,32 @@ float DfsphSolver<Dim, Kernel>::divergenceOf(std::size_t i) const {
 
 template <int Dim, class Kernel>
 void DfsphSolver<Dim, Kernel>::applyPressure(float dt) {
+  forRanges(fluidCount(), 256, [&](const auto& r) {
+    if (mShortList)
+      applyPressureRange(r.begin(), r.end(), dt, mList16.data(), true);
+    else
+      applyPressureRange(r.begin(), r.end(), dt, mList.data(), false);
+  });
+}
+
+template <int Dim, class Kernel>
+template <class Index>
+void DfsphSolver<Dim, Kernel>::applyPressureRange(std::size_t begin, std::size_t end, float dt,
+                                                  const Index* lists, bool relative) {
   const Kernel kernel = mKernel;
   const float boundaryFactor = mBoundaryFactor;
   const float volume = static_cast<float>(mVolume);
-  forRanges(fluidCount(), 256, [&](const auto& r) {
-    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+  {
+    for (std::size_t i = begin; i < end; ++i) {
       const Rec4 pi = mRec[i];
       const Lane xi(pi.x), yi(pi.y), zi(pi.z), ki(pi.w);
       Lane gx(0.0f), gy(0.0f), gz(0.0f);
-      const std::uint32_t* list = mList.data() + i * mStride;
+      const Index* list = lists + i * mStride;
+      const Rec4* rec = relative ? mRec.data() + i : mRec.data();
       const std::uint32_t count = mListCount[i];
       for (std::uint32_t k = 0; k < count; k += kLanes) {
         Lane X, Y, Z, K;
-        gather(mRec.data(), list + k, X, Y, Z, K);
+        gather(rec, list + k, X, Y, Z, K);
         const Lane dx = xi - X, dy = yi - Y, dz = zi - Z;
         const Lane s = (ki + K) * kernel.gradientFactor(laneSqrt(dx * dx + dy * dy + dz * dz));
         gx = gx + s * dx;
@@ -803,7 +863,7 @@ void DfsphSolver<Dim, Kernel>::applyPressure(float dt) {
       v.y -= dt * (volume * laneSum(gy) + kb * sb[1]);
       if constexpr (Dim == 3) v.z -= dt * (volume * laneSum(gz) + kb * sb[2]);
     }
-  });
+  }
 }
 
 template <int Dim, class Kernel>
@@ -871,7 +931,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::diverge
     const float scale = static_cast<float>(kWarmStart * (mLastDt > 0.0 ? mLastDt / dt : 1.0));
     forRanges(n, 256, [&](const auto& r) {
       for (std::size_t i = r.begin(); i < r.end(); ++i) {
-        const bool compressing = mNeighbours[i] >= surface && divergenceOf(i) > 0.0f;
+        const bool compressing = mNeighbours[i] >= surface && mDiv[i] > 0.0f;
         mStep[i] = compressing ? scale * mKappaV[i] : 0.0f;
       }
     });
@@ -1424,6 +1484,7 @@ std::size_t DfsphSolver<Dim, Kernel>::memoryBytes() const {
   add(mNeighbours);
   add(mList);
   add(mListCount);
+  add(mList16);
   add(mStep);
   add(mDiv);
   add(mSaveX);
