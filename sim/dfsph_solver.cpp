@@ -59,6 +59,10 @@ struct alignas(16) Rec4 {
 constexpr float kFar = 1.0e18f;
 // Fraction of the last step's pressure a solve starts from (SPlisHSPlasH's warm start).
 constexpr float kWarmStart = 0.5f;
+// A step is taken again when the speed after its density solve moves a particle further than
+// kRejectFactor times the CFL distance cfl dp (see stepImpl), at most kMaxRetries times a step.
+constexpr double kRejectFactor = 2.0;
+constexpr int kMaxRetries = 3;
 
 #if defined(SLUICE_SIM_HAVE_AVX2)
 using Lane = Float8;
@@ -1030,26 +1034,52 @@ void DfsphSolver<Dim, Kernel>::stepImpl(double maxDt) {
   }
   keepStepStart();
   const std::size_t n = fluidCount();
-
-  // Non-pressure forces: v* = v + dt g (+ viscosity).
-  const float dtf = static_cast<float>(dt);
   const bool laminar = mParams.viscosity == ViscosityType::Laminar;
   const bool xsph = mParams.viscosity == ViscosityType::Xsph;
-  const float viscScale = laminar ? dtf : (xsph ? 1.0f : 0.0f);
-  const Eigen::Vector3f dv = dtf * mGravity;
-  forRanges(n, 4096, [&](const auto& r) {
-    for (std::size_t i = r.begin(); i < r.end(); ++i) {
-      Rec4& v = mV[i];
-      v.x += dv[0] + viscScale * mVisc[i][0] + dtf * mWallHydro[i][0];
-      v.y += dv[1] + viscScale * mVisc[i][1] + dtf * mWallHydro[i][1];
-      v.z += dv[2] + viscScale * mVisc[i][2] + dtf * mWallHydro[i][2];
-    }
-  });
-  addStage("integrate", t0);
+  SolveResult density;
+  for (int attempt = 0;; ++attempt) {
+    // Non-pressure forces: v* = v + dt g (+ viscosity).
+    const float dtf = static_cast<float>(dt);
+    const float viscScale = laminar ? dtf : (xsph ? 1.0f : 0.0f);
+    const Eigen::Vector3f dv = dtf * mGravity;
+    forRanges(n, 4096, [&](const auto& r) {
+      for (std::size_t i = r.begin(); i < r.end(); ++i) {
+        Rec4& v = mV[i];
+        v.x += dv[0] + viscScale * mVisc[i][0] + dtf * mWallHydro[i][0];
+        v.y += dv[1] + viscScale * mVisc[i][1] + dtf * mWallHydro[i][1];
+        v.z += dv[2] + viscScale * mVisc[i][2] + dtf * mWallHydro[i][2];
+      }
+    });
+    addStage("integrate", t0);
 
-  t0 = Clock::now();
-  const SolveResult density = densitySolve(dt);
-  addStage("density_solve", t0);
+    t0 = Clock::now();
+    density = densitySolve(dt);
+    addStage("density_solve", t0);
+
+    // The step was sized by the CFL condition on the speed before the pressure acted (the last
+    // speed plus g dt). Where the pressure accelerates the fluid hard (the corner of a released
+    // column, an impact) the speed it reaches moves particles much further than the CFL
+    // distance cfl dp in this step; such a step is taken again at the CFL step of the speed
+    // reached (a smaller step reaches less). Without this the first steps of a dam break
+    // (5 ms at rest) shot the toe ahead of Martin & Moyce's front (docs/validation.md).
+    t0 = Clock::now();
+    const double v2max = tbb::parallel_deterministic_reduce(
+        tbb::blocked_range<std::size_t>(0, n, 4096), 0.0,
+        [&](const auto& r, double m) {
+          for (std::size_t i = r.begin(); i < r.end(); ++i) {
+            const Rec4 v = mV[i];
+            m = std::max(m, double(v.x) * v.x + double(v.y) * v.y + double(v.z) * v.z);
+          }
+          return m;
+        },
+        [](double a, double b) { return std::max(a, b); });
+    const double reached = std::sqrt(v2max);
+    const double limit = kRejectFactor * mParams.cfl * mDp;
+    if (attempt >= kMaxRetries || !(dt * reached > limit)) break;
+    rollBack();
+    dt = mParams.cfl * mDp / reached;
+    mDtCap = dt;
+  }
 
   // Advect, and check everything before the sort can drop a bad particle as "outside".
   t0 = Clock::now();
