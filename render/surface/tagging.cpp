@@ -95,6 +95,50 @@ class CellGrid {
     return false;
   }
 
+  /// Calls `rows(begin, end)` for the sorted slot ranges that can hold a particle within the
+  /// radius of `p`, nearest rows first (the cell rows in order of their offset from p's row, each
+  /// cut to the cells its chord through the sphere touches; a row the sphere misses is skipped),
+  /// until `rows` returns true; returns whether it did. Every particle closer than the radius is
+  /// in one range, and the ranges are a fixed function of p: deterministic. The cut skips about
+  /// a third of the candidates of forEachRange, which costs nothing in a sum over the kernel (a
+  /// skipped candidate lies beyond the support); the order lets a sum that only has to reach a
+  /// bound stop early.
+  template <class Rows>
+  bool forEachRangeInSphere(const Eigen::Vector3f& p, Rows&& rows) const {
+    // (dy, dz) cell offsets of the 5 x 5 rows, by dy^2 + dz^2.
+    static constexpr int kRows[25][2] = {
+        {0, 0},  {-1, 0}, {1, 0},  {0, -1},  {0, 1},   {-1, -1}, {1, -1}, {-1, 1}, {1, 1},
+        {-2, 0}, {2, 0},  {0, -2}, {0, 2},   {-2, -1}, {2, -1},  {-2, 1}, {2, 1},  {-1, -2},
+        {1, -2}, {-1, 2}, {1, 2},  {-2, -2}, {2, -2},  {-2, 2},  {2, 2}};
+    long c[3];
+    cellCoords(p, c);
+    const float width = 1.0f / mInv, pad = 0.01f * width;
+    for (const auto& o : kRows) {
+      if (!mIs3d && o[1] != 0) continue;
+      const long y = c[1] + o[0], z = c[2] + o[1];
+      if (y < 0 || y >= mDims[1] || z < 0 || z >= mDims[2]) continue;
+      // Distance from p to the row's slab in y and z, less a pad for the rounding of the cell
+      // assignment (so a particle is never cut, only a few more kept).
+      const auto gap = [&](int a, long cell) {
+        const float centre = mLo[a] + (static_cast<float>(cell) + 0.5f) * width;
+        return std::max(0.0f, std::abs(p[a] - centre) - 0.5f * width - pad);
+      };
+      const float dy = gap(1, y), dz = mIs3d ? gap(2, z) : 0.0f;
+      const float chord2 = mRadius2 - dy * dy - dz * dz;
+      if (chord2 <= 0.0f) continue;
+      const float chord = std::sqrt(chord2) + pad;
+      // Cell of a coordinate as the grid assigns it (monotone in x), clamped to the reach.
+      const auto cellX = [&](float x) {
+        return std::clamp(static_cast<long>(std::max(0.0f, (x - mLo[0]) * mInv)),
+                          std::max(0L, c[0] - kReach), std::min(mDims[0] - 1, c[0] + kReach));
+      };
+      const long row = (z * mDims[1] + y) * mDims[0];
+      if (rows(mStart[row + cellX(p[0] - chord)], mStart[row + cellX(p[0] + chord) + 1]))
+        return true;
+    }
+    return false;
+  }
+
   /// Same, but the cell of `p` first: a particle in a crowd finds a neighbour in a few distance
   /// tests, and an early exit skips the other 124 cells.
   template <class Visit>
@@ -153,6 +197,46 @@ void forEachNeighbour(const std::vector<Eigen::Vector3f>& positions, bool is3d, 
   });
 }
 
+/// The kernel density pass: relative densities into `density`, or, when `tags` is given, the tags
+/// instead (1 below 1 - threshold). The poly6 sum of each particle runs in a local accumulator
+/// over the contiguous slot ranges of its cell rows, nearest rows first, without a branch
+/// (a = max(0, 1 - q^2) is 0 beyond the support), in a fixed order: deterministic. Every term
+/// is >= 0, so the partial sums only grow: the tag pass stops as soon as a particle's sum reaches
+/// the interior bound (an interior particle, most of a fluid), and its tags are exactly those of
+/// the densities (the same sums in the same order, float(sum * norm) monotone in the sum).
+void densityPass(const sim::ParticleFrame& frame, const TaggingParams& params, float* density,
+                 std::uint8_t* tags) {
+  const std::size_t n = frame.positions.size();
+  const bool is3d = frame.dimension == 3;
+  const double support = params.supportRatio * frame.spacing;
+  const double norm = 1.0 / latticeDensity(is3d ? 3 : 2, params.supportRatio);
+  const float limit = static_cast<float>(1.0 - params.threshold);
+  const float invSupport2 = static_cast<float>(1.0 / (support * support));
+  const CellGrid grid(frame.positions, is3d, support);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
+    for (std::size_t s = r.begin(); s < r.end(); ++s) {
+      const Eigen::Vector3f p = grid.sorted(s);
+      double sum = 0.0;
+      const bool interior =
+          grid.forEachRangeInSphere(p, [&](std::uint32_t begin, std::uint32_t end) {
+            float row = 0.0f;
+            for (std::uint32_t t = begin; t < end; ++t) {
+              const float a =
+                  std::max(0.0f, 1.0f - (grid.sorted(t) - p).squaredNorm() * invSupport2);
+              row += a * a * a;
+            }
+            sum += row;
+            return tags && static_cast<float>(sum * norm) >= limit;
+          });
+      if (tags) {
+        tags[grid.order(s)] = interior ? 0 : 1;
+      } else {
+        density[grid.order(s)] = static_cast<float>(sum * norm);
+      }
+    }
+  });
+}
+
 }  // namespace
 
 std::vector<std::string> TaggingParams::validate() const {
@@ -186,31 +270,7 @@ std::vector<float> relativeDensity(const sim::ParticleFrame& frame, const Taggin
   if (!(std::isfinite(frame.spacing) && frame.spacing > 0.0))
     throw InputError("surface tagging: particle spacing must be > 0, got " +
                      formatNumber(frame.spacing));
-  const bool is3d = frame.dimension == 3;
-  const double support = params.supportRatio * frame.spacing;
-  const double norm = 1.0 / latticeDensity(is3d ? 3 : 2, params.supportRatio);
-
-  const float invSupport2 = static_cast<float>(1.0 / (support * support));
-  // The poly6 sum of each particle in a local accumulator over contiguous slot ranges, without a
-  // branch (a = max(0, 1 - q^2) is 0 beyond the support), in the grid's fixed order:
-  // deterministic.
-  const CellGrid grid(frame.positions, is3d, support);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
-    for (std::size_t s = r.begin(); s < r.end(); ++s) {
-      const Eigen::Vector3f p = grid.sorted(s);
-      double sum = 0.0;
-      grid.forEachRange(p, [&](std::uint32_t begin, std::uint32_t end) {
-        float row = 0.0f;
-        for (std::uint32_t t = begin; t < end; ++t) {
-          const float a = std::max(0.0f, 1.0f - (grid.sorted(t) - p).squaredNorm() * invSupport2);
-          row += a * a * a;
-        }
-        sum += row;
-        return false;
-      });
-      out[grid.order(s)] = static_cast<float>(sum * norm);
-    }
-  });
+  densityPass(frame, params, out.data(), nullptr);
   return out;
 }
 
@@ -223,7 +283,14 @@ std::vector<std::uint8_t> tagSurface(const std::vector<float>& relative, double 
 }
 
 std::vector<std::uint8_t> tagSurface(const sim::ParticleFrame& frame, const TaggingParams& params) {
-  return tagSurface(relativeDensity(frame, params), params.threshold);
+  if (auto errors = params.validate(); !errors.empty()) throw InputError(std::move(errors));
+  std::vector<std::uint8_t> tags(frame.positions.size(), 0);
+  if (tags.empty()) return tags;
+  if (!(std::isfinite(frame.spacing) && frame.spacing > 0.0))
+    throw InputError("surface tagging: particle spacing must be > 0, got " +
+                     formatNumber(frame.spacing));
+  densityPass(frame, params, nullptr, tags.data());
+  return tags;
 }
 
 void tagFrame(sim::ParticleFrame& frame, const TaggingParams& params) {

@@ -173,6 +173,44 @@ TEST(Tagging, JitteredBlockAndTwoDimensions) {
   EXPECT_EQ(t2[9 * 10 + 9], 1);
 }
 
+TEST(Tagging, DensityMatchesABruteForceSumAndTheTagPassMatchesTheDensities) {
+  // The density pass visits only the cells a particle's support can reach (rows cut to their
+  // chord) and the tag pass stops once a sum reaches the interior bound: checked against an
+  // O(n^2) sum over every pair, and the tags against the densities, on a disordered frame with
+  // loose drops and in 2D, at a threshold that puts many particles near the bound.
+  sim::ParticleFrame f = damBreakFrame();
+  f.positions.emplace_back(0.11f, 0.31f, 0.05f);  // far from everything: the self term alone
+  sim::ParticleFrame f2;
+  f2.dimension = 2;
+  f2.spacing = kDp;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(-0.3f, 0.3f);
+  for (int i = 0; i < 30; ++i)
+    for (int j = 0; j < 12 - i / 3; ++j)
+      f2.positions.emplace_back((i + 0.5f + u(rng)) * kDp, (j + 0.5f + u(rng)) * kDp, 0.0f);
+  for (const sim::ParticleFrame* frame : {&f, &f2}) {
+    for (const double threshold : {0.15, 0.05, 0.3}) {
+      TaggingParams p;
+      p.threshold = threshold;
+      const std::vector<float> rho = relativeDensity(*frame, p);
+      if (threshold == 0.15) {
+        const double support = p.supportRatio * kDp;
+        const double norm = latticeDensity(frame->dimension, p.supportRatio);
+        for (std::size_t i = 0; i < frame->size(); ++i) {
+          double sum = 0.0;
+          for (const auto& q : frame->positions) {
+            const double q2 =
+                (q - frame->positions[i]).cast<double>().squaredNorm() / (support * support);
+            if (q2 < 1.0) sum += std::pow(1.0 - q2, 3);
+          }
+          ASSERT_NEAR(rho[i], sum / norm, 1e-5) << "particle " << i;
+        }
+      }
+      EXPECT_EQ(tagSurface(*frame, p), tagSurface(rho, threshold)) << threshold;
+    }
+  }
+}
+
 TEST(Tagging, ExpandTagsReachesTheGivenRadius) {
   const sim::ParticleFrame f = block(10, 1, 1);  // a row of particles 1 dp apart
   std::vector<std::uint8_t> tags(10, 0);
