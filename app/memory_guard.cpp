@@ -29,11 +29,15 @@ constexpr double kBytesPerCell = 160.0;
 // the float leaves the interior fill and trim pass through, per voxel^2 of its surface the narrow
 // band (six voxels deep, in 8^3 leaves), OpenVDB's meshing buffers, the mesh (about two triangles
 // per voxel^2) and the renderer's copies of it (interleaved vertices, index buffers, culled index
-// lists), and a working set of the reconstruction that does not grow with the frame. Fitted to
-// the peaks unit_memory_guard measures (docs/robustness.md) and rounded up.
+// lists), and a working set of the reconstruction that does not grow with the frame: the filter
+// chain's (its level-set filter's buffers) is larger than averaged positions' since the interior
+// fill and trim stopped using OpenVDB's morphology (session 5: the averaged peak fell from 13.6 to
+// 6.3 MiB, the chain's stayed). Fitted to the peaks unit_memory_guard measures
+// (docs/robustness.md) and rounded up.
 constexpr double kBytesPerVolumeVoxel = 4.0;
 constexpr double kBytesPerAreaVoxel = 400.0;
-constexpr double kSurfaceBytes = 16.0 * 1024 * 1024;
+constexpr double kSurfaceBytesFilterChain = 16.0 * 1024 * 1024;
+constexpr double kSurfaceBytesAveraged = 8.0 * 1024 * 1024;
 
 // The renderer, from its framebuffers (render/gl/renderer.cpp, createTargets): single-sampled
 // (FXAA or none) colour 4 + depth-stencil 4 + resolve 4 + background 4 + g-buffer position 16 and
@@ -204,7 +208,9 @@ MemoryEstimate estimateMemory(const Scene& scene, bool simulate) {
     const double voxel = scene.surface.voxelRatio * p.spacing;
     e.surfaceVolumeVoxels = fluid * std::pow(p.spacing / voxel, 3);
     e.surfaceAreaVoxels = fluidArea / (voxel * voxel);
-    e.surfaceFixedBytes = kSurfaceBytes;
+    e.surfaceFixedBytes = scene.surface.method == surface::SmoothMethod::AveragedPositions
+                              ? kSurfaceBytesAveraged
+                              : kSurfaceBytesFilterChain;
     e.bytesPerVolumeVoxel = kBytesPerVolumeVoxel;
     e.bytesPerAreaVoxel = kBytesPerAreaVoxel;
   }

@@ -106,15 +106,108 @@ double meanFaceHeight(double r, double dp) {
   return sum / (kSamples * kSamples);
 }
 
+using BoolLeaf = openvdb::BoolTree::LeafNodeType;
+using LeafMask = BoolLeaf::NodeMaskType;
+
+/// Erosion (kDilate false) or dilation of the active voxels of `in` by a (2w+1)^3 box, w <= 4:
+/// the same set as OpenVDB's erodeActiveValues / dilateActiveValues(in, w, NN_FACE_EDGE_VERTEX)
+/// for a tree without active tiles (w iterations of the 26-neighbourhood are the box), computed
+/// separably per leaf: the leaf and its 26 neighbours as a (8 + 2w)^3 window of bit rows, then
+/// 2w shifted ANDs (ORs) along z, y and x. OpenVDB erodes by dilating the complement over a copy
+/// of the topology; on the 1M-particle block this takes a fraction of its time (docs/surface.md,
+/// "Session 5"). Returns the (origin, mask) of every leaf with a voxel on.
+template <bool kDilate>
+std::vector<std::pair<openvdb::Coord, LeafMask>> boxMorphology(const openvdb::BoolTree& in, int w) {
+  std::vector<openvdb::Coord> origins;
+  for (auto it = in.cbeginLeaf(); it; ++it) {
+    if (!kDilate) {
+      origins.push_back(it->origin());
+      continue;
+    }
+    for (int a = -1; a <= 1; ++a)
+      for (int b = -1; b <= 1; ++b)
+        for (int c = -1; c <= 1; ++c)
+          origins.push_back(it->origin().offsetBy(8 * a, 8 * b, 8 * c));
+  }
+  std::sort(origins.begin(), origins.end());
+  origins.erase(std::unique(origins.begin(), origins.end()), origins.end());
+  std::vector<std::pair<openvdb::Coord, LeafMask>> out(origins.size());
+  const int width = 8 + 2 * w;
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, origins.size(), 64), [&](const auto& r) {
+    openvdb::tree::ValueAccessor<const openvdb::BoolTree> acc(in);
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      const openvdb::Coord o = origins[i];
+      const BoolLeaf* nb[3][3][3];
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b)
+          for (int c = 0; c < 3; ++c)
+            nb[a][b][c] = acc.probeConstLeaf(o.offsetBy(8 * (a - 1), 8 * (b - 1), 8 * (c - 1)));
+      // z rows of the window: bit k of row (X, Y) is z = k - w of the column at x = X - w,
+      // y = Y - w (a voxel's bit in a leaf mask: x * 64 + y * 8 + z; byte x * 8 + y holds its
+      // z row). After the z pass, bit z of zr[X][Y] is the op over z - w .. z + w.
+      std::uint8_t zr[16][16];
+      for (int X = 0; X < width; ++X) {
+        const int gx = X - w + 8, la = gx / 8, lx = gx % 8;
+        for (int Y = 0; Y < width; ++Y) {
+          const int gy = Y - w + 8, lb = gy / 8, ly = gy % 8;
+          std::uint32_t full = 0;
+          for (int c = 0; c < 3; ++c)
+            if (const BoolLeaf* l = nb[la][lb][c])
+              full |= std::uint32_t(l->getValueMask().template getWord<std::uint8_t>(lx * 8 + ly))
+                      << (8 * c);
+          const std::uint32_t row = full >> (8 - w);
+          std::uint32_t v = row;
+          for (int j = 1; j <= 2 * w; ++j)
+            v = kDilate ? (v | row >> j) : (v & row >> j);
+          zr[X][Y] = static_cast<std::uint8_t>(v);
+        }
+      }
+      std::uint8_t yr[16][8];
+      for (int X = 0; X < width; ++X)
+        for (int y = 0; y < 8; ++y) {
+          std::uint8_t v = zr[X][y];
+          for (int j = 1; j <= 2 * w; ++j)
+            v = kDilate ? (v | zr[X][y + j]) : (v & zr[X][y + j]);
+          yr[X][y] = v;
+        }
+      LeafMask m;
+      for (int x = 0; x < 8; ++x)
+        for (int y = 0; y < 8; ++y) {
+          std::uint8_t v = yr[x][y];
+          for (int j = 1; j <= 2 * w; ++j)
+            v = kDilate ? (v | yr[x + j][y]) : (v & yr[x + j][y]);
+          m.template getWord<std::uint8_t>(x * 8 + y) = v;
+        }
+      out[i] = {o, m};
+    }
+  });
+  out.erase(std::remove_if(out.begin(), out.end(), [](const auto& l) { return l.second.isOff(); }),
+            out.end());
+  return out;
+}
+
+/// The tree of boxMorphology's leaves.
+openvdb::BoolTree::Ptr toTree(const std::vector<std::pair<openvdb::Coord, LeafMask>>& leaves) {
+  auto tree = std::make_shared<openvdb::BoolTree>(false);
+  for (const auto& [origin, mask] : leaves)
+    tree->touchLeaf(origin)->setValueMask(mask);
+  return tree;
+}
+
 /// Deactivates the voxels whose whole (2w+1)^3 neighbourhood is inside: ParticlesToLevelSet
 /// leaves every voxel of a block of fluid active (a sphere's inside value never goes below -r),
 /// and the filters would otherwise work on the volume instead of the band.
 void trimInterior(GridT& grid) {
   const float inside = -grid.background();
   auto mask = openvdb::tools::sdfInteriorMask(grid.tree(), 0.0f);
-  openvdb::tools::erodeActiveValues(*mask, static_cast<int>(kHalfWidth),
-                                    openvdb::tools::NN_FACE_EDGE_VERTEX,
-                                    openvdb::tools::IGNORE_TILES);
+  const int w = static_cast<int>(kHalfWidth);
+  if (mask->hasActiveTiles()) {
+    // An interior tile (not made by the reconstructions here; kept for safety): OpenVDB's own.
+    openvdb::tools::erodeActiveValues(*mask, w, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                      openvdb::tools::IGNORE_TILES);
+  } else {
+    mask = toTree(boxMorphology<false>(*mask, w));
+  }
   openvdb::tree::LeafManager<GridT::TreeType> leaves(grid.tree());
   leaves.foreach ([&](GridT::TreeType::LeafNodeType& leaf, std::size_t) {
     const auto* maskLeaf = mask->probeConstLeaf(leaf.origin());
@@ -136,18 +229,24 @@ void trimInterior(GridT& grid) {
 void fillInterior(GridT& grid, const std::vector<Eigen::Vector3f>& interior, double dp,
                   double voxel) {
   if (interior.empty()) return;
-  openvdb::BoolTree mask(false);
+  openvdb::BoolTree marked(false);
+  openvdb::BoolTree::Ptr closed;
   {
-    openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(mask);
+    openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(marked);
     const openvdb::math::Transform& xf = grid.transform();
     for (const auto& p : interior)
       acc.setValueOn(xf.worldToIndexCellCentered(openvdb::Vec3d(p.x(), p.y(), p.z())), true);
   }
   const int reach = std::max(1, static_cast<int>(std::ceil(0.5 * dp / voxel - 1e-9)));
-  openvdb::tools::dilateActiveValues(mask, reach + 1, openvdb::tools::NN_FACE_EDGE_VERTEX,
-                                     openvdb::tools::IGNORE_TILES);
-  openvdb::tools::erodeActiveValues(mask, 1, openvdb::tools::NN_FACE_EDGE_VERTEX,
-                                    openvdb::tools::IGNORE_TILES);
+  if (reach + 1 <= 4) {
+    closed = toTree(boxMorphology<false>(*toTree(boxMorphology<true>(marked, reach + 1)), 1));
+  } else {
+    openvdb::tools::dilateActiveValues(marked, reach + 1, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                       openvdb::tools::IGNORE_TILES);
+    openvdb::tools::erodeActiveValues(marked, 1, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                      openvdb::tools::IGNORE_TILES);
+  }
+  const openvdb::BoolTree& mask = closed ? *closed : marked;
   using Leaf = GridT::TreeType::LeafNodeType;
   std::vector<std::pair<const openvdb::BoolTree::LeafNodeType*, Leaf*>> pairs;
   for (auto it = mask.cbeginLeaf(); it; ++it)
