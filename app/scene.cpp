@@ -767,9 +767,11 @@ Scene parseScene(std::string_view text, const std::string& displayName,
     });
     const bool dfsph = sp.method == sim::SolverMethod::Dfsph;
     if (dfsph) {
-      // Defaults of the incompressible solver (SPlisHSPlasH's dam break): dt = 0.4 dp / v_max
-      // and XSPH; a given key overrides them below.
-      sp.cfl = 0.4;
+      // Defaults of the incompressible solver: dt = 0.8 dp / v_max (twice SPlisHSPlasH's 0.4:
+      // on the 3D dam break of bench_dfsph half the steps for 0.76x the CPU time at an average
+      // density error of 0.047 %, inside SPlisHSPlasH's 0.04-0.06 %, with validation_dfsph
+      // passing; docs/benchmarks.md) and XSPH; a given key overrides them below.
+      sp.cfl = 0.8;
       sp.viscosity = sim::ViscosityType::Xsph;
       for (const char* key : {"eos", "integrator", "verlet_euler_every", "density_diffusion",
                               "density_filter", "kernel_correction", "particle_shifting"}) {

@@ -35,7 +35,7 @@ struct Options {
   double wcsphEnd = 0.02;
   int threads = 2;
   bool splishsplash = false;
-  double cfl = 0.4;        ///< DFSPH's Courant factor (scenes/dam_break_3d_dfsph.json uses 0.4)
+  double cfl = 0.8;        ///< DFSPH's Courant factor: the scene format's DFSPH default
   int minIterations = -1;  ///< density solve; < 0: the default
   bool warmStart = true;
 };

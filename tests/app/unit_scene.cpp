@@ -328,8 +328,8 @@ TEST(SceneLoad, DfsphMethodAndItsOptions) {
   j["solver"]["method"] = "dfsph";
   Scene s = parseScene(j.dump(), "d.json", "d.json");
   EXPECT_EQ(s.sim.method, sluice::sim::SolverMethod::Dfsph);
-  // The incompressible defaults: CFL 0.4 on dp / v_max and XSPH.
-  EXPECT_DOUBLE_EQ(s.sim.cfl, 0.4);
+  // The incompressible defaults: CFL 0.8 on dp / v_max and XSPH.
+  EXPECT_DOUBLE_EQ(s.sim.cfl, 0.8);
   EXPECT_EQ(s.sim.viscosity, sluice::sim::ViscosityType::Xsph);
   j["solver"]["cfl"] = 0.3;
   j["solver"]["viscosity"] = {{"type", "laminar"}, {"nu", 1e-5}};

@@ -42,7 +42,7 @@ SimParams dfsphBase(int dim) {
   SimParams p;
   p.dimension = dim;
   p.method = SolverMethod::Dfsph;
-  p.cfl = 0.4;
+  p.cfl = 0.8;
   if (dim == 3) {
     p.smoothingRatio = 1.0;
     p.boundaryLayers = 2;
@@ -265,7 +265,7 @@ TEST(DfsphDamBreak, SurgeFrontFollowsMartinMoyceAsWellAsWcsph) {
       wcsph.rms, wcsph.max, static_cast<unsigned long long>(wcsph.steps), dfsph.rms, dfsph.max,
       static_cast<unsigned long long>(dfsph.steps));
   // One tolerance for both solvers (docs/validation.md): RMS 0.3 and maximum 0.4 in Z = x / a
-  // (measured: WCSPH 0.23 / 0.27, DFSPH 0.26 / 0.33; the ideal release runs ahead of the gate).
+  // (measured: WCSPH 0.23 / 0.27, DFSPH 0.25 / 0.29; the ideal release runs ahead of the gate).
   EXPECT_LT(wcsph.rms, 0.3);
   EXPECT_LT(wcsph.max, 0.4);
   EXPECT_LT(dfsph.rms, 0.3);
