@@ -7,11 +7,16 @@
 //           --dam-break-time (default 0.5 s: the run-up at the far wall, its sheet and spray) and
 //           cached as a Sluice frame file under --cache-dir (default: bench_cache/ in the build
 //           directory), so only the first run pays for the simulation;
+//   dambreak_refined  the 98k dam-break frame (dp 6.2 mm) with every particle replaced by the 8
+//           particles of a 2 x 2 x 2 lattice of spacing dp/2 centred on it (786,320 particles at
+//           3.1 mm): the geometry of the real splash at close to 1M particles, without a 1M DFSPH
+//           run (about 3,000 CPU s); its spray is the 98k run's, only finer sampled. Run with the
+//           1M cases, when the 98k frame is cached.
 //   cloud   a stress case harsher than any dam break: half a settled layer, half thrown uniformly
 //           at random above it at a mean spacing of 1.5 dp (a foam of overlapping spheres).
 // Usage: bench_surface [--runs N] [--max-particles N] [--threads N] [--smooth N]
 // [--voxel-ratio R] [--adaptivity A] [--raster tagged|all|both]
-// [--method filter_chain|averaged_positions|both] [--scenes block,dambreak,cloud]
+// [--method filter_chain|averaged_positions|both] [--scenes block,dambreak,dambreak_refined,cloud]
 // [--cache-dir DIR] [--dam-break-time T] [--no-generate].
 // Each scene runs for every chosen raster mode and smoothing method; "tag" is the tagging time
 // (included in median_s). Results and the machine they were measured on: docs/surface.md.
@@ -141,6 +146,22 @@ std::optional<ParticleFrame> damBreak(double dp, const DamBreakOptions& o) {
   return f;
 }
 
+/// `f` with every particle replaced by the 8 particles of a 2 x 2 x 2 lattice of spacing
+/// f.spacing / 2 centred on it (the same fluid volume, sampled twice as finely).
+ParticleFrame refined(const ParticleFrame& f) {
+  ParticleFrame r;
+  r.spacing = 0.5 * f.spacing;
+  r.container = f.container;
+  r.time = f.time;
+  r.positions.reserve(8 * f.size());
+  const float q = static_cast<float>(0.25 * f.spacing);
+  for (const auto& p : f.positions)
+    for (int i = 0; i < 8; ++i)
+      r.positions.push_back(p +
+                            q * Eigen::Vector3f(i & 1 ? 1 : -1, i & 2 ? 1 : -1, i & 4 ? 1 : -1));
+  return r;
+}
+
 struct Result {
   double median = 0.0;
   double cpu = 0.0;    // CPU seconds of the median run
@@ -196,7 +217,7 @@ int main(int argc, char** argv) {
   int runs = 5;
   std::size_t maxParticles = 1000000;
   int threads = 0;
-  std::string scenes = "block,dambreak,cloud";
+  std::string scenes = "block,dambreak,dambreak_refined,cloud";
   DamBreakOptions dam;
 #ifdef SLUICE_BENCH_CACHE_DIR
   dam.cacheDir = SLUICE_BENCH_CACHE_DIR;
@@ -267,6 +288,15 @@ int main(int argc, char** argv) {
       } else {
         std::fprintf(stderr, "dambreak: dp %.2f mm not cached in %s (--no-generate)\n",
                      damSpacings[i] * 1e3, dam.cacheDir.string().c_str());
+      }
+    }
+    if (i == 2 && wanted("dambreak_refined")) {
+      if (const auto frame = damBreak(
+              damSpacings[1], DamBreakOptions{dam.cacheDir, dam.time, false, dam.threads})) {
+        report("dbrefine", refined(*frame), n);
+      } else {
+        std::fprintf(stderr, "dambreak_refined: the dp %.2f mm frame is not cached in %s\n",
+                     damSpacings[1] * 1e3, dam.cacheDir.string().c_str());
       }
     }
     if (wanted("cloud")) report("cloud", cloud(clouds[i], dp), n);
