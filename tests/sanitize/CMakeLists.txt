@@ -162,12 +162,16 @@ elseif(SLUICE_SANITIZER STREQUAL "address")
   # in Release. So the modules and the test files compile at SLUICE_ASAN_MODULE_OPT, and only
   # the sources where the unit tests spend their time at SLUICE_SANITIZE_OPT.
   set(SLUICE_ASAN_MODULE_OPT "-O0" CACHE STRING "Optimisation of the modules and test files in the all-units tree")
-  set(SLUICE_ASAN_HOT_SOURCES "sim/wcsph_2d.cpp;sim/wcsph_3d.cpp;sim/dfsph_solver.cpp;tests/sim/unit_neighbor_grid.cpp"
+  set(SLUICE_ASAN_HOT_SOURCES "sim/dfsph_solver.cpp;tests/sim/unit_neighbor_grid.cpp"
       CACHE STRING "Sources (relative to the project) compiled at SLUICE_SANITIZE_OPT in the all-units tree")
+  set(SLUICE_ASAN_HOT_KERNELS "CubicSpline"
+      CACHE STRING "WCSPH kernels whose instantiations compile at SLUICE_SANITIZE_OPT in the all-units tree")
   get_target_property(light_sources sluice_light SOURCES)
   function(sluice_module name folder)
     file(GLOB sources CONFIGURE_DEPENDS ${SLUICE_ROOT}/${folder}/*.cpp)
-    list(REMOVE_ITEM sources ${light_sources} ${SLUICE_ROOT}/app/main.cpp)
+    # The WCSPH instantiations are split by kernel below (wcsph_kernel.cpp).
+    list(REMOVE_ITEM sources ${light_sources} ${SLUICE_ROOT}/app/main.cpp
+         ${SLUICE_ROOT}/sim/wcsph_2d.cpp ${SLUICE_ROOT}/sim/wcsph_3d.cpp)
     add_library(${name} STATIC ${sources})
     target_link_libraries(${name} PUBLIC sluice_light ${ARGN})
     target_compile_options(${name} PRIVATE ${sanitize} -fno-math-errno -fopenmp-simd
@@ -178,12 +182,34 @@ elseif(SLUICE_SANITIZER STREQUAL "address")
   sluice_module(asan_render render/gl PNG::PNG ${SLUICE_OSMESA_LIBRARY})
   target_include_directories(asan_render PRIVATE ${SLUICE_OSMESA_INCLUDE_DIR})
   sluice_module(asan_app app asan_sim asan_surface asan_render CLI11::CLI11)
-  # The solver instantiations as the main build compiles them (sim/CMakeLists.txt).
-  if(SLUICE_HAVE_MARCH_NATIVE)
-    set_source_files_properties(
-      ${SLUICE_ROOT}/sim/wcsph_2d.cpp ${SLUICE_ROOT}/sim/wcsph_3d.cpp
-      ${SLUICE_ROOT}/sim/dfsph_solver.cpp PROPERTIES COMPILE_OPTIONS -march=native)
-  endif()
+  # The solver instantiations as the main build compiles them (sim/CMakeLists.txt), but one
+  # translation unit per WCSPH (dimension, kernel) instead of per dimension: wcsph_factory.cpp
+  # is sim/wcsph_2d.cpp and sim/wcsph_3d.cpp's dispatch, wcsph_kernel.cpp one instantiation.
+  set(native $<$<BOOL:${SLUICE_HAVE_MARCH_NATIVE}>:-march=native>)
+  set_source_files_properties(${SLUICE_ROOT}/sim/dfsph_solver.cpp PROPERTIES COMPILE_OPTIONS
+                              "${native}")
+  target_sources(asan_sim PRIVATE wcsph_factory.cpp)
+  foreach(dim 2 3)
+    foreach(kernel CubicSpline:CubicSplineKernel Wendland:WendlandC2Kernel
+                   Gaussian:GaussianKernel Quadratic:QuadraticKernel)
+      string(REPLACE ":" ";" kernel ${kernel})
+      list(GET kernel 0 type)
+      list(GET kernel 1 class)
+      set(instance asan_wcsph_${dim}d_${type})
+      add_library(${instance} OBJECT wcsph_kernel.cpp)
+      target_link_libraries(${instance} PRIVATE sluice_light)
+      target_compile_definitions(${instance} PRIVATE SLUICE_WCSPH_DIM=${dim}
+                                                     SLUICE_WCSPH_KERNEL=${class})
+      if(type IN_LIST SLUICE_ASAN_HOT_KERNELS)
+        set(opt ${SLUICE_SANITIZE_OPT})
+      else()
+        set(opt ${SLUICE_ASAN_MODULE_OPT})
+      endif()
+      target_compile_options(${instance} PRIVATE ${sanitize} -fno-math-errno -fopenmp-simd
+                                                 ${native} ${opt})
+      target_sources(asan_sim PRIVATE $<TARGET_OBJECTS:${instance}>)
+    endforeach()
+  endforeach()
   # Per-source options come after the target's on the command line: the last -O wins.
   foreach(hot ${SLUICE_ASAN_HOT_SOURCES})
     set_property(SOURCE ${SLUICE_ROOT}/${hot} APPEND PROPERTY COMPILE_OPTIONS
