@@ -168,12 +168,12 @@ TEST(DfsphStillTank, ThreeD) {
   EXPECT_TRUE(r.inside) << r.where;
   EXPECT_EQ(r.particles, r.initial);
   EXPECT_LE(r.maxAverageError, dfsphBase(3).dfsph.maxDensityError);
-  // Not the 2 %: over 0.5-2 s the floor pressure is +3.28 % of rho0 g H (+7.8 % before
+  // Not the 2 %: over 0.5-2 s the floor pressure is +3.31 % of rho0 g H (+7.8 % before
   // the mirrored wall pressure was extrapolated hydrostatically into the wall), and the tank is
   // not at rest (kinetic energy about 1e-2 M g H, highest at the walls; docs/validation.md).
   // 5 % holds the measured mean against regressions.
   EXPECT_NEAR(r.floorPressure, r.expected, 0.05 * r.expected);
-  // The floor force is -2.62 %: the side walls' extrapolated pressure carries part of the weight.
+  // The floor force is -2.50 %: the side walls' extrapolated pressure carries part of the weight.
   EXPECT_NEAR(r.floorForcePressure, r.expected, 0.05 * r.expected);
 }
 
