@@ -4,12 +4,14 @@
 // incompressible SPH", ACM TOG 31(4)). Notation (docs/solver.md has the derivation):
 //   rho^_i = rho_i / rho0 = V sum_j W_ij + sum_b V_b W_ib        V = dp^d, V_b = 1 / sum_k W_bk
 //   S_i = V sum_j grad W_ij + s_i,   s_i = sum_b V_b grad W_ib    (boundary part, fixed per step)
-//   alpha_i = 1 / (|S_i|^2 + V^2 sum_j |grad W_ij|^2)
+//   alpha_i = 1 / (|S_i + (c - 1) s_i|^2 + V^2 sum_j |grad W_ij|^2)
 //   pressure velocity update: v_i -= dt (V sum_j (k_i + k_j) grad W_ij + c k_i s_i),  k = p / rho0
 //     (c = 2 on thick walls, pressure mirroring, whose hydrostatic extrapolation into the wall adds
 //     a_i = sum_b V_b (g . x_ib) grad W_ib to the velocity with gravity; c = 1 on thin walls)
 //   density solve: rho*_i = rho^_i + dt div_i,  k_i = max(rho*_i - 1, 0) alpha_i / dt^2
-//   divergence solve: k_i = max(div_i, 0) alpha_i / dt,  div_i = V sum_j v_ij.grad W_ij + v_i.s_i
+//   divergence solve: k_i = max(div_i, 0) alpha_i / dt,  div_i = V sum_j v_ij.grad W_ij + c v_i.s_i
+//     (the wall term with the pressure's factor c: a mirrored wall particle moves with -v_i, and
+//     the divergence stays the adjoint of the pressure term, wall pairs included)
 // Every pair loop reads the neighbour lists built once per step: the solves iterate many times
 // over the same neighbours.
 // Determinism: results are bit-identical from run to run and for any thread count. Every loop
@@ -769,8 +771,9 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
       const Eigen::Vector3f s =
           volume * Eigen::Vector3f(laneSum(gx), laneSum(gy), laneSum(gz)) + sb;
       // The own-pressure change of the predicted density: v_i moves by -dt k_i (S_i + (c - 1)
-      // s_i) with c the boundary pressure factor, each neighbour by dt k_i V grad W_ij.
-      const float own = s.dot(s + (boundaryFactor - 1.0f) * sb);
+      // s_i) with c the boundary pressure factor, each neighbour by dt k_i V grad W_ij, and the
+      // divergence weighs v_i with the same S_i + (c - 1) s_i (its wall term is c v_i . s_i).
+      const float own = (s + (boundaryFactor - 1.0f) * sb).squaredNorm();
       const float denominator = std::max(own, 0.0f) + volume * volume * laneSum(sq);
       // |S|^2 is of order 1/h^2 inside the fluid; an isolated particle gets no pressure.
       mAlpha[i] = denominator > minDenominator ? 1.0f / denominator : 0.0f;
@@ -791,7 +794,8 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
         mVisc[i][2] = 0.0f;
       }
       const Eigen::Vector3f& si = mSb[i];
-      mDiv[i] = volume * laneSum(div) + vi.x * si[0] + vi.y * si[1] + vi.z * si[2];
+      mDiv[i] =
+          volume * laneSum(div) + boundaryFactor * (vi.x * si[0] + vi.y * si[1] + vi.z * si[2]);
     }
   });
   mShortList = !wide.load();
@@ -823,7 +827,8 @@ float DfsphSolver<Dim, Kernel>::divergenceSum(std::size_t i, const Rec4* rec, co
     acc = acc + f * ((ui - U) * dx + (vvi - V) * dy + (wi - W) * dz);
   }
   const Eigen::Vector3f& s = mSb[i];
-  return static_cast<float>(mVolume) * laneSum(acc) + vi.x * s[0] + vi.y * s[1] + vi.z * s[2];
+  return static_cast<float>(mVolume) * laneSum(acc) +
+         mBoundaryFactor * (vi.x * s[0] + vi.y * s[1] + vi.z * s[2]);
 }
 
 template <int Dim, class Kernel>

@@ -157,9 +157,9 @@ TEST(DfsphStillTank, TwoD) {
   EXPECT_TRUE(r.inside) << r.where;
   EXPECT_EQ(r.particles, r.initial);
   EXPECT_LE(r.maxAverageError, dfsphBase(2).dfsph.maxDensityError);
-  // The 2 % over the whole settled window (measured -1.03 %).
+  // The 2 % over the whole settled window (measured -1.29 %).
   EXPECT_NEAR(r.floorPressure, r.expected, 0.02 * r.expected);
-  // The floor carries the weight: momentum, whatever the pressure field (measured -0.06 %).
+  // The floor carries the weight: momentum, whatever the pressure field (measured -0.37 %).
   EXPECT_NEAR(r.floorForcePressure, r.expected, 0.02 * r.expected);
 }
 
@@ -168,13 +168,11 @@ TEST(DfsphStillTank, ThreeD) {
   EXPECT_TRUE(r.inside) << r.where;
   EXPECT_EQ(r.particles, r.initial);
   EXPECT_LE(r.maxAverageError, dfsphBase(3).dfsph.maxDensityError);
-  // Not the 2 %: over 0.5-2 s the floor pressure is +3.31 % of rho0 g H (+7.8 % before
-  // the mirrored wall pressure was extrapolated hydrostatically into the wall), and the tank is
-  // not at rest (kinetic energy about 1e-2 M g H, highest at the walls; docs/validation.md).
-  // 5 % holds the measured mean against regressions.
-  EXPECT_NEAR(r.floorPressure, r.expected, 0.05 * r.expected);
-  // The floor force is -2.50 %: the side walls' extrapolated pressure carries part of the weight.
-  EXPECT_NEAR(r.floorForcePressure, r.expected, 0.05 * r.expected);
+  // The 2 % (measured +0.08 % over 0.5-2 s; +3.31 % with the tank not at rest before the
+  // wall's divergence term carried the mirrored factor, docs/validation.md).
+  EXPECT_NEAR(r.floorPressure, r.expected, 0.02 * r.expected);
+  // The floor carries the weight (measured -0.16 %; -2.50 % before).
+  EXPECT_NEAR(r.floorForcePressure, r.expected, 0.02 * r.expected);
 }
 
 // ---- 2D dam break against Martin & Moyce (1952) -------------------------------------------------
