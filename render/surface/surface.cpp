@@ -411,10 +411,15 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
     st.particlesRasterized = rasterized.size();
   } else {
     grid = makeGrid(voxel);
-    openvdb::tools::ParticlesToLevelSet<GridT> raster(*grid);
-    raster.rasterizeSpheres(ParticleList(rasterized), radius);
-    raster.finalize(/*prune=*/true);
-    st.particlesDropped = raster.getMinCount() + raster.getMaxCount();
+    // Nothing to rasterise when every particle is an isolated drop or lies inside the shell:
+    // OpenVDB's PointPartitioner takes &coords[0] of its empty bin list then (UBSan: reference
+    // binding to a null pointer, PointPartitioner.h:802).
+    if (!rasterized.empty()) {
+      openvdb::tools::ParticlesToLevelSet<GridT> raster(*grid);
+      raster.rasterizeSpheres(ParticleList(rasterized), radius);
+      raster.finalize(/*prune=*/true);
+      st.particlesDropped = raster.getMinCount() + raster.getMaxCount();
+    }
     st.particlesRasterized = rasterized.size() - st.particlesDropped;
   }
   if (st.particlesRasterized == 0 && interior.empty() && drops.empty()) {

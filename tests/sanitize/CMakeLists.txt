@@ -103,6 +103,8 @@ function(sluice_sanitized_test source)
   target_compile_definitions(${name} PRIVATE ${SLUICE_TEST_DEFINITIONS})
   if(SLUICE_SANITIZER STREQUAL "thread")
     sluice_tsan_support(${name})
+  else()
+    target_sources(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/lsan_support.cpp)
   endif()
   gtest_discover_tests(${name} PROPERTIES LABELS ${SLUICE_LABEL} DISCOVERY_TIMEOUT 120
                        WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} ${ARGN})
@@ -162,7 +164,8 @@ elseif(SLUICE_SANITIZER STREQUAL "address")
   # in Release. So the modules and the test files compile at SLUICE_ASAN_MODULE_OPT, and only
   # the sources where the unit tests spend their time at SLUICE_SANITIZE_OPT.
   set(SLUICE_ASAN_MODULE_OPT "-O0" CACHE STRING "Optimisation of the modules and test files in the all-units tree")
-  set(SLUICE_ASAN_HOT_SOURCES "sim/dfsph_solver.cpp;tests/sim/unit_neighbor_grid.cpp"
+  set(SLUICE_ASAN_HOT_SOURCES
+      "sim/dfsph_solver.cpp;render/gl/sample_cull.cpp;tests/sim/unit_neighbor_grid.cpp;tests/sim/unit_kernels.cpp;tests/render/unit_sample_cull.cpp;tests/surface/unit_tagging.cpp"
       CACHE STRING "Sources (relative to the project) compiled at SLUICE_SANITIZE_OPT in the all-units tree")
   set(SLUICE_ASAN_HOT_KERNELS "CubicSpline"
       CACHE STRING "WCSPH kernels whose instantiations compile at SLUICE_SANITIZE_OPT in the all-units tree")
@@ -236,14 +239,18 @@ if(SLUICE_SANITIZER STREQUAL "address")
   add_subdirectory(${SLUICE_ROOT}/tests/fuzz ${CMAKE_CURRENT_BINARY_DIR}/fuzz)
   # The UBSan ignore list's scope (see the file): oneTBB's own downcast passes, the same
   # downcast in our code is still reported.
-  add_executable(ubsan_scope ubsan_scope.cpp)
+  # And the LeakSanitizer suppression's (lsan_support.cpp): a leak of ours is still reported.
+  add_executable(ubsan_scope ubsan_scope.cpp lsan_support.cpp)
   target_link_libraries(ubsan_scope PRIVATE TBB::tbb)
   target_compile_options(ubsan_scope PRIVATE ${sanitize})
   add_test(NAME ubsan_scope_tbb COMMAND ubsan_scope tbb)
   add_test(NAME ubsan_scope_own COMMAND ubsan_scope own)
-  set_tests_properties(ubsan_scope_tbb ubsan_scope_own PROPERTIES LABELS asan)
+  add_test(NAME lsan_scope_own COMMAND ubsan_scope leak)
+  set_tests_properties(ubsan_scope_tbb ubsan_scope_own lsan_scope_own PROPERTIES LABELS asan)
   set_tests_properties(ubsan_scope_own PROPERTIES PASS_REGULAR_EXPRESSION
                        "ubsan_scope.cpp:[0-9]+:[0-9]+: runtime error: downcast of misaligned")
+  set_tests_properties(lsan_scope_own PROPERTIES PASS_REGULAR_EXPRESSION
+                       "LeakSanitizer: detected memory leaks")
 else()
   set(SLUICE_LABEL tsan)
   # The ITT collector libtbb loads (see tsan_itt_bridge.cpp); not instrumented itself, it calls

@@ -2,7 +2,8 @@
 // concurrent_hash_map past an empty bucket, which makes Debian's oneTBB static_cast its flag
 // value 3 to a node pointer (the report the ignore list exempts): it must finish cleanly. Mode
 // "own" does the same kind of downcast in this file: UBSan must still abort on it, so the
-// ignore list has not switched the alignment check off for our code.
+// ignore list has not switched the alignment check off for our code. Mode "leak" loses a block
+// of ours: LeakSanitizer must report it despite the OSMesa suppression (lsan_support.cpp).
 #include <tbb/concurrent_hash_map.h>
 
 #include <cstdint>
@@ -38,6 +39,13 @@ int main(int argc, char** argv) {
     std::printf("own: %p\n", static_cast<void*>(node));
     return 0;
   }
-  std::fprintf(stderr, "usage: ubsan_scope tbb|own\n");
+  if (argc == 2 && std::strcmp(argv[1], "leak") == 0) {
+    // Our own leak, past lsan_support.cpp's suppression of OSMesa's: it must be reported.
+    volatile long* lost = new long[8];
+    lost = nullptr;
+    std::printf("leak: %p\n", const_cast<long*>(lost));
+    return 0;
+  }
+  std::fprintf(stderr, "usage: ubsan_scope tbb|own|leak\n");
   return 2;
 }
