@@ -62,6 +62,8 @@ struct TankResult {
   double floorSpread = 0;    ///< Pa, RMS over the window's steps of the same, about rho0 g H
   double expected = 0;       ///< rho0 g H
   double floorForcePressure = 0.0;  ///< |floor force| / floor area, Pa, mean over the window
+  double kinetic = 0.0;             ///< kinetic energy per unit mass / (g H), mean over the window
+  double topSpeed = 0.0;            ///< m/s, the largest particle speed in the window
   double maxAverageError = 0;
   std::size_t particles = 0, initial = 0;
   bool inside = true;
@@ -110,7 +112,7 @@ TankResult stillTank(int dim, double spacing, double height, double settle, doub
   // on them over the floor area is the mean floor pressure.
   const Box floorBox{{-1, -1, -1}, {width + 1, 0, dim == 3 ? width + 1 : 0.0}};
   const double floorArea = dim == 3 ? width * width : width;
-  double window = 0.0, pressureSum = 0.0, squareSum = 0.0, forceSum = 0.0;
+  double window = 0.0, pressureSum = 0.0, squareSum = 0.0, forceSum = 0.0, kineticSum = 0.0;
   while (sim->stats().time < end) {
     sim->step();
     const double t = sim->stats().time, dt = sim->stats().lastTimeStep;
@@ -121,6 +123,12 @@ TankResult stillTank(int dim, double spacing, double height, double settle, doub
       pressureSum += dt * q;
       squareSum += dt * (q - r.expected) * (q - r.expected);
       forceSum += dt * std::abs(sim->boundaryForce(floorBox).force.y()) / floorArea;
+      double kinetic = 0.0;
+      for (const auto& v : f.velocities) {
+        kinetic += 0.5 * v.squaredNorm();
+        r.topSpeed = std::max(r.topSpeed, static_cast<double>(v.norm()));
+      }
+      kineticSum += dt * kinetic / (static_cast<double>(f.size()) * 9.81 * height);
     }
     for (std::size_t k = 0; k < f.size() && r.inside; ++k) {
       const auto& x = f.positions[k];
@@ -140,15 +148,18 @@ TankResult stillTank(int dim, double spacing, double height, double settle, doub
   r.floorPressure = pressureSum / window;
   r.floorSpread = std::sqrt(squareSum / window);
   r.floorForcePressure = forceSum / window;
+  r.kinetic = kineticSum / window;
   std::printf(
       "tank %dD: %zu particles, %llu steps, density iterations mean %.2f max %d, "
       "average error mean %.2e max %.2e; over %.2f-%.2f s: floor pressure %.1f Pa vs %.1f Pa "
-      "(%.2f %%, step-to-step RMS %.1f %%), floor force / area %.1f Pa (%.2f %%)\n",
+      "(%.2f %%, step-to-step RMS %.1f %%), floor force / area %.1f Pa (%.2f %%); kinetic "
+      "energy %.2e M g H, top speed %.3f m/s\n",
       dim, r.particles, static_cast<unsigned long long>(sim->stats().steps),
       st.density.iterationsMean(), st.density.iterationsMax, st.density.errorMean(),
       st.density.errorMax, settle, end, r.floorPressure, r.expected,
       100.0 * (r.floorPressure / r.expected - 1.0), 100.0 * r.floorSpread / r.expected,
-      r.floorForcePressure, 100.0 * (r.floorForcePressure / r.expected - 1.0));
+      r.floorForcePressure, 100.0 * (r.floorForcePressure / r.expected - 1.0), r.kinetic,
+      r.topSpeed);
   return r;
 }
 
@@ -161,6 +172,8 @@ TEST(DfsphStillTank, TwoD) {
   EXPECT_NEAR(r.floorPressure, r.expected, 0.02 * r.expected);
   // The floor carries the weight: momentum, whatever the pressure field (measured -0.37 %).
   EXPECT_NEAR(r.floorForcePressure, r.expected, 0.02 * r.expected);
+  // At rest: measured 1.1e-4 M g H (docs/validation.md).
+  EXPECT_LT(r.kinetic, 1e-3);
 }
 
 TEST(DfsphStillTank, ThreeD) {
@@ -173,6 +186,9 @@ TEST(DfsphStillTank, ThreeD) {
   EXPECT_NEAR(r.floorPressure, r.expected, 0.02 * r.expected);
   // The floor carries the weight (measured -0.16 %; -2.50 % before).
   EXPECT_NEAR(r.floorForcePressure, r.expected, 0.02 * r.expected);
+  // At rest: measured 2.6e-4 M g H, top speed 0.18 m/s; 1e-2 M g H and 1 m/s before the wall's
+  // divergence term carried the mirror factor (docs/validation.md).
+  EXPECT_LT(r.kinetic, 1e-3);
 }
 
 // ---- 2D dam break against Martin & Moyce (1952) -------------------------------------------------
