@@ -122,11 +122,10 @@ endfunction()
 
 if(SLUICE_SANITIZER STREQUAL "address")
   set(SLUICE_LABEL asan)
-  # Off: the unit tests of the light units below and solver_threads (what CI runs today). On:
-  # every unit test of the main suite (label unit), against the rest of the library sources
-  # compiled once per module. Not on in CI yet: at -O1 the library alone takes about 1360 CPU s
-  # to compile, at -O0 the solver tests run some 14 times slower than in Release, either over
-  # the few minutes CI may add (docs/robustness.md).
+  # On (as scripts/test, and so CI, configures it): every unit test of the main suite (label
+  # unit), against the rest of the library sources compiled once per module, most at -O0 and the
+  # hot ones at -O1 (docs/robustness.md: 423 s to build and 284 s to run on 2 cores). Off: only
+  # the unit tests of the light units below and solver_threads, for a quick local check.
   option(SLUICE_ASAN_ALL_UNITS "Build and run every unit test under ASan + UBSan" OFF)
 endif()
 if(SLUICE_SANITIZER STREQUAL "address" AND NOT SLUICE_ASAN_ALL_UNITS)
