@@ -9,6 +9,8 @@
 //     (c = 2 on thick walls, pressure mirroring, whose hydrostatic extrapolation into the wall adds
 //     a_i = sum_b V_b (g . x_ib) grad W_ib to the velocity with gravity; c = 1 on thin walls)
 //   density solve: rho*_i = rho^_i + dt div_i,  k_i = max(rho*_i - 1, 0) alpha_i / dt^2
+//     (Algorithm 3's Jacobi update; solved here by preconditioned conjugate gradients on the same
+//     system, see densityConjugateGradient)
 //   divergence solve: k_i = max(div_i, 0) alpha_i / dt,  div_i = V sum_j v_ij.grad W_ij + c v_i.s_i
 //     (the wall term with the pressure's factor c: a mirrored wall particle moves with -v_i, and
 //     the divergence stays the adjoint of the pressure term, wall pairs included)
@@ -65,6 +67,12 @@ constexpr float kWarmStart = 0.5f;
 // kRejectFactor times the CFL distance cfl dp (see stepImpl), at most kMaxRetries times a step.
 constexpr double kRejectFactor = 2.0;
 constexpr int kMaxRetries = 3;
+// The density solve's conjugate gradients restart (the active set grows) when the particles
+// outside the active set carry more than this fraction of the average density error. Measured on
+// the first 0.15 s of the 3D dam break: 0.15 / 0.3 / 0.4 / 0.5 / 0.8 took 12.1 / 12.7 / 12.3 /
+// 12.7 / 18.1 iterations a step; without restarts the solve missed its bound in a third of the
+// steps.
+constexpr double kRestartOutside = 0.5;
 
 #if defined(SLUICE_SIM_HAVE_AVX2)
 using Lane = Float8;
@@ -75,6 +83,23 @@ inline float laneSum(Lane a) {
 inline Lane laneSqrt(Lane a) {
   return sqrt(a);
 }
+#if defined(__F16C__)
+using GradStore = std::uint16_t;  // IEEE half precision (see mGradF)
+inline Lane laneLoad(const GradStore* p) {
+  return _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)));
+}
+inline void laneStore(GradStore* p, Lane a) {
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(p), _mm256_cvtps_ph(a.v, _MM_FROUND_TO_NEAREST_INT));
+}
+#else
+using GradStore = float;
+inline Lane laneLoad(const GradStore* p) {
+  return _mm256_loadu_ps(p);
+}
+inline void laneStore(GradStore* p, Lane a) {
+  _mm256_storeu_ps(p, a.v);
+}
+#endif
 /// Eight records by index (an absolute index, or an offset from base), transposed to x, y, z, w
 /// registers.
 template <class Index>
@@ -99,6 +124,13 @@ inline float laneSum(float a) {
 }
 inline float laneSqrt(float a) {
   return std::sqrt(a);
+}
+using GradStore = float;
+inline float laneLoad(const float* p) {
+  return *p;
+}
+inline void laneStore(float* p, float a) {
+  *p = a;
 }
 template <class Index>
 inline void gather(const Rec4* base, const Index* idx, Lane& x, Lane& y, Lane& z, Lane& w) {
@@ -177,20 +209,29 @@ class DfsphSolver final : public Simulation {
   bool computeFactorsOnce(std::size_t stride);
   template <ViscosityType Visc>
   bool computeFactorsWith(std::size_t stride);
-  /// The velocity divergence sum of one particle (the first half of an iteration).
-  float divergenceOf(std::size_t i) const;
+  /// The velocity divergence sum of one particle (the first half of an iteration), of the
+  /// velocities mV or of another per-particle vector field (the conjugate-gradient solve's
+  /// G p), with the same wall term.
+  float divergenceOf(std::size_t i) const { return divergenceOf(i, mV.data()); }
+  float divergenceOf(std::size_t i, const Rec4* field) const;
   /// divergenceOf() over the list `list` of indices into `rec` and `vel` (absolute, or offsets
-  /// from particle i's own records).
+  /// from particle i's own records); `vi` is particle i's own vector.
   template <class Index>
-  float divergenceSum(std::size_t i, const Rec4* rec, const Rec4* vel, const Index* list) const;
-  /// Applies the pressures k in mRec[.].w to the velocities (the second half).
-  void applyPressure(float dt);
-  template <class Index>
+  float divergenceSum(std::size_t i, const Rec4* rec, const Rec4* vel, const Index* list,
+                      Rec4 vi) const;
+  /// Applies the pressures k in mRec[.].w to the velocities (the second half): v -= dt G k.
+  /// With `store`, writes G k there instead (the conjugate-gradient solve's direction).
+  void applyPressure(float dt, Rec4* store = nullptr);
+  template <bool Store, class Index>
   void applyPressureRange(std::size_t begin, std::size_t end, float dt, const Index* lists,
-                          bool relative);
+                          bool relative, Rec4* store);
   /// Writes k into the pair records and adds it to the accumulated pressure `total`.
   void packPressure(const std::vector<float>& k, std::vector<float>* total, float scale);
   SolveResult densitySolve(double dt);
+  /// The density solve's iterations as preconditioned conjugate gradients on the linearised
+  /// system (see densitySolve), from the pressure already applied to the velocities.
+  SolveResult densityConjugateGradient(double dt, double tolerance, int minIterations,
+                                       int maxIterations);
   SolveResult divergenceSolve(double dt);
   /// The Jacobi iterations both solves share (Bender & Koschier 2017, Algorithms 2 and 3):
   /// `residual(i, e)` sets particle i's pressure step in mStep and adds its error to `e`; each
@@ -257,10 +298,25 @@ class DfsphSolver final : public Simulation {
   std::vector<std::int16_t> mList16;
   bool mShortList = false;
   std::size_t mStride = 0;
+  /// The kernel gradient factor (1/r) dW/dr of every listed pair in units of mGradUnit, in the
+  /// order of the lists (padding: the particle itself, whose pair terms vanish with x_ii = 0):
+  /// the solves' pair passes read it instead of evaluating a square root, a division and the
+  /// kernel for each pair in each of their 15-30 passes a step. Half precision with AVX2 (F16C
+  /// conversions; relative rounding 2^-11, the same for both sides of a pair, so the divergence
+  /// stays the exact adjoint of the pressure term): the passes are bound by streaming these
+  /// factors, and half the bytes took about 20 % off the density solve (docs/benchmarks.md).
+  std::vector<GradStore> mGradF;
+  float mGradUnit = 1.0f;    ///< mGradF holds the factor in this unit (of order one)
   std::vector<float> mStep;  ///< k of the current iteration
   /// Velocity divergence per particle at the positions and velocities of computeFactors(), i.e.
   /// at the start of the divergence solve (its warm start reads it instead of a pair pass).
   std::vector<float> mDiv;
+  // The density solve's conjugate gradients: residual r = rho* - 1, direction p, its velocity
+  // change G p (far record at the end), dt^2 D G p, and the active set (particles whose
+  // constraint rho* = 1 the solve enforces).
+  std::vector<float> mRes, mDir, mDirDensity;
+  std::vector<Rec4> mDirVelocity;
+  std::vector<std::uint8_t> mActive;
 
   // The state at the start of the step, restored when the step fails.
   std::vector<Eigen::Vector3d> mSaveX;
@@ -285,6 +341,7 @@ DfsphSolver<Dim, Kernel>::DfsphSolver(const SimParams& params)
   mDp = params.spacing;
   mH = params.smoothingRatio * params.spacing;
   mSupport = mKernel.supportRadius();
+  mGradUnit = static_cast<float>(std::abs(mKernel.gradientFactor(mH)));
   // Particle volume: the inverse kernel sum of the initial lattice, so that the lattice is at
   // rest density exactly (dp^d would leave it 0.01-0.1 % denser or lighter, depending on kernel
   // and h / dp). A constant-density solver drives every particle to rho0: a lattice that starts
@@ -561,6 +618,11 @@ void DfsphSolver<Dim, Kernel>::sortFluid() {
   mListCount.resize(kept);
   mStep.resize(kept);
   mDiv.resize(kept);
+  mRes.resize(kept);
+  mDir.resize(kept);
+  mDirDensity.resize(kept);
+  mDirVelocity.assign(kept + 1, Rec4{});
+  mActive.resize(kept);
 }
 
 template <int Dim, class Kernel>
@@ -588,10 +650,12 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
   const std::size_t n = fluidCount();
   if (mList.size() < n * stride) mList.resize(n * stride);
   if (mList16.size() < n * stride) mList16.resize(n * stride);
+  if (mGradF.size() < n * stride) mGradF.resize(n * stride);
   const Kernel kernel = mKernel;
   const float support2 = static_cast<float>(mSupport * mSupport);
   const float volume = static_cast<float>(mVolume);
   const float w0 = static_cast<float>(kernel.value(0.0));
+  const float invGradUnit = 1.0f / mGradUnit;
   // Laminar viscosity of Monaghan (2005) / SPlisHSPlasH "standard": a_i = 2 (d + 2) nu
   // sum_j V_j (v_ij . x_ij) / (|x_ij|^2 + 0.01 h^2) grad W_ij.
   const float lamScale = static_cast<float>(2.0 * (Dim + 2) * mParams.laminarViscosity);
@@ -708,6 +772,7 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
       const Lane zero(0.0f), eta2v(eta2);
       Lane rho = zero, gx = zero, gy = zero, gz = zero, sq = zero, ax = zero, ay = zero, az = zero;
       Lane div = zero;
+      GradStore* gradF = mGradF.data() + i * stride;
       for (std::size_t k = 0; k < padded; k += kLanes) {
         Lane X, Y, Z, K, U, V, W, unused;
         gather(mRec.data(), list + k, X, Y, Z, K);
@@ -715,6 +780,7 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
         const Lane r2 = dx * dx + dy * dy + dz * dz;
         const Lane rr = laneSqrt(r2);
         const Lane f = kernel.gradientFactor(rr);
+        laneStore(gradF + k, f * Lane(invGradUnit));
         rho = rho + kernel.value(rr);
         gx = gx + f * dx;
         gy = gy + f * dy;
@@ -803,74 +869,84 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
 }
 
 template <int Dim, class Kernel>
-float DfsphSolver<Dim, Kernel>::divergenceOf(std::size_t i) const {
+float DfsphSolver<Dim, Kernel>::divergenceOf(std::size_t i, const Rec4* field) const {
   if (mShortList)
-    return divergenceSum(i, mRec.data() + i, mV.data() + i, mList16.data() + i * mStride);
-  return divergenceSum(i, mRec.data(), mV.data(), mList.data() + i * mStride);
+    return divergenceSum(i, mRec.data() + i, field + i, mList16.data() + i * mStride, field[i]);
+  return divergenceSum(i, mRec.data(), field, mList.data() + i * mStride, field[i]);
 }
 
 template <int Dim, class Kernel>
 template <class Index>
 float DfsphSolver<Dim, Kernel>::divergenceSum(std::size_t i, const Rec4* rec, const Rec4* vel,
-                                              const Index* list) const {
-  const Kernel kernel = mKernel;
-  const Rec4 pi = mRec[i], vi = mV[i];
+                                              const Index* list, Rec4 vi) const {
+  const Rec4 pi = mRec[i];
   const Lane xi(pi.x), yi(pi.y), zi(pi.z), ui(vi.x), vvi(vi.y), wi(vi.z);
   Lane acc(0.0f);
+  const GradStore* gradF = mGradF.data() + i * mStride;
   const std::uint32_t count = mListCount[i];
   for (std::uint32_t k = 0; k < count; k += kLanes) {
     Lane X, Y, Z, K, U, V, W, unused;
     gather(rec, list + k, X, Y, Z, K);
     gather(vel, list + k, U, V, W, unused);
     const Lane dx = xi - X, dy = yi - Y, dz = zi - Z;
-    const Lane f = kernel.gradientFactor(laneSqrt(dx * dx + dy * dy + dz * dz));
+    const Lane f = laneLoad(gradF + k);
     acc = acc + f * ((ui - U) * dx + (vvi - V) * dy + (wi - W) * dz);
   }
   const Eigen::Vector3f& s = mSb[i];
-  return static_cast<float>(mVolume) * laneSum(acc) +
+  return static_cast<float>(mVolume) * mGradUnit * laneSum(acc) +
          mBoundaryFactor * (vi.x * s[0] + vi.y * s[1] + vi.z * s[2]);
 }
 
 template <int Dim, class Kernel>
-void DfsphSolver<Dim, Kernel>::applyPressure(float dt) {
+void DfsphSolver<Dim, Kernel>::applyPressure(float dt, Rec4* store) {
   forRanges(fluidCount(), 256, [&](const auto& r) {
-    if (mShortList)
-      applyPressureRange(r.begin(), r.end(), dt, mList16.data(), true);
-    else
-      applyPressureRange(r.begin(), r.end(), dt, mList.data(), false);
+    if (store) {
+      if (mShortList)
+        applyPressureRange<true>(r.begin(), r.end(), dt, mList16.data(), true, store);
+      else
+        applyPressureRange<true>(r.begin(), r.end(), dt, mList.data(), false, store);
+    } else if (mShortList) {
+      applyPressureRange<false>(r.begin(), r.end(), dt, mList16.data(), true, nullptr);
+    } else {
+      applyPressureRange<false>(r.begin(), r.end(), dt, mList.data(), false, nullptr);
+    }
   });
 }
 
 template <int Dim, class Kernel>
-template <class Index>
+template <bool Store, class Index>
 void DfsphSolver<Dim, Kernel>::applyPressureRange(std::size_t begin, std::size_t end, float dt,
-                                                  const Index* lists, bool relative) {
-  const Kernel kernel = mKernel;
+                                                  const Index* lists, bool relative, Rec4* store) {
   const float boundaryFactor = mBoundaryFactor;
-  const float volume = static_cast<float>(mVolume);
-  {
-    for (std::size_t i = begin; i < end; ++i) {
-      const Rec4 pi = mRec[i];
-      const Lane xi(pi.x), yi(pi.y), zi(pi.z), ki(pi.w);
-      Lane gx(0.0f), gy(0.0f), gz(0.0f);
-      const Index* list = lists + i * mStride;
-      const Rec4* rec = relative ? mRec.data() + i : mRec.data();
-      const std::uint32_t count = mListCount[i];
-      for (std::uint32_t k = 0; k < count; k += kLanes) {
-        Lane X, Y, Z, K;
-        gather(rec, list + k, X, Y, Z, K);
-        const Lane dx = xi - X, dy = yi - Y, dz = zi - Z;
-        const Lane s = (ki + K) * kernel.gradientFactor(laneSqrt(dx * dx + dy * dy + dz * dz));
-        gx = gx + s * dx;
-        gy = gy + s * dy;
-        gz = gz + s * dz;
-      }
-      const Eigen::Vector3f& sb = mSb[i];
+  const float volume = static_cast<float>(mVolume) * mGradUnit;
+  for (std::size_t i = begin; i < end; ++i) {
+    const Rec4 pi = mRec[i];
+    const Lane xi(pi.x), yi(pi.y), zi(pi.z), ki(pi.w);
+    Lane gx(0.0f), gy(0.0f), gz(0.0f);
+    const Index* list = lists + i * mStride;
+    const Rec4* rec = relative ? mRec.data() + i : mRec.data();
+    const GradStore* gradF = mGradF.data() + i * mStride;
+    const std::uint32_t count = mListCount[i];
+    for (std::uint32_t k = 0; k < count; k += kLanes) {
+      Lane X, Y, Z, K;
+      gather(rec, list + k, X, Y, Z, K);
+      const Lane dx = xi - X, dy = yi - Y, dz = zi - Z;
+      const Lane s = (ki + K) * laneLoad(gradF + k);
+      gx = gx + s * dx;
+      gy = gy + s * dy;
+      gz = gz + s * dz;
+    }
+    const Eigen::Vector3f& sb = mSb[i];
+    const float kb = boundaryFactor * pi.w;
+    const float g[3] = {volume * laneSum(gx) + kb * sb[0], volume * laneSum(gy) + kb * sb[1],
+                        Dim == 3 ? volume * laneSum(gz) + kb * sb[2] : 0.0f};
+    if constexpr (Store) {
+      store[i] = Rec4{g[0], g[1], g[2], 0.0f};
+    } else {
       Rec4& v = mV[i];
-      const float kb = boundaryFactor * pi.w;
-      v.x -= dt * (volume * laneSum(gx) + kb * sb[0]);
-      v.y -= dt * (volume * laneSum(gy) + kb * sb[1]);
-      if constexpr (Dim == 3) v.z -= dt * (volume * laneSum(gz) + kb * sb[2]);
+      v.x -= dt * g[0];
+      v.y -= dt * g[1];
+      if constexpr (Dim == 3) v.z -= dt * g[2];
     }
   }
 }
@@ -912,14 +988,145 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
   } else {
     std::fill(mKappa.begin(), mKappa.end(), 0.0f);
   }
-  return iterate(n, dtf, &mKappa, opt.maxDensityError, opt.minIterations, opt.maxIterations,
-                 [&](std::size_t i, ErrorSum& e) {
-                   const float predicted = mRho[i] + dtf * divergenceOf(i);
-                   const float residual = std::max(predicted - 1.0f, 0.0f);
-                   mStep[i] = residual * mAlpha[i] * invDt2;
-                   e.sum += residual;
-                   e.max = std::max(e.max, static_cast<double>(residual));
-                 });
+  SolveResult cg =
+      densityConjugateGradient(dt, opt.maxDensityError, opt.minIterations, opt.maxIterations);
+  if (cg.converged || cg.iterations >= opt.maxIterations) return cg;
+  // The conjugate gradients broke down (a direction without curvature): Jacobi iterations
+  // (Bender & Koschier 2017, Algorithm 3) finish from where they stopped.
+  SolveResult rest = iterate(n, dtf, &mKappa, opt.maxDensityError, 0,
+                             opt.maxIterations - cg.iterations, [&](std::size_t i, ErrorSum& e) {
+                               const float predicted = mRho[i] + dtf * divergenceOf(i);
+                               const float residual = std::max(predicted - 1.0f, 0.0f);
+                               mStep[i] = residual * mAlpha[i] * invDt2;
+                               e.sum += residual;
+                               e.max = std::max(e.max, static_cast<double>(residual));
+                             });
+  rest.iterations += cg.iterations;
+  return rest;
+}
+
+template <int Dim, class Kernel>
+typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::densityConjugateGradient(
+    double dt, double tolerance, int minIterations, int maxIterations) {
+  // The pressure k moves the velocities by -dt G k (applyPressure) and the predicted density
+  // rho*_i = rho_i + dt div_i by -dt^2 D G k, where the divergence D is the adjoint of G, wall
+  // terms included (D = G^T: see the header comment), so M = dt^2 G^T G is symmetric positive
+  // semi-definite and its diagonal is dt^2 / alpha_i. Jacobi's update k += alpha r / dt^2 on
+  // r = rho* - 1 is the diagonally preconditioned Richardson iteration on M k = r; conjugate
+  // gradients with the same preconditioner take the same two pair passes per iteration
+  // (w = G p, then D w) and converge with the square root of the condition number instead, which
+  // matters for the long hydrostatic modes of deep fluid at large steps (Jacobi needed 20-35
+  // iterations in the first 0.3 s of the 3D dam break).
+  // The clamp of the density solve (expanding particles are left alone) is an active set: the
+  // constraint rho* = 1 holds on the particles compressed when the solve starts and on those
+  // that become compressed; the others keep their pressure. Whenever particles outside the set
+  // become compressed, they join it and the iteration restarts from the steepest descent. The
+  // stopping test is Jacobi's: the average of max(rho* - 1, 0) over all fluid particles,
+  // confirmed on a residual recomputed from the velocities (the updated one drifts in float).
+  const std::size_t n = fluidCount();
+  const float dtf = static_cast<float>(dt);
+  const float invDt2 = static_cast<float>(1.0 / (dt * dt));
+  const float dt2 = static_cast<float>(dt * dt);
+  struct Sums {
+    double error = 0, max = 0, rz = 0, outside = 0;
+  };
+  auto join = [](Sums a, const Sums& b) {
+    a.error += b.error;
+    a.max = std::max(a.max, b.max);
+    a.rz += b.rz;
+    a.outside += b.outside;
+    return a;
+  };
+  auto reduce = [&](std::size_t grain, auto&& body) {
+    return tbb::parallel_deterministic_reduce(
+        tbb::blocked_range<std::size_t>(0, n, grain), Sums{},
+        [&](const auto& r, Sums s) {
+          for (std::size_t i = r.begin(); i < r.end(); ++i)
+            body(i, s);
+          return s;
+        },
+        join);
+  };
+  auto tally = [&](std::size_t i, float r, Sums& s) {
+    const double excess = std::max(r, 0.0f);
+    s.error += excess;
+    s.max = std::max(s.max, excess);
+    if (!mActive[i]) s.outside += excess;
+  };
+  // The residual from the velocities; `fresh` starts a new active set.
+  auto trueResidual = [&](bool fresh) {
+    return reduce(256, [&](std::size_t i, Sums& s) {
+      const float r = mRho[i] + dtf * divergenceOf(i) - 1.0f;
+      mRes[i] = r;
+      if (fresh) mActive[i] = 0;
+      tally(i, r, s);
+    });
+  };
+  SolveResult result;
+  Sums s = trueResidual(true);
+  result.averageError = s.error / static_cast<double>(n);
+  result.maxResidual = s.max;
+  bool restart = true;
+  double rz = 0.0, beta = 0.0;
+  while ((result.averageError > tolerance || result.iterations < minIterations) &&
+         result.iterations < maxIterations) {
+    // p = z + beta p with z = alpha r / dt^2 on the active set; a restart first adds every
+    // compressed particle to the set and takes p = z.
+    const bool grow = restart;
+    const float b = restart ? 0.0f : static_cast<float>(beta);
+    rz = reduce(1024, [&](std::size_t i, Sums& t) {
+           const float r = mRes[i];
+           if (grow && r > 0.0f && mAlpha[i] > 0.0f) mActive[i] = 1;
+           const float z = mActive[i] ? mAlpha[i] * invDt2 * r : 0.0f;
+           const float p = z + b * mDir[i];
+           mDir[i] = p;
+           mRec[i].w = p;
+           t.rz += static_cast<double>(r) * z;
+         }).rz;
+    restart = false;
+    applyPressure(dtf, mDirVelocity.data());
+    const double pq = reduce(256, [&](std::size_t i, Sums& t) {
+                        const float q = dt2 * divergenceOf(i, mDirVelocity.data());
+                        mDirDensity[i] = q;
+                        t.rz += static_cast<double>(mDir[i]) * q;
+                      }).rz;
+    if (!(pq > 0.0) || !std::isfinite(pq) || !std::isfinite(rz)) {
+      result.converged = false;
+      return result;
+    }
+    const float a = static_cast<float>(rz / pq);
+    const float adt = a * dtf;
+    s = reduce(1024, [&](std::size_t i, Sums& t) {
+      mKappa[i] += a * mDir[i];
+      const Rec4 w = mDirVelocity[i];
+      Rec4& v = mV[i];
+      v.x -= adt * w.x;
+      v.y -= adt * w.y;
+      v.z -= adt * w.z;
+      const float r = mRes[i] - a * mDirDensity[i];
+      mRes[i] = r;
+      const float z = mActive[i] ? mAlpha[i] * invDt2 * r : 0.0f;
+      t.rz += static_cast<double>(r) * z;
+      tally(i, r, t);
+    });
+    ++result.iterations;
+    result.averageError = s.error / static_cast<double>(n);
+    result.maxResidual = s.max;
+    if (result.averageError <= tolerance && result.iterations >= minIterations) {
+      s = trueResidual(false);
+      result.averageError = s.error / static_cast<double>(n);
+      result.maxResidual = s.max;
+      restart = true;
+      continue;
+    }
+    if (s.outside > kRestartOutside * s.error) {
+      restart = true;
+      continue;
+    }
+    beta = s.rz / rz;
+  }
+  result.converged = result.averageError <= tolerance;
+  return result;
 }
 
 template <int Dim, class Kernel>
@@ -1520,8 +1727,14 @@ std::size_t DfsphSolver<Dim, Kernel>::memoryBytes() const {
   add(mList);
   add(mListCount);
   add(mList16);
+  add(mGradF);
   add(mStep);
   add(mDiv);
+  add(mRes);
+  add(mDir);
+  add(mDirDensity);
+  add(mDirVelocity);
+  add(mActive);
   add(mSaveX);
   add(mSaveV);
   add(mSaveKappa);
