@@ -194,20 +194,30 @@ openvdb::BoolTree::Ptr toTree(const std::vector<std::pair<openvdb::Coord, LeafMa
   return tree;
 }
 
+/// Dilation (`dilate`) or erosion of the active voxels of `tree` by a (2w+1)^3 box (w iterations
+/// of the 26-neighbourhood). boxMorphology where it gives the same voxels, a tree without active
+/// tiles and w <= 4 (every tree the reconstruction makes); OpenVDB's dilateActiveValues /
+/// erodeActiveValues otherwise, in place. Returns the result (a new tree, or `tree`).
+openvdb::BoolTree::Ptr morphology(openvdb::BoolTree::Ptr tree, int w, bool dilate) {
+  if (w <= 4 && !tree->hasActiveTiles())
+    return toTree(dilate ? boxMorphology<true>(*tree, w) : boxMorphology<false>(*tree, w));
+  if (dilate) {
+    openvdb::tools::dilateActiveValues(*tree, w, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                       openvdb::tools::IGNORE_TILES);
+  } else {
+    openvdb::tools::erodeActiveValues(*tree, w, openvdb::tools::NN_FACE_EDGE_VERTEX,
+                                      openvdb::tools::IGNORE_TILES);
+  }
+  return tree;
+}
+
 /// Deactivates the voxels whose whole (2w+1)^3 neighbourhood is inside: ParticlesToLevelSet
 /// leaves every voxel of a block of fluid active (a sphere's inside value never goes below -r),
 /// and the filters would otherwise work on the volume instead of the band.
 void trimInterior(GridT& grid) {
   const float inside = -grid.background();
-  auto mask = openvdb::tools::sdfInteriorMask(grid.tree(), 0.0f);
-  const int w = static_cast<int>(kHalfWidth);
-  if (mask->hasActiveTiles()) {
-    // An interior tile (not made by the reconstructions here; kept for safety): OpenVDB's own.
-    openvdb::tools::erodeActiveValues(*mask, w, openvdb::tools::NN_FACE_EDGE_VERTEX,
-                                      openvdb::tools::IGNORE_TILES);
-  } else {
-    mask = toTree(boxMorphology<false>(*mask, w));
-  }
+  const auto mask = morphology(openvdb::tools::sdfInteriorMask(grid.tree(), 0.0f),
+                               static_cast<int>(kHalfWidth), /*dilate=*/false);
   openvdb::tree::LeafManager<GridT::TreeType> leaves(grid.tree());
   leaves.foreach ([&](GridT::TreeType::LeafNodeType& leaf, std::size_t) {
     const auto* maskLeaf = mask->probeConstLeaf(leaf.origin());
@@ -229,24 +239,16 @@ void trimInterior(GridT& grid) {
 void fillInterior(GridT& grid, const std::vector<Eigen::Vector3f>& interior, double dp,
                   double voxel) {
   if (interior.empty()) return;
-  openvdb::BoolTree marked(false);
-  openvdb::BoolTree::Ptr closed;
+  auto marked = std::make_shared<openvdb::BoolTree>(false);
   {
-    openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(marked);
+    openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(*marked);
     const openvdb::math::Transform& xf = grid.transform();
     for (const auto& p : interior)
       acc.setValueOn(xf.worldToIndexCellCentered(openvdb::Vec3d(p.x(), p.y(), p.z())), true);
   }
   const int reach = std::max(1, static_cast<int>(std::ceil(0.5 * dp / voxel - 1e-9)));
-  if (reach + 1 <= 4) {
-    closed = toTree(boxMorphology<false>(*toTree(boxMorphology<true>(marked, reach + 1)), 1));
-  } else {
-    openvdb::tools::dilateActiveValues(marked, reach + 1, openvdb::tools::NN_FACE_EDGE_VERTEX,
-                                       openvdb::tools::IGNORE_TILES);
-    openvdb::tools::erodeActiveValues(marked, 1, openvdb::tools::NN_FACE_EDGE_VERTEX,
-                                      openvdb::tools::IGNORE_TILES);
-  }
-  const openvdb::BoolTree& mask = closed ? *closed : marked;
+  const auto closed = morphology(morphology(marked, reach + 1, /*dilate=*/true), 1, false);
+  const openvdb::BoolTree& mask = *closed;
   using Leaf = GridT::TreeType::LeafNodeType;
   std::vector<std::pair<const openvdb::BoolTree::LeafNodeType*, Leaf*>> pairs;
   for (auto it = mask.cbeginLeaf(); it; ++it)
