@@ -218,6 +218,36 @@ TEST(Tagging, ExpandTagsReachesTheGivenRadius) {
   const auto out = expandTags(f, tags, 2.5 * kDp);
   EXPECT_EQ(out, (std::vector<std::uint8_t>{1, 1, 1, 0, 0, 0, 0, 0, 0, 0}));
   EXPECT_THROW(expandTags(f, std::vector<std::uint8_t>(3), kDp), Error);
+  // Only the particles of cells near a tagged one search, and a search stops at the first tagged
+  // neighbour: checked against every pair on a disordered 3D frame with loose drops and a 2D
+  // one, with the surface tags and with a sparse random tagging (tags deep inside, far from the
+  // rest), at radii that put the reach at and between cell boundaries.
+  sim::ParticleFrame f2;
+  f2.dimension = 2;
+  f2.spacing = kDp;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-0.3f, 0.3f);
+  for (int i = 0; i < 30; ++i)
+    for (int j = 0; j < 12 - i / 3; ++j)
+      f2.positions.emplace_back((i + 0.5f + u(rng)) * kDp, (j + 0.5f + u(rng)) * kDp, 0.0f);
+  for (const sim::ParticleFrame& frame : {damBreakFrame(), f2}) {
+    std::vector<std::uint8_t> sparse(frame.size(), 0);
+    for (std::size_t i = 0; i < frame.size(); i += 97)
+      sparse[i] = 1;
+    for (const auto& t : {tagSurface(frame, TaggingParams{}), sparse}) {
+      for (const double radius : {1.5 * kDp, 2.0 * kDp, 3.3 * kDp}) {
+        std::vector<std::uint8_t> expected = t;
+        const float r2 = static_cast<float>(radius * radius);
+        for (std::size_t i = 0; i < frame.size(); ++i)
+          for (std::size_t j = 0; j < frame.size() && !expected[i]; ++j)
+            if (t[j] && (frame.positions[j] - frame.positions[i]).squaredNorm() < r2)
+              expected[i] = 1;
+        ASSERT_EQ(expandTags(frame, t, radius), expected) << radius;
+        EXPECT_GT(std::count(expected.begin(), expected.end(), 1),
+                  std::count(t.begin(), t.end(), 1));
+      }
+    }
+  }
 }
 
 TEST(Tagging, InvalidParamsAreRejected) {
