@@ -2,10 +2,11 @@
 
 #include "render/surface/surface.h"
 
+#include <openvdb/math/Stencils.h>
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Interpolation.h>
-#include <openvdb/tools/LevelSetFilter.h>
 #include <openvdb/tools/LevelSetRebuild.h>
+#include <openvdb/tools/LevelSetTracker.h>
 #include <openvdb/tools/LevelSetUtil.h>
 #include <openvdb/tools/Morphology.h>
 #include <openvdb/tools/ParticlesToLevelSet.h>
@@ -18,6 +19,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <mutex>
 #include <numbers>
 #include <sstream>
@@ -291,6 +293,133 @@ void stampDrops(GridT& grid, const std::vector<Eigen::Vector3f>& drops, double d
   }
 }
 
+using TrackerT = openvdb::tools::LevelSetTracker<GridT>;
+using FloatLeaf = GridT::TreeType::LeafNodeType;
+
+/// A leaf's values and the three-voxel slabs of its six face neighbours, as one dense block of
+/// 14^3 floats (index ((x + 3) * 14 + y + 3) * 14 + z + 3 for the leaf's local x, y, z in -3..10;
+/// only the cross the WENO5 stencil reads is filled). A missing neighbour leaf is one tile value.
+class LeafWindow {
+ public:
+  static constexpr int kPad = 3, kSide = 8 + 2 * kPad;
+
+  void gather(const FloatLeaf& leaf, openvdb::tree::ValueAccessor<const GridT::TreeType>& acc) {
+    const float* self = leaf.buffer().data();
+    for (int x = 0; x < 8; ++x)
+      for (int y = 0; y < 8; ++y)
+        std::copy_n(self + x * 64 + y * 8, 8, mV + at(x, y, 0));
+    const openvdb::Coord o = leaf.origin();
+    for (int axis = 0; axis < 3; ++axis) {
+      for (int side = -1; side <= 1; side += 2) {
+        openvdb::Coord no = o;
+        no[axis] += 8 * side;
+        const FloatLeaf* nb = acc.probeConstLeaf(no);
+        const float tile = nb ? 0.0f : acc.getValue(no);
+        const float* d = nb ? nb->buffer().data() : nullptr;
+        // Slab voxels: local coordinate c along `axis` in the neighbour (5..7 below, 0..2 above).
+        for (int c = 0; c < kPad; ++c) {
+          const int local = side < 0 ? 8 - kPad + c : c;
+          const int w = side < 0 ? c - kPad : 8 + c;
+          for (int a = 0; a < 8; ++a)
+            for (int b = 0; b < 8; ++b) {
+              int l[3], wi[3];
+              // The two other axes in order.
+              const int u = axis == 0 ? 1 : 0, v = axis == 2 ? 1 : 2;
+              l[axis] = local, l[u] = a, l[v] = b;
+              wi[axis] = w, wi[u] = a, wi[v] = b;
+              mV[at(wi[0], wi[1], wi[2])] = d ? d[l[0] * 64 + l[1] * 8 + l[2]] : tile;
+            }
+        }
+      }
+    }
+  }
+  static int at(int x, int y, int z) { return ((x + kPad) * kSide + y + kPad) * kSide + z + kPad; }
+  const float* data() const { return mV; }
+
+ private:
+  float mV[kSide * kSide * kSide];
+};
+
+/// OpenVDB's stencil interface (getValue<i, j, k>) over a LeafWindow at one voxel, so the
+/// WENO5 gradient below is OpenVDB's own code on the same values.
+class WindowStencil {
+ public:
+  using ValueType = float;
+  WindowStencil(const float* window, int centre) : mW(window), mC(centre) {}
+  template <int i, int j, int k>
+  float getValue() const {
+    return mW[mC + (i * LeafWindow::kSide + j) * LeafWindow::kSide + k];
+  }
+
+ private:
+  const float* mW;
+  int mC;
+};
+
+/// `sweeps` reinitialisation sweeps of the band: the same arithmetic as
+/// LevelSetTracker::normalize() with its defaults (HJWENO5_BIAS, TVD_RK1, no mask; an Euler step
+/// of |grad phi| = 1 with dt = 0.3 dx, Jacobi over the active voxels), so the same values bit
+/// for bit, but the stencil reads a dense LeafWindow gathered once per leaf instead of 19
+/// accessor look-ups per voxel.
+void normalizeBand(TrackerT& tracker, int sweeps) {
+  if (sweeps <= 0) return;
+  auto& leafs = tracker.leafs();
+  const float dx = tracker.voxelSize(), dt = dx * 0.3f, invDx = 1.0f / dx;
+  leafs.rebuildAuxBuffers(1);
+  for (int n = 0; n < sweeps; ++n) {
+    tbb::parallel_for(leafs.leafRange(1), [&](const auto& range) {
+      openvdb::tree::ValueAccessor<const GridT::TreeType> acc(leafs.tree());
+      auto window = std::make_unique<LeafWindow>();
+      for (auto it = range.begin(); it; ++it) {
+        window->gather(*it, acc);
+        float* result = it.buffer(1).data();
+        for (auto v = it->cbeginValueOn(); v; ++v) {
+          const openvdb::Coord l = v.getCoord() - it->origin();
+          const WindowStencil stencil(window->data(), LeafWindow::at(l.x(), l.y(), l.z()));
+          const float normSqGradPhi =
+              openvdb::math::ISGradientNormSqrd<openvdb::math::HJWENO5_BIAS>::result(stencil);
+          const float phi0 = stencil.getValue<0, 0, 0>();
+          float d = phi0 / (openvdb::math::Sqrt(openvdb::math::Pow2(phi0) + normSqGradPhi) +
+                            openvdb::math::Tolerance<float>::value());
+          d = phi0 - dt * d * (openvdb::math::Sqrt(normSqGradPhi) * invDx - 1.0f);
+          result[v.pos()] = d;
+        }
+      }
+    });
+    leafs.swapLeafBuffer(1, false);
+  }
+  leafs.removeAuxBuffers();
+}
+
+/// LevelSetTracker::track() with normalizeBand: grow the band by a face layer, `sweeps`
+/// reinitialisation sweeps, trim and prune.
+void trackBand(TrackerT& tracker, int sweeps) {
+  openvdb::tools::dilateActiveValues(tracker.leafs(), 1, openvdb::tools::NN_FACE,
+                                     openvdb::tools::IGNORE_TILES);
+  normalizeBand(tracker, sweeps);
+  tracker.prune();
+}
+
+/// One step of LevelSetFilter::meanCurvature() (phi += dt |grad phi| kappa, dt = dx^2 / 3, the
+/// same code), then trackBand with `sweeps`.
+void meanCurvatureStep(TrackerT& tracker, int sweeps) {
+  auto& leafs = tracker.leafs();
+  const float dx = tracker.voxelSize(), dt = openvdb::math::Pow2(dx) / 3.0f;
+  leafs.rebuildAuxBuffers(1, false);
+  tbb::parallel_for(leafs.leafRange(1), [&](const auto& range) {
+    openvdb::math::CurvatureStencil<GridT> stencil(tracker.grid(), dx);
+    for (auto it = range.begin(); it; ++it) {
+      float* buffer = it.buffer(1).data();
+      for (auto v = it->cbeginValueOn(); v; ++v) {
+        stencil.moveTo(v);
+        buffer[v.pos()] = *v + dt * stencil.meanCurvatureNormGrad();
+      }
+    }
+  });
+  leafs.swapLeafBuffer(1, false);
+  trackBand(tracker, sweeps);
+}
+
 /// An empty narrow-band level set with cubic voxels of side `voxel` (m).
 GridT::Ptr makeGrid(double voxel) {
   auto grid = GridT::create(static_cast<float>(kHalfWidth * voxel));
@@ -435,7 +564,7 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
   t0 = Clock::now();
 
   if (!rasterized.empty() || !interior.empty()) {
-    openvdb::tools::LevelSetFilter<GridT> filter(*grid);
+    TrackerT tracker(*grid);
     // A union of spheres is a signed distance only outside: inside a block the values never go
     // below -(r - 0.87 dp), so an erosion would open bubbles at the lattice cell centres. Two
     // reinitialisation sweeps make the band a distance field before anything erodes it. With a
@@ -443,11 +572,7 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
     // shift of the union's exact outside distance is the exact dilation): two sweeps fewer
     // (measured: meshes within 0.1 voxel on average, docs/surface.md "Session 4").
     const bool chain = params.method == SmoothMethod::FilterChain;
-    if (!(chain && dilation > 0.0)) {
-      filter.setNormCount(kInitialNormalizations);
-      filter.normalize();
-    }
-    filter.setNormCount(kTrackNormalizations);
+    if (!(chain && dilation > 0.0)) normalizeBand(tracker, kInitialNormalizations);
 
     // Moves the surface by `distance` (world units, > 0 inward) in steps of at most one voxel,
     // re-tracking the band after each (see kMaxOffsetStepVoxels); `shiftOnly` shifts the values
@@ -459,11 +584,11 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
                           std::ceil(std::abs(distance) / (kMaxOffsetStepVoxels * voxel) - 1e-6));
       const float delta = static_cast<float>(distance / std::max(1, steps));
       for (int s = 0; s < steps; ++s) {
-        filter.leafs().foreach ([delta](GridT::TreeType::LeafNodeType& leaf, std::size_t) {
+        tracker.leafs().foreach ([delta](GridT::TreeType::LeafNodeType& leaf, std::size_t) {
           for (auto it = leaf.beginValueOn(); it; ++it)
             it.setValue(*it + delta);
         });
-        if (!shiftOnly) filter.track();
+        if (!shiftOnly) trackBand(tracker, kTrackNormalizations);
       }
     };
 
@@ -479,11 +604,8 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
       // A curvature step moves the surface by dt * kappa, a fraction of a voxel (dt = dx^2/3,
       // |kappa| <= 2/r): the band is re-tracked after the last step only (LevelSetFilter still
       // grows and prunes the band after each, a normalisation count of 0 skips the sweeps).
-      for (int i = 0; i < params.smoothIterations; ++i) {
-        filter.setNormCount(i + 1 < params.smoothIterations ? 0 : kTrackNormalizations);
-        filter.meanCurvature();
-      }
-      filter.setNormCount(kTrackNormalizations);
+      for (int i = 0; i < params.smoothIterations; ++i)
+        meanCurvatureStep(tracker, i + 1 < params.smoothIterations ? 0 : kTrackNormalizations);
       // The erosion: whole voxels as tracked steps, the rest (0.82 voxel at the defaults) as a
       // plain shift of the just re-tracked distance field, as for averaged positions (the band
       // keeps 2.2 voxels inside). Two sweeps fewer; measured on the 98k dam-break frame: mean
