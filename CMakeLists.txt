@@ -13,14 +13,7 @@ endif()
 option(SLUICE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SLUICE_BUILD_BENCH "Build the benchmarks in bench/" ON)
 
-# Debian installs OpenVDB's FindOpenVDB.cmake in its multiarch cmake folder, not on the default
-# module path.
-find_path(SLUICE_OPENVDB_MODULE_DIR FindOpenVDB.cmake
-          PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB /usr/lib/cmake/OpenVDB
-                /usr/local/lib/cmake/OpenVDB)
-if(SLUICE_OPENVDB_MODULE_DIR)
-  list(APPEND CMAKE_MODULE_PATH ${SLUICE_OPENVDB_MODULE_DIR})
-endif()
+include(${CMAKE_CURRENT_LIST_DIR}/cmake/OpenVDBModulePath.cmake)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)

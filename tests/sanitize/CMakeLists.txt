@@ -140,12 +140,7 @@ elseif(SLUICE_SANITIZER STREQUAL "address")
   # (sim/, render/surface/, render/gl/, app/ but main.cpp; the light units are sluice_light's):
   # each translation unit costs its sanitized compile once, not once per test, and a test
   # links only the modules its folder names (tests/CMakeLists.txt).
-  find_path(SLUICE_OPENVDB_MODULE_DIR FindOpenVDB.cmake
-            PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB /usr/lib/cmake/OpenVDB
-                  /usr/local/lib/cmake/OpenVDB)
-  if(SLUICE_OPENVDB_MODULE_DIR)
-    list(APPEND CMAKE_MODULE_PATH ${SLUICE_OPENVDB_MODULE_DIR})
-  endif()
+  include(${CMAKE_CURRENT_LIST_DIR}/../../cmake/OpenVDBModulePath.cmake)
   find_package(OpenVDB REQUIRED)
   find_package(PNG REQUIRED)
   find_package(CLI11 REQUIRED)
