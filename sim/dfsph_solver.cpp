@@ -298,6 +298,11 @@ class DfsphSolver final : public Simulation {
   std::vector<std::int16_t> mList16;
   bool mShortList = false;
   std::size_t mStride = 0;
+  /// Where particle i's list starts in mList, mList16 and mGradF. The lists of a range of
+  /// computeFactors() are packed one after the other in the range's slots [begin, end) * stride
+  /// (each needs at most stride), so a pass streams the entries in use only: the slots of a
+  /// particle held 36-40 entries of 64, and the hardware prefetch fetched the rest too.
+  std::vector<std::size_t> mListStart;
   /// The kernel gradient factor (1/r) dW/dr of every listed pair in units of mGradUnit, in the
   /// order of the lists (padding: the particle itself, whose pair terms vanish with x_ii = 0):
   /// the solves' pair passes read it instead of evaluating a square root, a division and the
@@ -651,6 +656,7 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
   if (mList.size() < n * stride) mList.resize(n * stride);
   if (mList16.size() < n * stride) mList16.resize(n * stride);
   if (mGradF.size() < n * stride) mGradF.resize(n * stride);
+  mListStart.resize(n);
   const Kernel kernel = mKernel;
   const float support2 = static_cast<float>(mSupport * mSupport);
   const float volume = static_cast<float>(mVolume);
@@ -678,6 +684,7 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
     Range fr[9], br[9];
     int nfr = 0, nbr = 0;
     std::size_t fTotal = 0, bTotal = 0;
+    std::size_t cursor = r.begin() * stride;
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       const std::uint32_t cell = mCell[i];
       if (cell != lastCell) {
@@ -744,11 +751,14 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
         overflow.store(true, std::memory_order_relaxed);
         continue;
       }
-      std::uint32_t* list = mList.data() + i * stride;
+      const std::size_t at = cursor;
+      cursor += padded;
+      mListStart[i] = at;
+      std::uint32_t* list = mList.data() + at;
       std::copy(hits.begin(), hits.begin() + static_cast<std::ptrdiff_t>(nf), list);
       for (std::size_t k = nf; k < padded; ++k)
         list[k] = static_cast<std::uint32_t>(n);  // the far record
-      std::int16_t* list16 = mList16.data() + i * stride;
+      std::int16_t* list16 = mList16.data() + at;
       bool fits = true;
       for (std::size_t k = 0; k < nf; ++k) {
         const std::ptrdiff_t offset =
@@ -772,7 +782,7 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
       const Lane zero(0.0f), eta2v(eta2);
       Lane rho = zero, gx = zero, gy = zero, gz = zero, sq = zero, ax = zero, ay = zero, az = zero;
       Lane div = zero;
-      GradStore* gradF = mGradF.data() + i * stride;
+      GradStore* gradF = mGradF.data() + at;
       for (std::size_t k = 0; k < padded; k += kLanes) {
         Lane X, Y, Z, K, U, V, W, unused;
         gather(mRec.data(), list + k, X, Y, Z, K);
@@ -871,8 +881,8 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
 template <int Dim, class Kernel>
 float DfsphSolver<Dim, Kernel>::divergenceOf(std::size_t i, const Rec4* field) const {
   if (mShortList)
-    return divergenceSum(i, mRec.data() + i, field + i, mList16.data() + i * mStride, field[i]);
-  return divergenceSum(i, mRec.data(), field, mList.data() + i * mStride, field[i]);
+    return divergenceSum(i, mRec.data() + i, field + i, mList16.data() + mListStart[i], field[i]);
+  return divergenceSum(i, mRec.data(), field, mList.data() + mListStart[i], field[i]);
 }
 
 template <int Dim, class Kernel>
@@ -882,7 +892,7 @@ float DfsphSolver<Dim, Kernel>::divergenceSum(std::size_t i, const Rec4* rec, co
   const Rec4 pi = mRec[i];
   const Lane xi(pi.x), yi(pi.y), zi(pi.z), ui(vi.x), vvi(vi.y), wi(vi.z);
   Lane acc(0.0f);
-  const GradStore* gradF = mGradF.data() + i * mStride;
+  const GradStore* gradF = mGradF.data() + mListStart[i];
   const std::uint32_t count = mListCount[i];
   for (std::uint32_t k = 0; k < count; k += kLanes) {
     Lane X, Y, Z, K, U, V, W, unused;
@@ -923,9 +933,9 @@ void DfsphSolver<Dim, Kernel>::applyPressureRange(std::size_t begin, std::size_t
     const Rec4 pi = mRec[i];
     const Lane xi(pi.x), yi(pi.y), zi(pi.z), ki(pi.w);
     Lane gx(0.0f), gy(0.0f), gz(0.0f);
-    const Index* list = lists + i * mStride;
+    const Index* list = lists + mListStart[i];
     const Rec4* rec = relative ? mRec.data() + i : mRec.data();
-    const GradStore* gradF = mGradF.data() + i * mStride;
+    const GradStore* gradF = mGradF.data() + mListStart[i];
     const std::uint32_t count = mListCount[i];
     for (std::uint32_t k = 0; k < count; k += kLanes) {
       Lane X, Y, Z, K;
@@ -1726,6 +1736,7 @@ std::size_t DfsphSolver<Dim, Kernel>::memoryBytes() const {
   add(mNeighbours);
   add(mList);
   add(mListCount);
+  add(mListStart);
   add(mList16);
   add(mGradF);
   add(mStep);
