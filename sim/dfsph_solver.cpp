@@ -37,6 +37,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <sstream>
 #include <utility>
@@ -47,6 +48,9 @@
 #include "sim/simd.h"
 #if defined(__AVX512F__)
 #include <immintrin.h>
+#endif
+#if defined(__linux__)
+#include <sys/mman.h>
 #endif
 
 namespace sluice::sim {
@@ -73,6 +77,10 @@ constexpr int kMaxRetries = 3;
 // 12.7 / 18.1 iterations a step; without restarts the solve missed its bound in a third of the
 // steps.
 constexpr double kRestartOutside = 0.5;
+// Particles per task of the solves' pair passes (the range boundaries depend on n and this
+// only: see the determinism note above). 1024 gave the same figures as 256 on the loaded
+// machine (the bench got about one core), so it stays at 256.
+constexpr std::size_t kPairGrain = 256;
 
 #if defined(SLUICE_SIM_HAVE_AVX2)
 using Lane = Float8;
@@ -143,6 +151,29 @@ inline void gather(const Rec4* base, const Index* idx, Lane& x, Lane& y, Lane& z
 #endif
 
 using Clock = std::chrono::steady_clock;
+
+/// Grows `v` to `size` elements, asking Linux for transparent huge pages for new storage before
+/// it is first touched: the pair lists and factors (about 30 MB at 60k particles) are streamed
+/// by every pass of the solves, and with 4 KB pages each pass walks thousands of pages.
+template <class T>
+void growHuge(std::vector<T>& v, std::size_t size) {
+  if (v.size() >= size) return;
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  if (v.capacity() < size) {
+    std::vector<T> fresh;
+    fresh.reserve(size);
+    constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+    const auto begin = reinterpret_cast<std::uintptr_t>(fresh.data());
+    const std::uintptr_t end = begin + size * sizeof(T);
+    const std::uintptr_t first = (begin + kHuge - 1) & ~(kHuge - 1);
+    const std::uintptr_t last = end & ~(kHuge - 1);
+    if (last > first) madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
+    fresh.assign(v.begin(), v.end());
+    v.swap(fresh);
+  }
+#endif
+  v.resize(size);
+}
 
 /// body(blocked_range) over [0, n) in ranges that depend on n and grain only (the simple
 /// partitioner splits to at most `grain`, in halves, whatever the scheduling): see the
@@ -297,6 +328,7 @@ class DfsphSolver final : public Simulation {
   /// cell order falls back to mList.
   std::vector<std::int16_t> mList16;
   bool mShortList = false;
+  bool mWriteWide = false;  ///< computeFactors() writes mList (some offset needs 32 bits)
   std::size_t mStride = 0;
   /// Where particle i's list starts in mList, mList16 and mGradF. The lists of a range of
   /// computeFactors() are packed one after the other in the range's slots [begin, end) * stride
@@ -322,6 +354,12 @@ class DfsphSolver final : public Simulation {
   std::vector<float> mRes, mDir, mDirDensity;
   std::vector<Rec4> mDirVelocity;
   std::vector<std::uint8_t> mActive;
+
+  // Permutation buffers of sortFluid().
+  std::vector<Eigen::Vector3d> mSortX;
+  std::vector<Rec4> mSortV;
+  std::vector<float> mSortF;
+  std::vector<std::uint32_t> mSortI;
 
   // The state at the start of the step, restored when the step fails.
   std::vector<Eigen::Vector3d> mSaveX;
@@ -575,28 +613,22 @@ void DfsphSolver<Dim, Kernel>::sortFluid() {
   mGrid.countingSort(mKeys, mOrder, mFluidStart);
   const std::size_t kept = mOrder.size();
   mStats.removedParticles += n - kept;
-  // One permutation for every attribute (the far record of mV stays last).
+  // One permutation for every attribute (the far record of mV goes back at the end), into
+  // buffers kept from step to step (no allocation and first touch of fresh pages each step).
   auto permute = [&](auto& values, auto& scratch) {
     scratch.resize(kept);
-    for (std::size_t k = 0; k < kept; ++k)
-      scratch[k] = values[mOrder[k]];
-    std::copy(scratch.begin(), scratch.end(), values.begin());
+    forRanges(kept, 4096, [&](const auto& r) {
+      for (std::size_t k = r.begin(); k < r.end(); ++k)
+        scratch[k] = values[mOrder[k]];
+    });
+    values.swap(scratch);
   };
-  std::vector<Eigen::Vector3d> sx;
-  permute(mX, sx);
-  mX.resize(kept);
-  std::vector<Rec4> sv;
-  permute(mV, sv);
-  mV.resize(kept);
+  permute(mX, mSortX);
+  permute(mV, mSortV);
   mV.push_back(Rec4{});
-  std::vector<float> sf;
-  permute(mKappa, sf);
-  mKappa.resize(kept);
-  permute(mKappaV, sf);
-  mKappaV.resize(kept);
-  std::vector<std::uint32_t> si;
-  permute(mId, si);
-  mId.resize(kept);
+  permute(mKappa, mSortF);
+  permute(mKappaV, mSortF);
+  permute(mId, mSortI);
   mCell.resize(kept);
   for (std::size_t k = 0; k < kept; ++k)
     mCell[k] = mKeys[mOrder[k]];
@@ -632,8 +664,17 @@ void DfsphSolver<Dim, Kernel>::sortFluid() {
 
 template <int Dim, class Kernel>
 void DfsphSolver<Dim, Kernel>::computeFactors() {
-  while (!computeFactorsOnce(mStride))
-    mStride = (mStride * 3 / 2 + 8) / 8 * 8;
+  // The 32-bit lists are written only for a step whose offsets do not all fit 16 bits (the
+  // factors are computed again for it): writing them every step cost 4 bytes a pair.
+  mWriteWide = false;
+  for (;;) {
+    if (!computeFactorsOnce(mStride)) {
+      mStride = (mStride * 3 / 2 + 8) / 8 * 8;
+      continue;
+    }
+    if (mShortList || mWriteWide) return;
+    mWriteWide = true;
+  }
 }
 
 template <int Dim, class Kernel>
@@ -653,9 +694,9 @@ template <int Dim, class Kernel>
 template <ViscosityType Visc>
 bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
   const std::size_t n = fluidCount();
-  if (mList.size() < n * stride) mList.resize(n * stride);
-  if (mList16.size() < n * stride) mList16.resize(n * stride);
-  if (mGradF.size() < n * stride) mGradF.resize(n * stride);
+  if (mWriteWide) growHuge(mList, n * stride);
+  growHuge(mList16, n * stride);
+  growHuge(mGradF, n * stride);
   mListStart.resize(n);
   const Kernel kernel = mKernel;
   const float support2 = static_cast<float>(mSupport * mSupport);
@@ -754,10 +795,12 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
       const std::size_t at = cursor;
       cursor += padded;
       mListStart[i] = at;
-      std::uint32_t* list = mList.data() + at;
-      std::copy(hits.begin(), hits.begin() + static_cast<std::ptrdiff_t>(nf), list);
       for (std::size_t k = nf; k < padded; ++k)
-        list[k] = static_cast<std::uint32_t>(n);  // the far record
+        hits[k] = static_cast<std::uint32_t>(n);  // the far record
+      const std::uint32_t* list = hits.data();
+      if (mWriteWide)
+        std::copy(hits.begin(), hits.begin() + static_cast<std::ptrdiff_t>(padded),
+                  mList.begin() + static_cast<std::ptrdiff_t>(at));
       std::int16_t* list16 = mList16.data() + at;
       bool fits = true;
       for (std::size_t k = 0; k < nf; ++k) {
@@ -909,7 +952,7 @@ float DfsphSolver<Dim, Kernel>::divergenceSum(std::size_t i, const Rec4* rec, co
 
 template <int Dim, class Kernel>
 void DfsphSolver<Dim, Kernel>::applyPressure(float dt, Rec4* store) {
-  forRanges(fluidCount(), 256, [&](const auto& r) {
+  forRanges(fluidCount(), kPairGrain, [&](const auto& r) {
     if (store) {
       if (mShortList)
         applyPressureRange<true>(r.begin(), r.end(), dt, mList16.data(), true, store);
@@ -986,7 +1029,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
   if (opt.warmStart) {
     // As SPlisHSPlasH: half the last pressure, and only where the fluid is being compressed
     // (a pressure kept where the fluid expands would push it apart step after step).
-    forRanges(n, 256, [&](const auto& r) {
+    forRanges(n, kPairGrain, [&](const auto& r) {
       for (std::size_t i = r.begin(); i < r.end(); ++i) {
         const float predicted = mRho[i] + dtf * divergenceOf(i);
         mStep[i] = predicted > 1.0f ? kWarmStart * mKappa[i] : 0.0f;
@@ -1065,7 +1108,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
   };
   // The residual from the velocities; `fresh` starts a new active set.
   auto trueResidual = [&](bool fresh) {
-    return reduce(256, [&](std::size_t i, Sums& s) {
+    return reduce(kPairGrain, [&](std::size_t i, Sums& s) {
       const float r = mRho[i] + dtf * divergenceOf(i) - 1.0f;
       mRes[i] = r;
       if (fresh) mActive[i] = 0;
@@ -1095,7 +1138,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
          }).rz;
     restart = false;
     applyPressure(dtf, mDirVelocity.data());
-    const double pq = reduce(256, [&](std::size_t i, Sums& t) {
+    const double pq = reduce(kPairGrain, [&](std::size_t i, Sums& t) {
                         const float q = dt2 * divergenceOf(i, mDirVelocity.data());
                         mDirDensity[i] = q;
                         t.rz += static_cast<double>(mDir[i]) * q;
@@ -1155,7 +1198,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::diverge
     // k of the divergence solve scales as 1/dt: half the last value rescaled to this step, where
     // the flow compresses (SPlisHSPlasH).
     const float scale = static_cast<float>(kWarmStart * (mLastDt > 0.0 ? mLastDt / dt : 1.0));
-    forRanges(n, 256, [&](const auto& r) {
+    forRanges(n, kPairGrain, [&](const auto& r) {
       for (std::size_t i = r.begin(); i < r.end(); ++i) {
         const bool compressing = mNeighbours[i] >= surface && mDiv[i] > 0.0f;
         mStep[i] = compressing ? scale * mKappaV[i] : 0.0f;
@@ -1188,7 +1231,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::iterate
     int maxIterations, Residual residual) {
   auto residuals = [&] {
     return tbb::parallel_deterministic_reduce(
-        tbb::blocked_range<std::size_t>(0, n, 256), ErrorSum{},
+        tbb::blocked_range<std::size_t>(0, n, kPairGrain), ErrorSum{},
         [&](const auto& r, ErrorSum e) {
           for (std::size_t i = r.begin(); i < r.end(); ++i)
             residual(i, e);
@@ -1746,6 +1789,10 @@ std::size_t DfsphSolver<Dim, Kernel>::memoryBytes() const {
   add(mDirDensity);
   add(mDirVelocity);
   add(mActive);
+  add(mSortX);
+  add(mSortV);
+  add(mSortF);
+  add(mSortI);
   add(mSaveX);
   add(mSaveV);
   add(mSaveKappa);
