@@ -340,27 +340,48 @@ class LeafWindow {
   float mV[kSide * kSide * kSide];
 };
 
-/// OpenVDB's stencil interface (getValue<i, j, k>) over a LeafWindow at one voxel, so the
-/// WENO5 gradient below is OpenVDB's own code on the same values.
-class WindowStencil {
- public:
-  using ValueType = float;
-  WindowStencil(const float* window, int centre) : mW(window), mC(centre) {}
-  template <int i, int j, int k>
-  float getValue() const {
-    return mW[mC + (i * LeafWindow::kSide + j) * LeafWindow::kSide + k];
+/// One reinitialisation update for the 8 voxels of the z row starting at `c` (a LeafWindow
+/// pointer): exactly the arithmetic of LevelSetTracker's Normalizer::eval with HJWENO5_BIAS
+/// (OpenVDB's D1<FD/BD_HJWENO5> differences along each axis, math::GodunovsNormSqrd with
+/// std::max / std::min spelled as value selects, the Euler step of |grad phi| = 1), so the same
+/// values bit for bit. Branch-free over the row, so the compiler vectorises it (with
+/// -fno-math-errno -fno-trapping-math on this file, which change no value).
+void reinitRow(const float* c, float* out, float dt, float invDx) {
+  using openvdb::math::D1;
+  using openvdb::math::Pow2;
+  constexpr int sx = LeafWindow::kSide * LeafWindow::kSide, sy = LeafWindow::kSide;
+  const auto mx = [](float a, float b) { return a < b ? b : a; };  // std::max
+  const auto mn = [](float a, float b) { return b < a ? b : a; };  // std::min
+  for (int z = 0; z < 8; ++z) {
+    const float* p = c + z;
+    using FD = D1<openvdb::math::FD_HJWENO5>;
+    using BD = D1<openvdb::math::BD_HJWENO5>;
+    const float fx = FD::difference(p[3 * sx], p[2 * sx], p[sx], p[0], p[-sx], p[-2 * sx]);
+    const float bx = BD::difference(p[-3 * sx], p[-2 * sx], p[-sx], p[0], p[sx], p[2 * sx]);
+    const float fy = FD::difference(p[3 * sy], p[2 * sy], p[sy], p[0], p[-sy], p[-2 * sy]);
+    const float by = BD::difference(p[-3 * sy], p[-2 * sy], p[-sy], p[0], p[sy], p[2 * sy]);
+    const float fz = FD::difference(p[3], p[2], p[1], p[0], p[-1], p[-2]);
+    const float bz = BD::difference(p[-3], p[-2], p[-1], p[0], p[1], p[2]);
+    const float phi0 = p[0], zero = 0.0f;
+    const float outside = mx(Pow2(mx(bx, zero)), Pow2(mn(fx, zero))) +
+                          mx(Pow2(mx(by, zero)), Pow2(mn(fy, zero))) +
+                          mx(Pow2(mx(bz, zero)), Pow2(mn(fz, zero)));
+    const float inside = mx(Pow2(mn(bx, zero)), Pow2(mx(fx, zero))) +
+                         mx(Pow2(mn(by, zero)), Pow2(mx(fy, zero))) +
+                         mx(Pow2(mn(bz, zero)), Pow2(mx(fz, zero)));
+    const float normSqGradPhi = phi0 > 0 ? outside : inside;
+    float d = phi0 / (openvdb::math::Sqrt(Pow2(phi0) + normSqGradPhi) +
+                      openvdb::math::Tolerance<float>::value());
+    d = phi0 - dt * d * (openvdb::math::Sqrt(normSqGradPhi) * invDx - 1.0f);
+    out[z] = d;
   }
-
- private:
-  const float* mW;
-  int mC;
-};
+}
 
 /// `sweeps` reinitialisation sweeps of the band: the same arithmetic as
 /// LevelSetTracker::normalize() with its defaults (HJWENO5_BIAS, TVD_RK1, no mask; an Euler step
 /// of |grad phi| = 1 with dt = 0.3 dx, Jacobi over the active voxels), so the same values bit
-/// for bit, but the stencil reads a dense LeafWindow gathered once per leaf instead of 19
-/// accessor look-ups per voxel.
+/// for bit (reinitRow), but the stencil reads a dense LeafWindow gathered once per leaf instead of
+/// 19 accessor look-ups per voxel, and the rows are vectorised.
 void normalizeBand(TrackerT& tracker, int sweeps) {
   if (sweeps <= 0) return;
   auto& leafs = tracker.leafs();
@@ -372,18 +393,18 @@ void normalizeBand(TrackerT& tracker, int sweeps) {
       auto window = std::make_unique<LeafWindow>();
       for (auto it = range.begin(); it; ++it) {
         window->gather(*it, acc);
+        const auto& mask = it->getValueMask();
         float* result = it.buffer(1).data();
-        for (auto v = it->cbeginValueOn(); v; ++v) {
-          const openvdb::Coord l = v.getCoord() - it->origin();
-          const WindowStencil stencil(window->data(), LeafWindow::at(l.x(), l.y(), l.z()));
-          const float normSqGradPhi =
-              openvdb::math::ISGradientNormSqrd<openvdb::math::HJWENO5_BIAS>::result(stencil);
-          const float phi0 = stencil.getValue<0, 0, 0>();
-          float d = phi0 / (openvdb::math::Sqrt(openvdb::math::Pow2(phi0) + normSqGradPhi) +
-                            openvdb::math::Tolerance<float>::value());
-          d = phi0 - dt * d * (openvdb::math::Sqrt(normSqGradPhi) * invDx - 1.0f);
-          result[v.pos()] = d;
-        }
+        // Whole z rows with an active voxel (the vectorised update), kept for the active ones.
+        for (int x = 0; x < 8; ++x)
+          for (int y = 0; y < 8; ++y) {
+            const unsigned row = mask.template getWord<std::uint8_t>(x * 8 + y);
+            if (!row) continue;
+            float v[8];
+            reinitRow(window->data() + LeafWindow::at(x, y, 0), v, dt, invDx);
+            for (int z = 0; z < 8; ++z)
+              if (row >> z & 1u) result[x * 64 + y * 8 + z] = v[z];
+          }
       }
     });
     leafs.swapLeafBuffer(1, false);
