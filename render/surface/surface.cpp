@@ -296,12 +296,16 @@ void stampDrops(GridT& grid, const std::vector<Eigen::Vector3f>& drops, double d
 using TrackerT = openvdb::tools::LevelSetTracker<GridT>;
 using FloatLeaf = GridT::TreeType::LeafNodeType;
 
-/// A leaf's values and the three-voxel slabs of its six face neighbours, as one dense block of
-/// 14^3 floats (index ((x + 3) * 14 + y + 3) * 14 + z + 3 for the leaf's local x, y, z in -3..10;
-/// only the cross the WENO5 stencil reads is filled). A missing neighbour leaf is one tile value.
+/// A leaf's values and the `Pad`-voxel margins its stencil reads from the neighbour leaves, as
+/// one dense block of (8 + 2 Pad)^3 floats (index ((x + Pad) * side + y + Pad) * side + z + Pad
+/// for the leaf's local x, y, z in -Pad .. 7 + Pad). Only the neighbours across at most `Axes`
+/// faces are gathered: 1, the six face slabs (the cross of the WENO5 stencil); 2, also the twelve
+/// edge columns (the curvature stencil's mixed differences). A missing neighbour leaf is one tile
+/// value.
+template <int Pad, int Axes>
 class LeafWindow {
  public:
-  static constexpr int kPad = 3, kSide = 8 + 2 * kPad;
+  static constexpr int kPad = Pad, kSide = 8 + 2 * Pad;
 
   void gather(const FloatLeaf& leaf, openvdb::tree::ValueAccessor<const GridT::TreeType>& acc) {
     const float* self = leaf.buffer().data();
@@ -309,36 +313,34 @@ class LeafWindow {
       for (int y = 0; y < 8; ++y)
         std::copy_n(self + x * 64 + y * 8, 8, mV + at(x, y, 0));
     const openvdb::Coord o = leaf.origin();
-    for (int axis = 0; axis < 3; ++axis) {
-      for (int side = -1; side <= 1; side += 2) {
-        openvdb::Coord no = o;
-        no[axis] += 8 * side;
-        const FloatLeaf* nb = acc.probeConstLeaf(no);
-        const float tile = nb ? 0.0f : acc.getValue(no);
-        const float* d = nb ? nb->buffer().data() : nullptr;
-        // Slab voxels: local coordinate c along `axis` in the neighbour (5..7 below, 0..2 above).
-        for (int c = 0; c < kPad; ++c) {
-          const int local = side < 0 ? 8 - kPad + c : c;
-          const int w = side < 0 ? c - kPad : 8 + c;
-          for (int a = 0; a < 8; ++a)
-            for (int b = 0; b < 8; ++b) {
-              int l[3], wi[3];
-              // The two other axes in order.
-              const int u = axis == 0 ? 1 : 0, v = axis == 2 ? 1 : 2;
-              l[axis] = local, l[u] = a, l[v] = b;
-              wi[axis] = w, wi[u] = a, wi[v] = b;
-              mV[at(wi[0], wi[1], wi[2])] = d ? d[l[0] * 64 + l[1] * 8 + l[2]] : tile;
-            }
+    for (int a = -1; a <= 1; ++a)
+      for (int b = -1; b <= 1; ++b)
+        for (int c = -1; c <= 1; ++c) {
+          const int across = (a != 0) + (b != 0) + (c != 0);
+          if (across == 0 || across > Axes) continue;
+          const openvdb::Coord no = o.offsetBy(8 * a, 8 * b, 8 * c);
+          const FloatLeaf* nb = acc.probeConstLeaf(no);
+          const float tile = nb ? 0.0f : acc.getValue(no);
+          const float* d = nb ? nb->buffer().data() : nullptr;
+          // Window range along one axis for neighbour offset k: the margin below, the leaf,
+          // or the margin above.
+          const auto lo = [](int k) { return k < 0 ? -Pad : k == 0 ? 0 : 8; };
+          const auto hi = [](int k) { return k < 0 ? 0 : k == 0 ? 8 : 8 + Pad; };
+          for (int x = lo(a); x < hi(a); ++x)
+            for (int y = lo(b); y < hi(b); ++y)
+              for (int z = lo(c); z < hi(c); ++z)
+                mV[at(x, y, z)] =
+                    d ? d[((x + 8) % 8) * 64 + ((y + 8) % 8) * 8 + (z + 8) % 8] : tile;
         }
-      }
-    }
   }
-  static int at(int x, int y, int z) { return ((x + kPad) * kSide + y + kPad) * kSide + z + kPad; }
+  static int at(int x, int y, int z) { return ((x + Pad) * kSide + y + Pad) * kSide + z + Pad; }
   const float* data() const { return mV; }
 
  private:
   float mV[kSide * kSide * kSide];
 };
+using WenoWindow = LeafWindow<3, 1>;
+using CurvatureWindow = LeafWindow<1, 2>;
 
 /// One reinitialisation update for the 8 voxels of the z row starting at `c` (a LeafWindow
 /// pointer): exactly the arithmetic of LevelSetTracker's Normalizer::eval with HJWENO5_BIAS
@@ -349,7 +351,7 @@ class LeafWindow {
 void reinitRow(const float* c, float* out, float dt, float invDx) {
   using openvdb::math::D1;
   using openvdb::math::Pow2;
-  constexpr int sx = LeafWindow::kSide * LeafWindow::kSide, sy = LeafWindow::kSide;
+  constexpr int sx = WenoWindow::kSide * WenoWindow::kSide, sy = WenoWindow::kSide;
   const auto mx = [](float a, float b) { return a < b ? b : a; };  // std::max
   const auto mn = [](float a, float b) { return b < a ? b : a; };  // std::min
   for (int z = 0; z < 8; ++z) {
@@ -390,7 +392,7 @@ void normalizeBand(TrackerT& tracker, int sweeps) {
   for (int n = 0; n < sweeps; ++n) {
     tbb::parallel_for(leafs.leafRange(1), [&](const auto& range) {
       openvdb::tree::ValueAccessor<const GridT::TreeType> acc(leafs.tree());
-      auto window = std::make_unique<LeafWindow>();
+      auto window = std::make_unique<WenoWindow>();
       for (auto it = range.begin(); it; ++it) {
         window->gather(*it, acc);
         const auto& mask = it->getValueMask();
@@ -401,7 +403,7 @@ void normalizeBand(TrackerT& tracker, int sweeps) {
             const unsigned row = mask.template getWord<std::uint8_t>(x * 8 + y);
             if (!row) continue;
             float v[8];
-            reinitRow(window->data() + LeafWindow::at(x, y, 0), v, dt, invDx);
+            reinitRow(window->data() + WenoWindow::at(x, y, 0), v, dt, invDx);
             for (int z = 0; z < 8; ++z)
               if (row >> z & 1u) result[x * 64 + y * 8 + z] = v[z];
           }
@@ -421,20 +423,57 @@ void trackBand(TrackerT& tracker, int sweeps) {
   tracker.prune();
 }
 
-/// One step of LevelSetFilter::meanCurvature() (phi += dt |grad phi| kappa, dt = dx^2 / 3, the
-/// same code), then trackBand with `sweeps`.
+/// One mean-curvature step for the 8 voxels of the z row starting at `c` (a CurvatureWindow
+/// pointer): phi + dt |grad phi| kappa with exactly the arithmetic of OpenVDB's
+/// CurvatureStencil::meanCurvatureNormGrad (central differences, unscaled, in double; 0 where
+/// the gradient vanishes), so the same values bit for bit; branch-free, vectorised.
+void curvatureRow(const float* c, float* out, float dt, float invDx2) {
+  constexpr int sx = CurvatureWindow::kSide * CurvatureWindow::kSide, sy = CurvatureWindow::kSide;
+  using openvdb::math::Pow2;
+  for (int z = 0; z < 8; ++z) {
+    const float* p = c + z;
+    const float v0 = p[0], v1 = p[-sx], v2 = p[sx], v3 = p[-sy], v4 = p[sy], v5 = p[-1], v6 = p[1];
+    const double Dx = 0.5 * (v2 - v1), Dy = 0.5 * (v4 - v3), Dz = 0.5 * (v6 - v5);
+    const double Dx2 = Dx * Dx, Dy2 = Dy * Dy, Dz2 = Dz * Dz, normGrad2 = Dx2 + Dy2 + Dz2;
+    const double Dxx = v2 - 2 * v0 + v1, Dyy = v4 - 2 * v0 + v3, Dzz = v6 - 2 * v0 + v5;
+    const double Dxy = 0.25 * (p[sx + sy] - p[sx - sy] + p[-sx - sy] - p[-sx + sy]);
+    const double Dxz = 0.25 * (p[sx + 1] - p[sx - 1] + p[-sx - 1] - p[-sx + 1]);
+    const double Dyz = 0.25 * (p[sy + 1] - p[sy - 1] + p[-sy - 1] - p[-sy + 1]);
+    const double alpha = Dx2 * (Dyy + Dzz) + Dy2 * (Dxx + Dzz) + Dz2 * (Dxx + Dyy) -
+                         2 * (Dx * (Dy * Dxy + Dz * Dxz) + Dy * Dz * Dyz);
+    const double normGrad = std::sqrt(normGrad2);
+    const float k = normGrad2 <= openvdb::math::Tolerance<double>::value()
+                        ? 0.0f
+                        : static_cast<float>(alpha * invDx2 / (2 * Pow2(normGrad)));
+    out[z] = v0 + dt * k;
+  }
+}
+
+/// One step of LevelSetFilter::meanCurvature() (phi += dt |grad phi| kappa, dt = dx^2 / 3) by
+/// curvatureRow over a CurvatureWindow per leaf (the same values), then trackBand with `sweeps`.
 void meanCurvatureStep(TrackerT& tracker, int sweeps) {
   auto& leafs = tracker.leafs();
   const float dx = tracker.voxelSize(), dt = openvdb::math::Pow2(dx) / 3.0f;
+  // CurvatureStencil(grid, dx)'s constants: 1 / (2 dx) and 1 / dx^2, each rounded to float.
+  const float inv2Dx = static_cast<float>(0.5 / static_cast<double>(dx));
+  const float invDx2 = static_cast<float>(4.0 * inv2Dx * inv2Dx);
   leafs.rebuildAuxBuffers(1, false);
   tbb::parallel_for(leafs.leafRange(1), [&](const auto& range) {
-    openvdb::math::CurvatureStencil<GridT> stencil(tracker.grid(), dx);
+    openvdb::tree::ValueAccessor<const GridT::TreeType> acc(leafs.tree());
+    auto window = std::make_unique<CurvatureWindow>();
     for (auto it = range.begin(); it; ++it) {
-      float* buffer = it.buffer(1).data();
-      for (auto v = it->cbeginValueOn(); v; ++v) {
-        stencil.moveTo(v);
-        buffer[v.pos()] = *v + dt * stencil.meanCurvatureNormGrad();
-      }
+      window->gather(*it, acc);
+      const auto& mask = it->getValueMask();
+      float* result = it.buffer(1).data();
+      for (int x = 0; x < 8; ++x)
+        for (int y = 0; y < 8; ++y) {
+          const unsigned row = mask.template getWord<std::uint8_t>(x * 8 + y);
+          if (!row) continue;
+          float v[8];
+          curvatureRow(window->data() + CurvatureWindow::at(x, y, 0), v, dt, invDx2);
+          for (int z = 0; z < 8; ++z)
+            if (row >> z & 1u) result[x * 64 + y * 8 + z] = v[z];
+        }
     }
   });
   leafs.swapLeafBuffer(1, false);
