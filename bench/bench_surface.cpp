@@ -7,6 +7,9 @@
 //           --dam-break-time (default 0.5 s: the run-up at the far wall, its sheet and spray) and
 //           cached as a Sluice frame file under --cache-dir (default: bench_cache/ in the build
 //           directory), so only the first run pays for the simulation;
+//   dambreak_1m  the same dam break at 2.88 mm, 990,288 particles: a real ~1M splash. Opt-in (not
+//           in the default --scenes): generating it costs about 2,000-3,000 CPU s (run it once,
+//           at low priority: nice -n 19); cached like the others.
 //   dambreak_refined  the 98k dam-break frame (dp 6.2 mm) with every particle replaced by the 8
 //           particles of a 2 x 2 x 2 lattice of spacing dp/2 centred on it (786,320 particles at
 //           3.1 mm): the geometry of the real splash at close to 1M particles, without a 1M DFSPH
@@ -16,7 +19,8 @@
 //           at random above it at a mean spacing of 1.5 dp (a foam of overlapping spheres).
 // Usage: bench_surface [--runs N] [--max-particles N] [--threads N] [--smooth N]
 // [--voxel-ratio R] [--adaptivity A] [--raster tagged|all|both]
-// [--method filter_chain|averaged_positions|both] [--scenes block,dambreak,dambreak_refined,cloud]
+// [--method filter_chain|averaged_positions|both]
+// [--scenes block,dambreak,dambreak_refined,cloud (default; also dambreak_1m)]
 // [--cache-dir DIR] [--dam-break-time T] [--no-generate].
 // Each scene runs for every chosen raster mode and smoothing method; "tag" is the tagging time
 // (included in median_s). Results and the machine they were measured on: docs/surface.md.
@@ -282,7 +286,9 @@ int main(int argc, char** argv) {
     if (std::size_t(b.nx) * b.ny * b.nz > maxParticles) break;
     const int n = clouds[i] >= 1000000 ? std::max(1, runs / 3) : runs;
     if (wanted("block")) report("block", block(b.nx, b.ny, b.nz, dp), n);
-    if (wanted("dambreak")) {
+    // The real ~1M dam break (about 2,000-3,000 CPU s of DFSPH to generate) only when asked for
+    // by name: the default run stays minutes long.
+    if (i < 2 ? wanted("dambreak") : wanted("dambreak_1m")) {
       if (const auto frame = damBreak(damSpacings[i], dam)) {
         report("dambreak", *frame, n);
       } else {
