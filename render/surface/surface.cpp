@@ -415,11 +415,15 @@ void normalizeBand(TrackerT& tracker, int sweeps) {
 }
 
 /// LevelSetTracker::track() with normalizeBand: grow the band by a face layer, `sweeps`
-/// reinitialisation sweeps, trim and prune.
+/// reinitialisation sweeps, trim and prune. Without sweeps the grown layer keeps its inactive
+/// values, +-background, which the trim switches off again at once: only the trim and prune are
+/// left (the same grid; the first curvature step's re-tracking).
 void trackBand(TrackerT& tracker, int sweeps) {
-  openvdb::tools::dilateActiveValues(tracker.leafs(), 1, openvdb::tools::NN_FACE,
-                                     openvdb::tools::IGNORE_TILES);
-  normalizeBand(tracker, sweeps);
+  if (sweeps > 0) {
+    openvdb::tools::dilateActiveValues(tracker.leafs(), 1, openvdb::tools::NN_FACE,
+                                       openvdb::tools::IGNORE_TILES);
+    normalizeBand(tracker, sweeps);
+  }
   tracker.prune();
 }
 
