@@ -296,12 +296,16 @@ void stampDrops(GridT& grid, const std::vector<Eigen::Vector3f>& drops, double d
 using TrackerT = openvdb::tools::LevelSetTracker<GridT>;
 using FloatLeaf = GridT::TreeType::LeafNodeType;
 
-/// A leaf's values and the three-voxel slabs of its six face neighbours, as one dense block of
-/// 14^3 floats (index ((x + 3) * 14 + y + 3) * 14 + z + 3 for the leaf's local x, y, z in -3..10;
-/// only the cross the WENO5 stencil reads is filled). A missing neighbour leaf is one tile value.
+/// A leaf's values and the `Pad`-voxel margins its stencil reads from the neighbour leaves, as
+/// one dense block of (8 + 2 Pad)^3 floats (index ((x + Pad) * side + y + Pad) * side + z + Pad
+/// for the leaf's local x, y, z in -Pad .. 7 + Pad). Only the neighbours across at most `Axes`
+/// faces are gathered: 1, the six face slabs (the cross of the WENO5 stencil); 2, also the twelve
+/// edge columns (the curvature stencil's mixed differences). A missing neighbour leaf is one tile
+/// value.
+template <int Pad, int Axes>
 class LeafWindow {
  public:
-  static constexpr int kPad = 3, kSide = 8 + 2 * kPad;
+  static constexpr int kPad = Pad, kSide = 8 + 2 * Pad;
 
   void gather(const FloatLeaf& leaf, openvdb::tree::ValueAccessor<const GridT::TreeType>& acc) {
     const float* self = leaf.buffer().data();
@@ -309,58 +313,77 @@ class LeafWindow {
       for (int y = 0; y < 8; ++y)
         std::copy_n(self + x * 64 + y * 8, 8, mV + at(x, y, 0));
     const openvdb::Coord o = leaf.origin();
-    for (int axis = 0; axis < 3; ++axis) {
-      for (int side = -1; side <= 1; side += 2) {
-        openvdb::Coord no = o;
-        no[axis] += 8 * side;
-        const FloatLeaf* nb = acc.probeConstLeaf(no);
-        const float tile = nb ? 0.0f : acc.getValue(no);
-        const float* d = nb ? nb->buffer().data() : nullptr;
-        // Slab voxels: local coordinate c along `axis` in the neighbour (5..7 below, 0..2 above).
-        for (int c = 0; c < kPad; ++c) {
-          const int local = side < 0 ? 8 - kPad + c : c;
-          const int w = side < 0 ? c - kPad : 8 + c;
-          for (int a = 0; a < 8; ++a)
-            for (int b = 0; b < 8; ++b) {
-              int l[3], wi[3];
-              // The two other axes in order.
-              const int u = axis == 0 ? 1 : 0, v = axis == 2 ? 1 : 2;
-              l[axis] = local, l[u] = a, l[v] = b;
-              wi[axis] = w, wi[u] = a, wi[v] = b;
-              mV[at(wi[0], wi[1], wi[2])] = d ? d[l[0] * 64 + l[1] * 8 + l[2]] : tile;
-            }
+    for (int a = -1; a <= 1; ++a)
+      for (int b = -1; b <= 1; ++b)
+        for (int c = -1; c <= 1; ++c) {
+          const int across = (a != 0) + (b != 0) + (c != 0);
+          if (across == 0 || across > Axes) continue;
+          const openvdb::Coord no = o.offsetBy(8 * a, 8 * b, 8 * c);
+          const FloatLeaf* nb = acc.probeConstLeaf(no);
+          const float tile = nb ? 0.0f : acc.getValue(no);
+          const float* d = nb ? nb->buffer().data() : nullptr;
+          // Window range along one axis for neighbour offset k: the margin below, the leaf,
+          // or the margin above.
+          const auto lo = [](int k) { return k < 0 ? -Pad : k == 0 ? 0 : 8; };
+          const auto hi = [](int k) { return k < 0 ? 0 : k == 0 ? 8 : 8 + Pad; };
+          for (int x = lo(a); x < hi(a); ++x)
+            for (int y = lo(b); y < hi(b); ++y)
+              for (int z = lo(c); z < hi(c); ++z)
+                mV[at(x, y, z)] =
+                    d ? d[((x + 8) % 8) * 64 + ((y + 8) % 8) * 8 + (z + 8) % 8] : tile;
         }
-      }
-    }
   }
-  static int at(int x, int y, int z) { return ((x + kPad) * kSide + y + kPad) * kSide + z + kPad; }
+  static int at(int x, int y, int z) { return ((x + Pad) * kSide + y + Pad) * kSide + z + Pad; }
   const float* data() const { return mV; }
 
  private:
   float mV[kSide * kSide * kSide];
 };
+using WenoWindow = LeafWindow<3, 1>;
+using CurvatureWindow = LeafWindow<1, 2>;
 
-/// OpenVDB's stencil interface (getValue<i, j, k>) over a LeafWindow at one voxel, so the
-/// WENO5 gradient below is OpenVDB's own code on the same values.
-class WindowStencil {
- public:
-  using ValueType = float;
-  WindowStencil(const float* window, int centre) : mW(window), mC(centre) {}
-  template <int i, int j, int k>
-  float getValue() const {
-    return mW[mC + (i * LeafWindow::kSide + j) * LeafWindow::kSide + k];
+/// One reinitialisation update for the 8 voxels of the z row starting at `c` (a LeafWindow
+/// pointer): exactly the arithmetic of LevelSetTracker's Normalizer::eval with HJWENO5_BIAS
+/// (OpenVDB's D1<FD/BD_HJWENO5> differences along each axis, math::GodunovsNormSqrd with
+/// std::max / std::min spelled as value selects, the Euler step of |grad phi| = 1), so the same
+/// values bit for bit. Branch-free over the row, so the compiler vectorises it (with
+/// -fno-math-errno -fno-trapping-math on this file, which change no value).
+void reinitRow(const float* c, float* out, float dt, float invDx) {
+  using openvdb::math::D1;
+  using openvdb::math::Pow2;
+  constexpr int sx = WenoWindow::kSide * WenoWindow::kSide, sy = WenoWindow::kSide;
+  const auto mx = [](float a, float b) { return a < b ? b : a; };  // std::max
+  const auto mn = [](float a, float b) { return b < a ? b : a; };  // std::min
+  for (int z = 0; z < 8; ++z) {
+    const float* p = c + z;
+    using FD = D1<openvdb::math::FD_HJWENO5>;
+    using BD = D1<openvdb::math::BD_HJWENO5>;
+    const float fx = FD::difference(p[3 * sx], p[2 * sx], p[sx], p[0], p[-sx], p[-2 * sx]);
+    const float bx = BD::difference(p[-3 * sx], p[-2 * sx], p[-sx], p[0], p[sx], p[2 * sx]);
+    const float fy = FD::difference(p[3 * sy], p[2 * sy], p[sy], p[0], p[-sy], p[-2 * sy]);
+    const float by = BD::difference(p[-3 * sy], p[-2 * sy], p[-sy], p[0], p[sy], p[2 * sy]);
+    const float fz = FD::difference(p[3], p[2], p[1], p[0], p[-1], p[-2]);
+    const float bz = BD::difference(p[-3], p[-2], p[-1], p[0], p[1], p[2]);
+    const float phi0 = p[0], zero = 0.0f;
+    const float outside = mx(Pow2(mx(bx, zero)), Pow2(mn(fx, zero))) +
+                          mx(Pow2(mx(by, zero)), Pow2(mn(fy, zero))) +
+                          mx(Pow2(mx(bz, zero)), Pow2(mn(fz, zero)));
+    const float inside = mx(Pow2(mn(bx, zero)), Pow2(mx(fx, zero))) +
+                         mx(Pow2(mn(by, zero)), Pow2(mx(fy, zero))) +
+                         mx(Pow2(mn(bz, zero)), Pow2(mx(fz, zero)));
+    const float normSqGradPhi = phi0 > 0 ? outside : inside;
+    float d = phi0 / (openvdb::math::Sqrt(Pow2(phi0) + normSqGradPhi) +
+                      openvdb::math::Tolerance<float>::value());
+    d = phi0 - dt * d * (openvdb::math::Sqrt(normSqGradPhi) * invDx - 1.0f);
+    out[z] = d;
   }
-
- private:
-  const float* mW;
-  int mC;
-};
+}
 
 /// `sweeps` reinitialisation sweeps of the band: the same arithmetic as
 /// LevelSetTracker::normalize() with its defaults (HJWENO5_BIAS, TVD_RK1, no mask; an Euler step
 /// of |grad phi| = 1 with dt = 0.3 dx, Jacobi over the active voxels), so the same values bit
-/// for bit, but the stencil reads a dense LeafWindow gathered once per leaf instead of 19
-/// accessor look-ups per voxel.
+/// for bit (reinitRow), but the stencil reads a dense LeafWindow gathered once per leaf instead of
+/// 19 accessor look-ups per voxel, and the rows are vectorised.
 void normalizeBand(TrackerT& tracker, int sweeps) {
   if (sweeps <= 0) return;
   auto& leafs = tracker.leafs();
@@ -369,21 +392,21 @@ void normalizeBand(TrackerT& tracker, int sweeps) {
   for (int n = 0; n < sweeps; ++n) {
     tbb::parallel_for(leafs.leafRange(1), [&](const auto& range) {
       openvdb::tree::ValueAccessor<const GridT::TreeType> acc(leafs.tree());
-      auto window = std::make_unique<LeafWindow>();
+      auto window = std::make_unique<WenoWindow>();
       for (auto it = range.begin(); it; ++it) {
         window->gather(*it, acc);
+        const auto& mask = it->getValueMask();
         float* result = it.buffer(1).data();
-        for (auto v = it->cbeginValueOn(); v; ++v) {
-          const openvdb::Coord l = v.getCoord() - it->origin();
-          const WindowStencil stencil(window->data(), LeafWindow::at(l.x(), l.y(), l.z()));
-          const float normSqGradPhi =
-              openvdb::math::ISGradientNormSqrd<openvdb::math::HJWENO5_BIAS>::result(stencil);
-          const float phi0 = stencil.getValue<0, 0, 0>();
-          float d = phi0 / (openvdb::math::Sqrt(openvdb::math::Pow2(phi0) + normSqGradPhi) +
-                            openvdb::math::Tolerance<float>::value());
-          d = phi0 - dt * d * (openvdb::math::Sqrt(normSqGradPhi) * invDx - 1.0f);
-          result[v.pos()] = d;
-        }
+        // Whole z rows with an active voxel (the vectorised update), kept for the active ones.
+        for (int x = 0; x < 8; ++x)
+          for (int y = 0; y < 8; ++y) {
+            const unsigned row = mask.template getWord<std::uint8_t>(x * 8 + y);
+            if (!row) continue;
+            float v[8];
+            reinitRow(window->data() + WenoWindow::at(x, y, 0), v, dt, invDx);
+            for (int z = 0; z < 8; ++z)
+              if (row >> z & 1u) result[x * 64 + y * 8 + z] = v[z];
+          }
       }
     });
     leafs.swapLeafBuffer(1, false);
@@ -392,28 +415,69 @@ void normalizeBand(TrackerT& tracker, int sweeps) {
 }
 
 /// LevelSetTracker::track() with normalizeBand: grow the band by a face layer, `sweeps`
-/// reinitialisation sweeps, trim and prune.
+/// reinitialisation sweeps, trim and prune. Without sweeps the grown layer keeps its inactive
+/// values, +-background, which the trim switches off again at once: only the trim and prune are
+/// left (the same grid; the first curvature step's re-tracking).
 void trackBand(TrackerT& tracker, int sweeps) {
-  openvdb::tools::dilateActiveValues(tracker.leafs(), 1, openvdb::tools::NN_FACE,
-                                     openvdb::tools::IGNORE_TILES);
-  normalizeBand(tracker, sweeps);
+  if (sweeps > 0) {
+    openvdb::tools::dilateActiveValues(tracker.leafs(), 1, openvdb::tools::NN_FACE,
+                                       openvdb::tools::IGNORE_TILES);
+    normalizeBand(tracker, sweeps);
+  }
   tracker.prune();
 }
 
-/// One step of LevelSetFilter::meanCurvature() (phi += dt |grad phi| kappa, dt = dx^2 / 3, the
-/// same code), then trackBand with `sweeps`.
+/// One mean-curvature step for the 8 voxels of the z row starting at `c` (a CurvatureWindow
+/// pointer): phi + dt |grad phi| kappa with exactly the arithmetic of OpenVDB's
+/// CurvatureStencil::meanCurvatureNormGrad (central differences, unscaled, in double; 0 where
+/// the gradient vanishes), so the same values bit for bit; branch-free, vectorised.
+void curvatureRow(const float* c, float* out, float dt, float invDx2) {
+  constexpr int sx = CurvatureWindow::kSide * CurvatureWindow::kSide, sy = CurvatureWindow::kSide;
+  using openvdb::math::Pow2;
+  for (int z = 0; z < 8; ++z) {
+    const float* p = c + z;
+    const float v0 = p[0], v1 = p[-sx], v2 = p[sx], v3 = p[-sy], v4 = p[sy], v5 = p[-1], v6 = p[1];
+    const double Dx = 0.5 * (v2 - v1), Dy = 0.5 * (v4 - v3), Dz = 0.5 * (v6 - v5);
+    const double Dx2 = Dx * Dx, Dy2 = Dy * Dy, Dz2 = Dz * Dz, normGrad2 = Dx2 + Dy2 + Dz2;
+    const double Dxx = v2 - 2 * v0 + v1, Dyy = v4 - 2 * v0 + v3, Dzz = v6 - 2 * v0 + v5;
+    const double Dxy = 0.25 * (p[sx + sy] - p[sx - sy] + p[-sx - sy] - p[-sx + sy]);
+    const double Dxz = 0.25 * (p[sx + 1] - p[sx - 1] + p[-sx - 1] - p[-sx + 1]);
+    const double Dyz = 0.25 * (p[sy + 1] - p[sy - 1] + p[-sy - 1] - p[-sy + 1]);
+    const double alpha = Dx2 * (Dyy + Dzz) + Dy2 * (Dxx + Dzz) + Dz2 * (Dxx + Dyy) -
+                         2 * (Dx * (Dy * Dxy + Dz * Dxz) + Dy * Dz * Dyz);
+    const double normGrad = std::sqrt(normGrad2);
+    const float k = normGrad2 <= openvdb::math::Tolerance<double>::value()
+                        ? 0.0f
+                        : static_cast<float>(alpha * invDx2 / (2 * Pow2(normGrad)));
+    out[z] = v0 + dt * k;
+  }
+}
+
+/// One step of LevelSetFilter::meanCurvature() (phi += dt |grad phi| kappa, dt = dx^2 / 3) by
+/// curvatureRow over a CurvatureWindow per leaf (the same values), then trackBand with `sweeps`.
 void meanCurvatureStep(TrackerT& tracker, int sweeps) {
   auto& leafs = tracker.leafs();
   const float dx = tracker.voxelSize(), dt = openvdb::math::Pow2(dx) / 3.0f;
+  // CurvatureStencil(grid, dx)'s constants: 1 / (2 dx) and 1 / dx^2, each rounded to float.
+  const float inv2Dx = static_cast<float>(0.5 / static_cast<double>(dx));
+  const float invDx2 = static_cast<float>(4.0 * inv2Dx * inv2Dx);
   leafs.rebuildAuxBuffers(1, false);
   tbb::parallel_for(leafs.leafRange(1), [&](const auto& range) {
-    openvdb::math::CurvatureStencil<GridT> stencil(tracker.grid(), dx);
+    openvdb::tree::ValueAccessor<const GridT::TreeType> acc(leafs.tree());
+    auto window = std::make_unique<CurvatureWindow>();
     for (auto it = range.begin(); it; ++it) {
-      float* buffer = it.buffer(1).data();
-      for (auto v = it->cbeginValueOn(); v; ++v) {
-        stencil.moveTo(v);
-        buffer[v.pos()] = *v + dt * stencil.meanCurvatureNormGrad();
-      }
+      window->gather(*it, acc);
+      const auto& mask = it->getValueMask();
+      float* result = it.buffer(1).data();
+      for (int x = 0; x < 8; ++x)
+        for (int y = 0; y < 8; ++y) {
+          const unsigned row = mask.template getWord<std::uint8_t>(x * 8 + y);
+          if (!row) continue;
+          float v[8];
+          curvatureRow(window->data() + CurvatureWindow::at(x, y, 0), v, dt, invDx2);
+          for (int z = 0; z < 8; ++z)
+            if (row >> z & 1u) result[x * 64 + y * 8 + z] = v[z];
+        }
     }
   });
   leafs.swapLeafBuffer(1, false);
