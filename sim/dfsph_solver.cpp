@@ -803,6 +803,27 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
                   mList.begin() + static_cast<std::ptrdiff_t>(at));
       std::int16_t* list16 = mList16.data() + at;
       bool fits = true;
+#if defined(__AVX512F__)
+      // Sixteen offsets at a time, range-checked by their minimum and maximum (the scalar loop
+      // below and a memset for the padding took a tenth of the factors).
+      {
+        const __m512i self = _mm512_set1_epi32(static_cast<int>(i));
+        __m512i lo = _mm512_setzero_si512(), hi = lo;
+        for (std::size_t k = 0; k < padded; k += 16) {
+          const std::size_t left = nf > k ? nf - k : 0;
+          const __mmask16 valid = left >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << left) - 1u);
+          const __m512i off = _mm512_maskz_sub_epi32(valid, _mm512_loadu_si512(hits.data() + k),
+                                                     self);  // padding: 0, the particle
+          lo = _mm512_mask_min_epi32(lo, __mmask16(0xFFFF), lo, off);
+          hi = _mm512_mask_max_epi32(hi, __mmask16(0xFFFF), hi, off);
+          const std::size_t room = padded - k;
+          const __mmask16 store = room >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << room) - 1u);
+          _mm512_mask_cvtepi32_storeu_epi16(list16 + k, store, off);
+        }
+        fits = (_mm512_cmplt_epi32_mask(lo, _mm512_set1_epi32(-32768)) |
+                _mm512_cmpgt_epi32_mask(hi, _mm512_set1_epi32(32767))) == 0;
+      }
+#else
       for (std::size_t k = 0; k < nf; ++k) {
         const std::ptrdiff_t offset =
             static_cast<std::ptrdiff_t>(hits[k]) - static_cast<std::ptrdiff_t>(i);
@@ -812,6 +833,7 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
       }
       for (std::size_t k = nf; k < padded; ++k)
         list16[k] = 0;
+#endif
       if (!fits) wide.store(true, std::memory_order_relaxed);
       mListCount[i] = static_cast<std::uint32_t>(padded);
       mNeighbours[i] = static_cast<std::uint16_t>(std::min<std::size_t>(nf + nb, 65535));
