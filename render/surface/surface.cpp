@@ -241,13 +241,22 @@ void trimInterior(GridT& grid) {
 void fillInterior(GridT& grid, const std::vector<Eigen::Vector3f>& interior, double dp,
                   double voxel) {
   if (interior.empty()) return;
-  auto marked = std::make_shared<openvdb::BoolTree>(false);
-  {
-    openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(*marked);
-    const openvdb::math::Transform& xf = grid.transform();
-    for (const auto& p : interior)
+  // Marked in fixed chunks, a tree each, in parallel, then united in chunk order (a union of
+  // voxel sets: the same tree whatever the threads).
+  constexpr std::size_t kChunk = 1 << 16;
+  std::vector<openvdb::BoolTree> parts((interior.size() + kChunk - 1) / kChunk,
+                                       openvdb::BoolTree(false));
+  const openvdb::math::Transform& xf = grid.transform();
+  tbb::parallel_for(std::size_t(0), parts.size(), [&](std::size_t c) {
+    openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(parts[c]);
+    for (std::size_t i = c * kChunk; i < std::min(interior.size(), (c + 1) * kChunk); ++i) {
+      const auto& p = interior[i];
       acc.setValueOn(xf.worldToIndexCellCentered(openvdb::Vec3d(p.x(), p.y(), p.z())), true);
-  }
+    }
+  });
+  auto marked = std::make_shared<openvdb::BoolTree>(false);
+  for (const auto& part : parts)
+    marked->topologyUnion(part);
   const int reach = std::max(1, static_cast<int>(std::ceil(0.5 * dp / voxel - 1e-9)));
   const auto closed = morphology(morphology(marked, reach + 1, /*dilate=*/true), 1, false);
   const openvdb::BoolTree& mask = *closed;
