@@ -335,11 +335,17 @@ class LeafWindow {
           // or the margin above.
           const auto lo = [](int k) { return k < 0 ? -Pad : k == 0 ? 0 : 8; };
           const auto hi = [](int k) { return k < 0 ? 0 : k == 0 ? 8 : 8 + Pad; };
+          // z runs, contiguous in the leaf and in the window.
+          const int z0 = lo(c), n = hi(c) - z0;
           for (int x = lo(a); x < hi(a); ++x)
-            for (int y = lo(b); y < hi(b); ++y)
-              for (int z = lo(c); z < hi(c); ++z)
-                mV[at(x, y, z)] =
-                    d ? d[((x + 8) % 8) * 64 + ((y + 8) % 8) * 8 + (z + 8) % 8] : tile;
+            for (int y = lo(b); y < hi(b); ++y) {
+              float* w = mV + at(x, y, z0);
+              if (d) {
+                std::copy_n(d + ((x + 8) % 8) * 64 + ((y + 8) % 8) * 8 + (z0 + 8) % 8, n, w);
+              } else {
+                std::fill_n(w, n, tile);
+              }
+            }
         }
   }
   static int at(int x, int y, int z) { return ((x + Pad) * kSide + y + Pad) * kSide + z + Pad; }
