@@ -241,13 +241,22 @@ void trimInterior(GridT& grid) {
 void fillInterior(GridT& grid, const std::vector<Eigen::Vector3f>& interior, double dp,
                   double voxel) {
   if (interior.empty()) return;
-  auto marked = std::make_shared<openvdb::BoolTree>(false);
-  {
-    openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(*marked);
-    const openvdb::math::Transform& xf = grid.transform();
-    for (const auto& p : interior)
+  // Marked in fixed chunks, a tree each, in parallel, then united in chunk order (a union of
+  // voxel sets: the same tree whatever the threads).
+  constexpr std::size_t kChunk = 1 << 16;
+  std::vector<openvdb::BoolTree> parts((interior.size() + kChunk - 1) / kChunk,
+                                       openvdb::BoolTree(false));
+  const openvdb::math::Transform& xf = grid.transform();
+  tbb::parallel_for(std::size_t(0), parts.size(), [&](std::size_t c) {
+    openvdb::tree::ValueAccessor<openvdb::BoolTree> acc(parts[c]);
+    for (std::size_t i = c * kChunk; i < std::min(interior.size(), (c + 1) * kChunk); ++i) {
+      const auto& p = interior[i];
       acc.setValueOn(xf.worldToIndexCellCentered(openvdb::Vec3d(p.x(), p.y(), p.z())), true);
-  }
+    }
+  });
+  auto marked = std::make_shared<openvdb::BoolTree>(false);
+  for (const auto& part : parts)
+    marked->topologyUnion(part);
   const int reach = std::max(1, static_cast<int>(std::ceil(0.5 * dp / voxel - 1e-9)));
   const auto closed = morphology(morphology(marked, reach + 1, /*dilate=*/true), 1, false);
   const openvdb::BoolTree& mask = *closed;
@@ -326,11 +335,17 @@ class LeafWindow {
           // or the margin above.
           const auto lo = [](int k) { return k < 0 ? -Pad : k == 0 ? 0 : 8; };
           const auto hi = [](int k) { return k < 0 ? 0 : k == 0 ? 8 : 8 + Pad; };
+          // z runs, contiguous in the leaf and in the window.
+          const int z0 = lo(c), n = hi(c) - z0;
           for (int x = lo(a); x < hi(a); ++x)
-            for (int y = lo(b); y < hi(b); ++y)
-              for (int z = lo(c); z < hi(c); ++z)
-                mV[at(x, y, z)] =
-                    d ? d[((x + 8) % 8) * 64 + ((y + 8) % 8) * 8 + (z + 8) % 8] : tile;
+            for (int y = lo(b); y < hi(b); ++y) {
+              float* w = mV + at(x, y, z0);
+              if (d) {
+                std::copy_n(d + ((x + 8) % 8) * 64 + ((y + 8) % 8) * 8 + (z0 + 8) % 8, n, w);
+              } else {
+                std::fill_n(w, n, tile);
+              }
+            }
         }
   }
   static int at(int x, int y, int z) { return ((x + Pad) * kSide + y + Pad) * kSide + z + Pad; }
