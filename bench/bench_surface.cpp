@@ -290,7 +290,7 @@ int main(int argc, char** argv) {
     // by name: the default run stays minutes long.
     if (i < 2 ? wanted("dambreak") : wanted("dambreak_1m")) {
       if (const auto frame = damBreak(damSpacings[i], dam)) {
-        report("dambreak", *frame, n);
+        report(i < 2 ? "dambreak" : "dambreak_1m", *frame, n);
       } else {
         std::fprintf(stderr, "dambreak: dp %.2f mm not cached in %s (--no-generate)\n",
                      damSpacings[i] * 1e3, dam.cacheDir.string().c_str());

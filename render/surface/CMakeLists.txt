@@ -6,7 +6,9 @@ add_library(sluice::surface ALIAS sluice_surface)
 target_link_libraries(sluice_surface PUBLIC sluice::common sluice::sim
                                      PRIVATE OpenVDB::openvdb TBB::tbb sluice::warnings)
 # The reinitialisation sweeps (surface.cpp, reinitRow) vectorise only without errno and trap
-# semantics for sqrt and compares; neither option changes a value (no reassociation, no
-# contraction), and the meshes are identical byte for byte with and without them.
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/surface.cpp
-                            PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+# semantics for sqrt and compares; neither option changes a value (no reassociation), and the
+# meshes are identical byte for byte with and without them. -ffp-contract=off keeps a*b+c
+# unfused on targets with FMA too (GCC's default is to fuse), so the rows round as written.
+set_source_files_properties(
+  ${CMAKE_CURRENT_SOURCE_DIR}/surface.cpp
+  PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math;-ffp-contract=off")

@@ -198,8 +198,9 @@ openvdb::BoolTree::Ptr toTree(const std::vector<std::pair<openvdb::Coord, LeafMa
 
 /// Dilation (`dilate`) or erosion of the active voxels of `tree` by a (2w+1)^3 box (w iterations
 /// of the 26-neighbourhood). boxMorphology where it gives the same voxels, a tree without active
-/// tiles and w <= 4 (every tree the reconstruction makes); OpenVDB's dilateActiveValues /
-/// erodeActiveValues otherwise, in place. Returns the result (a new tree, or `tree`).
+/// tiles and w <= 4 (the trees of the default voxel sizes; a coarse voxel's interior can hold
+/// whole tiles); OpenVDB's dilateActiveValues / erodeActiveValues otherwise, in place. Returns the
+/// result (a new tree, or `tree`).
 openvdb::BoolTree::Ptr morphology(openvdb::BoolTree::Ptr tree, int w, bool dilate) {
   if (w <= 4 && !tree->hasActiveTiles())
     return toTree(dilate ? boxMorphology<true>(*tree, w) : boxMorphology<false>(*tree, w));
@@ -361,8 +362,11 @@ using CurvatureWindow = LeafWindow<1, 2>;
 /// pointer): exactly the arithmetic of LevelSetTracker's Normalizer::eval with HJWENO5_BIAS
 /// (OpenVDB's D1<FD/BD_HJWENO5> differences along each axis, math::GodunovsNormSqrd with
 /// std::max / std::min spelled as value selects, the Euler step of |grad phi| = 1), so the same
-/// values bit for bit. Branch-free over the row, so the compiler vectorises it (with
-/// -fno-math-errno -fno-trapping-math on this file, which change no value).
+/// values bit for bit (checked against OpenVDB 10.0, Debian 12's). The scheme: reinitialisation
+/// towards |grad phi| = 1 (Sussman, Smereka & Osher 1994) with the smoothed sign of Peng et al.
+/// 1999 and fifth-order WENO differences for Hamilton-Jacobi equations (Jiang & Peng 2000).
+/// Branch-free over the row, so the compiler vectorises it (with -fno-math-errno -fno-trapping-math
+/// on this file, which change no value).
 void reinitRow(const float* c, float* out, float dt, float invDx) {
   using openvdb::math::D1;
   using openvdb::math::Pow2;
@@ -432,7 +436,9 @@ void normalizeBand(TrackerT& tracker, int sweeps) {
 /// LevelSetTracker::track() with normalizeBand: grow the band by a face layer, `sweeps`
 /// reinitialisation sweeps, trim and prune. Without sweeps the grown layer keeps its inactive
 /// values, +-background, which the trim switches off again at once: only the trim and prune are
-/// left (the same grid; the first curvature step's re-tracking).
+/// left (the same values; the re-tracking after every curvature step but the last). This holds
+/// because every inactive value of the chain's grids is exactly +-background: the rasteriser,
+/// the fill and the trim write nothing else.
 void trackBand(TrackerT& tracker, int sweeps) {
   if (sweeps > 0) {
     openvdb::tools::dilateActiveValues(tracker.leafs(), 1, openvdb::tools::NN_FACE,
@@ -444,8 +450,10 @@ void trackBand(TrackerT& tracker, int sweeps) {
 
 /// One mean-curvature step for the 8 voxels of the z row starting at `c` (a CurvatureWindow
 /// pointer): phi + dt |grad phi| kappa with exactly the arithmetic of OpenVDB's
-/// CurvatureStencil::meanCurvatureNormGrad (central differences, unscaled, in double; 0 where
-/// the gradient vanishes), so the same values bit for bit; branch-free, vectorised.
+/// CurvatureStencil::meanCurvatureNormGrad (central differences, unscaled: first differences
+/// in float, then widened to double, as the stencil does; 0 where the gradient vanishes), so the
+/// same values bit for bit; branch-free, vectorised. Mean-curvature flow of a level set: Osher &
+/// Fedkiw 2003, ch. 4.
 void curvatureRow(const float* c, float* out, float dt, float invDx2) {
   constexpr int sx = CurvatureWindow::kSide * CurvatureWindow::kSide, sy = CurvatureWindow::kSide;
   using openvdb::math::Pow2;
@@ -681,8 +689,8 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
     if (chain) {
       if (dilation > 0.0) offset(-dilation, false);
       // A curvature step moves the surface by dt * kappa, a fraction of a voxel (dt = dx^2/3,
-      // |kappa| <= 2/r): the band is re-tracked after the last step only (LevelSetFilter still
-      // grows and prunes the band after each, a normalisation count of 0 skips the sweeps).
+      // |kappa| <= 2/r): the band is re-tracked (sweeps) after the last step only; after the
+      // others only trimmed and pruned (trackBand without sweeps).
       for (int i = 0; i < params.smoothIterations; ++i)
         meanCurvatureStep(tracker, i + 1 < params.smoothIterations ? 0 : kTrackNormalizations);
       // The erosion: whole voxels as tracked steps, the rest (0.82 voxel at the defaults) as a

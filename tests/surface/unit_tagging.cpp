@@ -218,10 +218,11 @@ TEST(Tagging, ExpandTagsReachesTheGivenRadius) {
   const auto out = expandTags(f, tags, 2.5 * kDp);
   EXPECT_EQ(out, (std::vector<std::uint8_t>{1, 1, 1, 0, 0, 0, 0, 0, 0, 0}));
   EXPECT_THROW(expandTags(f, std::vector<std::uint8_t>(3), kDp), Error);
-  // Only the particles of cells near a tagged one search, and a search stops at the first tagged
-  // neighbour: checked against every pair on a disordered 3D frame with loose drops and a 2D
-  // one, with the surface tags and with a sparse random tagging (tags deep inside, far from the
-  // rest), at radii that put the reach at and between cell boundaries.
+  // Each tagged particle marks the untagged ones within reach, searching only the cells its
+  // sphere reaches (a scatter, not a search per particle): checked against every pair on a
+  // disordered 3D frame with loose drops and a 2D one, with the surface tags and with a sparse
+  // random tagging (tags deep inside, far from the rest), at radii that put the reach at and
+  // between cell boundaries.
   sim::ParticleFrame f2;
   f2.dimension = 2;
   f2.spacing = kDp;
