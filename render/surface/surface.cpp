@@ -358,6 +358,33 @@ class LeafWindow {
 using WenoWindow = LeafWindow<3, 1>;
 using CurvatureWindow = LeafWindow<1, 2>;
 
+/// One Jacobi update of the active voxels of `leafs`: `row(c, out)` computes the 8 values of
+/// the z row at `c` in a `Window` gathered once per leaf, whole rows with an active voxel (the
+/// vectorised update), kept for the active voxels only, into the leaves' aux buffer 1, which then
+/// replaces the leaf buffers (inactive voxels keep their values).
+template <class Window, class Leafs, class RowFn>
+void updateActiveRows(Leafs& leafs, const RowFn& row) {
+  tbb::parallel_for(leafs.leafRange(1), [&](const auto& range) {
+    openvdb::tree::ValueAccessor<const GridT::TreeType> acc(leafs.tree());
+    auto window = std::make_unique<Window>();
+    for (auto it = range.begin(); it; ++it) {
+      window->gather(*it, acc);
+      const auto& mask = it->getValueMask();
+      float* result = it.buffer(1).data();
+      for (int x = 0; x < 8; ++x)
+        for (int y = 0; y < 8; ++y) {
+          const unsigned bits = mask.template getWord<std::uint8_t>(x * 8 + y);
+          if (!bits) continue;
+          float v[8];
+          row(window->data() + Window::at(x, y, 0), v);
+          for (int z = 0; z < 8; ++z)
+            if (bits >> z & 1u) result[x * 64 + y * 8 + z] = v[z];
+        }
+    }
+  });
+  leafs.swapLeafBuffer(1, false);
+}
+
 /// One reinitialisation update for the 8 voxels of the z row starting at `c` (a LeafWindow
 /// pointer): exactly the arithmetic of LevelSetTracker's Normalizer::eval with HJWENO5_BIAS
 /// (OpenVDB's D1<FD/BD_HJWENO5> differences along each axis, math::GodunovsNormSqrd with
@@ -408,28 +435,9 @@ void normalizeBand(TrackerT& tracker, int sweeps) {
   auto& leafs = tracker.leafs();
   const float dx = tracker.voxelSize(), dt = dx * 0.3f, invDx = 1.0f / dx;
   leafs.rebuildAuxBuffers(1);
-  for (int n = 0; n < sweeps; ++n) {
-    tbb::parallel_for(leafs.leafRange(1), [&](const auto& range) {
-      openvdb::tree::ValueAccessor<const GridT::TreeType> acc(leafs.tree());
-      auto window = std::make_unique<WenoWindow>();
-      for (auto it = range.begin(); it; ++it) {
-        window->gather(*it, acc);
-        const auto& mask = it->getValueMask();
-        float* result = it.buffer(1).data();
-        // Whole z rows with an active voxel (the vectorised update), kept for the active ones.
-        for (int x = 0; x < 8; ++x)
-          for (int y = 0; y < 8; ++y) {
-            const unsigned row = mask.template getWord<std::uint8_t>(x * 8 + y);
-            if (!row) continue;
-            float v[8];
-            reinitRow(window->data() + WenoWindow::at(x, y, 0), v, dt, invDx);
-            for (int z = 0; z < 8; ++z)
-              if (row >> z & 1u) result[x * 64 + y * 8 + z] = v[z];
-          }
-      }
-    });
-    leafs.swapLeafBuffer(1, false);
-  }
+  for (int n = 0; n < sweeps; ++n)
+    updateActiveRows<WenoWindow>(leafs,
+                                 [&](const float* c, float* out) { reinitRow(c, out, dt, invDx); });
   leafs.removeAuxBuffers();
 }
 
@@ -485,25 +493,8 @@ void meanCurvatureStep(TrackerT& tracker, int sweeps) {
   const float inv2Dx = static_cast<float>(0.5 / static_cast<double>(dx));
   const float invDx2 = static_cast<float>(4.0 * inv2Dx * inv2Dx);
   leafs.rebuildAuxBuffers(1, false);
-  tbb::parallel_for(leafs.leafRange(1), [&](const auto& range) {
-    openvdb::tree::ValueAccessor<const GridT::TreeType> acc(leafs.tree());
-    auto window = std::make_unique<CurvatureWindow>();
-    for (auto it = range.begin(); it; ++it) {
-      window->gather(*it, acc);
-      const auto& mask = it->getValueMask();
-      float* result = it.buffer(1).data();
-      for (int x = 0; x < 8; ++x)
-        for (int y = 0; y < 8; ++y) {
-          const unsigned row = mask.template getWord<std::uint8_t>(x * 8 + y);
-          if (!row) continue;
-          float v[8];
-          curvatureRow(window->data() + CurvatureWindow::at(x, y, 0), v, dt, invDx2);
-          for (int z = 0; z < 8; ++z)
-            if (row >> z & 1u) result[x * 64 + y * 8 + z] = v[z];
-        }
-    }
-  });
-  leafs.swapLeafBuffer(1, false);
+  updateActiveRows<CurvatureWindow>(
+      leafs, [&](const float* c, float* out) { curvatureRow(c, out, dt, invDx2); });
   trackBand(tracker, sweeps);
 }
 
