@@ -21,7 +21,9 @@
 // [--voxel-ratio R] [--adaptivity A] [--raster tagged|all|both]
 // [--method filter_chain|averaged_positions|both]
 // [--scenes block,dambreak,dambreak_refined,cloud (default; also dambreak_1m)]
-// [--cache-dir DIR] [--dam-break-time T] [--no-generate].
+// [--cache-dir DIR] [--dam-break-time T] [--no-generate] [--ply-dir DIR].
+// --ply-dir writes the mesh of every case (its last run) as DIR/<scene>_<raster>_<method>.ply, for
+// comparing the meshes of two builds (docs/benchmarks.md, "Session 7"); not timed.
 // Each scene runs for every chosen raster mode and smoothing method; "tag" is the tagging time
 // (included in median_s). Results and the machine they were measured on: docs/surface.md.
 
@@ -168,8 +170,9 @@ ParticleFrame refined(const ParticleFrame& f) {
 
 struct Result {
   double median = 0.0;
-  double cpu = 0.0;    // CPU seconds of the median run
-  SurfaceStats stats;  // of the median run
+  double cpu = 0.0;           // CPU seconds of the median run
+  SurfaceStats stats;         // of the median run
+  sluice::render::Mesh mesh;  // of the last run
 };
 
 sluice::surface::SurfaceParams gParams;  // set once in main from the command line
@@ -180,21 +183,23 @@ Result timeRuns(const ParticleFrame& frame, int runs) {
     SurfaceStats stats;
   };
   std::vector<Run> all;
+  sluice::render::Mesh mesh;
   for (int i = 0; i < runs; ++i) {
     SurfaceStats stats;
     const double cpu0 = cpuSeconds();
     const auto start = std::chrono::steady_clock::now();
-    const auto mesh = sluice::surface::reconstructSurface(frame, gParams, &stats);
+    mesh = sluice::surface::reconstructSurface(frame, gParams, &stats);
     const double t =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     all.push_back({t, cpuSeconds() - cpu0, stats});
   }
   std::sort(all.begin(), all.end(), [](const Run& a, const Run& b) { return a.wall < b.wall; });
   const Run& m = all[all.size() / 2];
-  return {m.wall, m.cpu, m.stats};
+  return {m.wall, m.cpu, m.stats, std::move(mesh)};
 }
 
 std::vector<bool> gRasterModes{true};  // taggedRaster values to run
+std::filesystem::path gPlyDir;         // --ply-dir: where to write the meshes (empty: nowhere)
 std::vector<sluice::surface::SmoothMethod> gMethods{sluice::surface::SmoothMethod::FilterChain};
 
 void report(const char* name, const ParticleFrame& frame, int runs) {
@@ -211,6 +216,12 @@ void report(const char* name, const ParticleFrame& frame, int runs) {
           r.stats.triangles, r.stats.activeVoxels, r.stats.particlesTagged,
           r.stats.particlesDropped);
       std::fflush(stdout);
+      if (!gPlyDir.empty()) {
+        std::filesystem::create_directories(gPlyDir);
+        sluice::surface::writePly(
+            gPlyDir / (std::string(name) + "_" + (tagged ? "tagged" : "all") + "_" + m + ".ply"),
+            r.mesh);
+      }
     }
   }
 }
@@ -244,6 +255,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--scenes")) scenes = argv[i + 1];
     if (!std::strcmp(argv[i], "--cache-dir")) dam.cacheDir = argv[i + 1];
     if (!std::strcmp(argv[i], "--dam-break-time")) dam.time = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--ply-dir")) gPlyDir = argv[i + 1];
     if (!std::strcmp(argv[i], "--raster")) {
       const std::string v = argv[i + 1];
       gRasterModes = v == "all"    ? std::vector<bool>{false}
