@@ -22,10 +22,11 @@
 // [--method filter_chain|averaged_positions|both]
 // [--scenes block,dambreak,dambreak_refined,cloud (default; also dambreak_1m)]
 // [--cache-dir DIR] [--dam-break-time T] [--no-generate] [--ply-dir DIR].
-// --ply-dir writes the mesh of every case (its last run) as DIR/<scene>_<raster>_<method>.ply, for
-// comparing the meshes of two builds (docs/benchmarks.md, "Session 7"); not timed.
-// Each scene runs for every chosen raster mode and smoothing method; "tag" is the tagging time
-// (included in median_s). Results and the machine they were measured on: docs/surface.md.
+// --ply-dir writes the mesh of every case (its last run) as
+// DIR/<scene>_<particles>_<raster>_<method>.ply, for comparing the meshes of two builds
+// (docs/benchmarks.md, "Session 7"); not timed. Each scene runs for every chosen raster mode and
+// smoothing method; "tag" is the tagging time (included in median_s). Results and the machine they
+// were measured on: docs/surface.md.
 
 #include <sys/resource.h>
 #include <tbb/global_control.h>
@@ -219,7 +220,8 @@ void report(const char* name, const ParticleFrame& frame, int runs) {
       if (!gPlyDir.empty()) {
         std::filesystem::create_directories(gPlyDir);
         sluice::surface::writePly(
-            gPlyDir / (std::string(name) + "_" + (tagged ? "tagged" : "all") + "_" + m + ".ply"),
+            gPlyDir / (std::string(name) + "_" + std::to_string(frame.size()) + "_" +
+                       (tagged ? "tagged" : "all") + "_" + m + ".ply"),
             r.mesh);
       }
     }

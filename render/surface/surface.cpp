@@ -385,31 +385,52 @@ void updateActiveRows(Leafs& leafs, const RowFn& row) {
   leafs.swapLeafBuffer(1, false);
 }
 
+/// Jiang & Peng 2000's fifth-order WENO approximation of a one-sided derivative from the five
+/// first differences v1..v5 (unscaled, world units): OpenVDB 10's math::WENO5 with its defaults
+/// (Shu's weights gamma = 0.1, 0.6, 0.3 over (beta + eps)^2, eps = 1e-8) term for term, but in
+/// float throughout where OpenVDB widens to double (its constants are doubles): the double
+/// divisions were most of a reinitialisation sweep's time. Measured against OpenVDB's arithmetic
+/// on the 786k refined dam break: the same triangles, vertices within 1.4e-4 voxel, sweeps 1.6x
+/// faster (docs/surface.md, "Session 7"). Forced inline: called 6 times a voxel, and only inlined
+/// does the row vectorise.
+[[gnu::always_inline]] inline float weno5(float v1, float v2, float v3, float v4, float v5) {
+  constexpr float kC = 13.0f / 12.0f, kEps = 1.0e-8f;
+  const auto sq = [](float x) { return x * x; };
+  const float b1 = kC * sq(v1 - 2.0f * v2 + v3) + 0.25f * sq(v1 - 4.0f * v2 + 3.0f * v3) + kEps;
+  const float b2 = kC * sq(v2 - 2.0f * v3 + v4) + 0.25f * sq(v2 - v4) + kEps;
+  const float b3 = kC * sq(v3 - 2.0f * v4 + v5) + 0.25f * sq(3.0f * v3 - 4.0f * v4 + v5) + kEps;
+  const float a1 = 0.1f / sq(b1), a2 = 0.6f / sq(b2), a3 = 0.3f / sq(b3);
+  return (a1 * (2.0f * v1 - 7.0f * v2 + 11.0f * v3) + a2 * (5.0f * v3 - v2 + 2.0f * v4) +
+          a3 * (2.0f * v3 + 5.0f * v4 - v5)) /
+         (6.0f * (a1 + a2 + a3));
+}
+
 /// One reinitialisation update for the 8 voxels of the z row starting at `c` (a LeafWindow
-/// pointer): exactly the arithmetic of LevelSetTracker's Normalizer::eval with HJWENO5_BIAS
-/// (OpenVDB's D1<FD/BD_HJWENO5> differences along each axis, math::GodunovsNormSqrd with
-/// std::max / std::min spelled as value selects, the Euler step of |grad phi| = 1), so the same
-/// values bit for bit (checked against OpenVDB 10.0, Debian 12's). The scheme: reinitialisation
-/// towards |grad phi| = 1 (Sussman, Smereka & Osher 1994) with the smoothed sign of Peng et al.
-/// 1999 and fifth-order WENO differences for Hamilton-Jacobi equations (Jiang & Peng 2000).
-/// Branch-free over the row, so the compiler vectorises it (with -fno-math-errno -fno-trapping-math
-/// on this file, which change no value).
+/// pointer): the update of LevelSetTracker's Normalizer::eval with HJWENO5_BIAS (HJ-WENO5
+/// one-sided differences along each axis, weno5 above; math::GodunovsNormSqrd with std::max /
+/// std::min spelled as value selects; the Euler step of |grad phi| = 1). The scheme:
+/// reinitialisation towards |grad phi| = 1 (Sussman, Smereka & Osher 1994) with the smoothed sign
+/// of Peng et al. 1999 and fifth-order WENO differences for Hamilton-Jacobi equations (Jiang &
+/// Peng 2000). Branch-free over the row, so the compiler vectorises it (with -fno-math-errno
+/// -fno-trapping-math on this file).
 void reinitRow(const float* c, float* out, float dt, float invDx) {
-  using openvdb::math::D1;
   using openvdb::math::Pow2;
   constexpr int sx = WenoWindow::kSide * WenoWindow::kSide, sy = WenoWindow::kSide;
   const auto mx = [](float a, float b) { return a < b ? b : a; };  // std::max
   const auto mn = [](float a, float b) { return b < a ? b : a; };  // std::min
+  // OpenVDB's D1<FD_HJWENO5> / D1<BD_HJWENO5>: WENO5 of the first differences, forward
+  // (xp3 - xp2, ..., xm1 - xm2) and backward (xm2 - xm3, ..., xp2 - xp1), s the stride.
+  const auto fd = [](const float* p, int s) {
+    return weno5(p[3 * s] - p[2 * s], p[2 * s] - p[s], p[s] - p[0], p[0] - p[-s], p[-s] - p[-2 * s]);
+  };
+  const auto bd = [](const float* p, int s) {
+    return weno5(p[-2 * s] - p[-3 * s], p[-s] - p[-2 * s], p[0] - p[-s], p[s] - p[0],
+                 p[2 * s] - p[s]);
+  };
   for (int z = 0; z < 8; ++z) {
     const float* p = c + z;
-    using FD = D1<openvdb::math::FD_HJWENO5>;
-    using BD = D1<openvdb::math::BD_HJWENO5>;
-    const float fx = FD::difference(p[3 * sx], p[2 * sx], p[sx], p[0], p[-sx], p[-2 * sx]);
-    const float bx = BD::difference(p[-3 * sx], p[-2 * sx], p[-sx], p[0], p[sx], p[2 * sx]);
-    const float fy = FD::difference(p[3 * sy], p[2 * sy], p[sy], p[0], p[-sy], p[-2 * sy]);
-    const float by = BD::difference(p[-3 * sy], p[-2 * sy], p[-sy], p[0], p[sy], p[2 * sy]);
-    const float fz = FD::difference(p[3], p[2], p[1], p[0], p[-1], p[-2]);
-    const float bz = BD::difference(p[-3], p[-2], p[-1], p[0], p[1], p[2]);
+    const float fx = fd(p, sx), bx = bd(p, sx), fy = fd(p, sy), by = bd(p, sy);
+    const float fz = fd(p, 1), bz = bd(p, 1);
     const float phi0 = p[0], zero = 0.0f;
     const float outside = mx(Pow2(mx(bx, zero)), Pow2(mn(fx, zero))) +
                           mx(Pow2(mx(by, zero)), Pow2(mn(fy, zero))) +
@@ -425,11 +446,10 @@ void reinitRow(const float* c, float* out, float dt, float invDx) {
   }
 }
 
-/// `sweeps` reinitialisation sweeps of the band: the same arithmetic as
-/// LevelSetTracker::normalize() with its defaults (HJWENO5_BIAS, TVD_RK1, no mask; an Euler step
-/// of |grad phi| = 1 with dt = 0.3 dx, Jacobi over the active voxels), so the same values bit
-/// for bit (reinitRow), but the stencil reads a dense LeafWindow gathered once per leaf instead of
-/// 19 accessor look-ups per voxel, and the rows are vectorised.
+/// `sweeps` reinitialisation sweeps of the band: LevelSetTracker::normalize() with its defaults
+/// (HJWENO5_BIAS, TVD_RK1, no mask; an Euler step of |grad phi| = 1 with dt = 0.3 dx, Jacobi
+/// over the active voxels), in float (reinitRow), the stencil reading a dense LeafWindow
+/// gathered once per leaf instead of 19 accessor look-ups per voxel, the rows vectorised.
 void normalizeBand(TrackerT& tracker, int sweeps) {
   if (sweeps <= 0) return;
   auto& leafs = tracker.leafs();
