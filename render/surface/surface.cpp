@@ -358,28 +358,44 @@ class LeafWindow {
 using WenoWindow = LeafWindow<3, 1>;
 using CurvatureWindow = LeafWindow<1, 2>;
 
-/// One Jacobi update of the active voxels of `leafs`: `row(c, out)` computes the 8 values of
-/// the z row at `c` in a `Window` gathered once per leaf, whole rows with an active voxel (the
-/// vectorised update), kept for the active voxels only, into the leaves' aux buffer 1, which then
-/// replaces the leaf buffers (inactive voxels keep their values).
-template <class Window, class Leafs, class RowFn>
-void updateActiveRows(Leafs& leafs, const RowFn& row) {
+/// Marks a function to be compiled twice, for AVX2 and for the baseline, the one for this CPU
+/// picked at load time (GCC / Clang target_clones, an ifunc): the row kernels below double their
+/// vector width on AVX2 and keep their values (the same IEEE operations per lane, no fusion:
+/// -ffp-contract=off), so every CPU computes the same meshes.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define SLUICE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define SLUICE_VECTOR_CLONES
+#endif
+
+/// `row(c, out)` computes the 8 values of the z row at `c` in a `Window`; the rows of a leaf
+/// with an active voxel are computed whole (the vectorised update) and kept for the active
+/// voxels only, in `result` (the leaf's values, x * 64 + y * 8 + z).
+template <class Window, class RowFn>
+[[gnu::always_inline]] inline void updateLeafRows(const float* window, const LeafMask& mask,
+                                                  float* result, const RowFn& row) {
+  for (int x = 0; x < 8; ++x)
+    for (int y = 0; y < 8; ++y) {
+      const unsigned bits = mask.template getWord<std::uint8_t>(x * 8 + y);
+      if (!bits) continue;
+      float v[8];
+      row(window + Window::at(x, y, 0), v);
+      for (int z = 0; z < 8; ++z)
+        if (bits >> z & 1u) result[x * 64 + y * 8 + z] = v[z];
+    }
+}
+
+/// One Jacobi update of the active voxels of `leafs`: `leafFn(window, mask, result)` updates one
+/// leaf (updateLeafRows) from a `Window` gathered once per leaf into the leaves' aux buffer 1,
+/// which then replaces the leaf buffers (inactive voxels keep their values).
+template <class Window, class Leafs, class LeafFn>
+void updateActiveRows(Leafs& leafs, const LeafFn& leafFn) {
   tbb::parallel_for(leafs.leafRange(1), [&](const auto& range) {
     openvdb::tree::ValueAccessor<const GridT::TreeType> acc(leafs.tree());
     auto window = std::make_unique<Window>();
     for (auto it = range.begin(); it; ++it) {
       window->gather(*it, acc);
-      const auto& mask = it->getValueMask();
-      float* result = it.buffer(1).data();
-      for (int x = 0; x < 8; ++x)
-        for (int y = 0; y < 8; ++y) {
-          const unsigned bits = mask.template getWord<std::uint8_t>(x * 8 + y);
-          if (!bits) continue;
-          float v[8];
-          row(window->data() + Window::at(x, y, 0), v);
-          for (int z = 0; z < 8; ++z)
-            if (bits >> z & 1u) result[x * 64 + y * 8 + z] = v[z];
-        }
+      leafFn(window->data(), it->getValueMask(), it.buffer(1).data());
     }
   });
   leafs.swapLeafBuffer(1, false);
@@ -413,7 +429,7 @@ void updateActiveRows(Leafs& leafs, const RowFn& row) {
 /// of Peng et al. 1999 and fifth-order WENO differences for Hamilton-Jacobi equations (Jiang &
 /// Peng 2000). Branch-free over the row, so the compiler vectorises it (with -fno-math-errno
 /// -fno-trapping-math on this file).
-void reinitRow(const float* c, float* out, float dt, float invDx) {
+[[gnu::always_inline]] inline void reinitRow(const float* c, float* out, float dt, float invDx) {
   using openvdb::math::Pow2;
   constexpr int sx = WenoWindow::kSide * WenoWindow::kSide, sy = WenoWindow::kSide;
   const auto mx = [](float a, float b) { return a < b ? b : a; };  // std::max
@@ -421,7 +437,8 @@ void reinitRow(const float* c, float* out, float dt, float invDx) {
   // OpenVDB's D1<FD_HJWENO5> / D1<BD_HJWENO5>: WENO5 of the first differences, forward
   // (xp3 - xp2, ..., xm1 - xm2) and backward (xm2 - xm3, ..., xp2 - xp1), s the stride.
   const auto fd = [](const float* p, int s) {
-    return weno5(p[3 * s] - p[2 * s], p[2 * s] - p[s], p[s] - p[0], p[0] - p[-s], p[-s] - p[-2 * s]);
+    return weno5(p[3 * s] - p[2 * s], p[2 * s] - p[s], p[s] - p[0], p[0] - p[-s],
+                 p[-s] - p[-2 * s]);
   };
   const auto bd = [](const float* p, int s) {
     return weno5(p[-2 * s] - p[-3 * s], p[-s] - p[-2 * s], p[0] - p[-s], p[s] - p[0],
@@ -446,6 +463,16 @@ void reinitRow(const float* c, float* out, float dt, float invDx) {
   }
 }
 
+/// reinitRow over the active rows of one leaf (updateLeafRows), AVX2 where the CPU has it.
+SLUICE_VECTOR_CLONES void reinitLeaf(const float* window, const LeafMask& mask, float* result,
+                                     float dt, float invDx) {
+  // The lambda inlined too (its own function would be the baseline's, not this clone's).
+  updateLeafRows<WenoWindow>(
+      window, mask, result, [&](const float* c, float* out) __attribute__((always_inline)) {
+        reinitRow(c, out, dt, invDx);
+      });
+}
+
 /// `sweeps` reinitialisation sweeps of the band: LevelSetTracker::normalize() with its defaults
 /// (HJWENO5_BIAS, TVD_RK1, no mask; an Euler step of |grad phi| = 1 with dt = 0.3 dx, Jacobi
 /// over the active voxels), in float (reinitRow), the stencil reading a dense LeafWindow
@@ -456,8 +483,9 @@ void normalizeBand(TrackerT& tracker, int sweeps) {
   const float dx = tracker.voxelSize(), dt = dx * 0.3f, invDx = 1.0f / dx;
   leafs.rebuildAuxBuffers(1);
   for (int n = 0; n < sweeps; ++n)
-    updateActiveRows<WenoWindow>(leafs,
-                                 [&](const float* c, float* out) { reinitRow(c, out, dt, invDx); });
+    updateActiveRows<WenoWindow>(leafs, [&](const float* w, const LeafMask& m, float* out) {
+      reinitLeaf(w, m, out, dt, invDx);
+    });
   leafs.removeAuxBuffers();
 }
 
@@ -482,7 +510,8 @@ void trackBand(TrackerT& tracker, int sweeps) {
 /// in float, then widened to double, as the stencil does; 0 where the gradient vanishes), so the
 /// same values bit for bit; branch-free, vectorised. Mean-curvature flow of a level set: Osher &
 /// Fedkiw 2003, ch. 4.
-void curvatureRow(const float* c, float* out, float dt, float invDx2) {
+[[gnu::always_inline]] inline void curvatureRow(const float* c, float* out, float dt,
+                                                float invDx2) {
   constexpr int sx = CurvatureWindow::kSide * CurvatureWindow::kSide, sy = CurvatureWindow::kSide;
   using openvdb::math::Pow2;
   for (int z = 0; z < 8; ++z) {
@@ -504,6 +533,15 @@ void curvatureRow(const float* c, float* out, float dt, float invDx2) {
   }
 }
 
+/// curvatureRow over the active rows of one leaf (updateLeafRows), AVX2 where the CPU has it.
+SLUICE_VECTOR_CLONES void curvatureLeaf(const float* window, const LeafMask& mask, float* result,
+                                        float dt, float invDx2) {
+  updateLeafRows<CurvatureWindow>(
+      window, mask, result, [&](const float* c, float* out) __attribute__((always_inline)) {
+        curvatureRow(c, out, dt, invDx2);
+      });
+}
+
 /// One step of LevelSetFilter::meanCurvature() (phi += dt |grad phi| kappa, dt = dx^2 / 3) by
 /// curvatureRow over a CurvatureWindow per leaf (the same values), then trackBand with `sweeps`.
 void meanCurvatureStep(TrackerT& tracker, int sweeps) {
@@ -513,8 +551,9 @@ void meanCurvatureStep(TrackerT& tracker, int sweeps) {
   const float inv2Dx = static_cast<float>(0.5 / static_cast<double>(dx));
   const float invDx2 = static_cast<float>(4.0 * inv2Dx * inv2Dx);
   leafs.rebuildAuxBuffers(1, false);
-  updateActiveRows<CurvatureWindow>(
-      leafs, [&](const float* c, float* out) { curvatureRow(c, out, dt, invDx2); });
+  updateActiveRows<CurvatureWindow>(leafs, [&](const float* w, const LeafMask& m, float* out) {
+    curvatureLeaf(w, m, out, dt, invDx2);
+  });
   trackBand(tracker, sweeps);
 }
 
