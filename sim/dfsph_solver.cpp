@@ -715,78 +715,106 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
   constexpr bool laminar = Visc == ViscosityType::Laminar;
   std::atomic<bool> overflow{false};
   std::atomic<bool> wide{false};
+  constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
 
   forRanges(n, 128, [&](const auto& r) {
-    struct Range {
-      std::uint32_t begin, end;
+    // The candidates of a cell: the particles of its neighbour cells, copied once per cell into
+    // one contiguous run (positions and indices, in row order, padded to 16 with far points),
+    // which each particle of the cell scans without a per-row loop or a partial vector per row:
+    // a row of three cells holds about 24 particles, so rows scanned one by one took 18 vectors
+    // of 16 where the run takes 14. The hits and their order are the same.
+    struct Candidates {
+      std::array<std::vector<float>, 3> x;
+      std::vector<std::uint32_t> id;
+      std::size_t count = 0;
+      void clear() { count = 0; }
+      void add(const std::array<std::vector<float>, 3>& soa, std::uint32_t begin,
+               std::uint32_t end) {
+        const std::size_t need = count + (end - begin) + 16;
+        if (id.size() < need) {
+          for (auto& a : x)
+            a.resize(need);
+          id.resize(need);
+        }
+#if defined(__AVX512F__)
+        // Sixteen at a time (a library copy per row and axis cost more than the scan saved): the
+        // arrays are padded by 16, and what is written past the run is overwritten or unused.
+        const __m512i lanes =
+            _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        for (std::uint32_t j = begin; j < end; j += 16) {
+          const std::size_t at = count + (j - begin);
+          for (int d = 0; d < 3; ++d)
+            _mm512_storeu_ps(x[d].data() + at, _mm512_loadu_ps(soa[d].data() + j));
+          _mm512_storeu_si512(id.data() + at,
+                              _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(j)), lanes));
+        }
+        count += end - begin;
+#else
+        for (std::uint32_t j = begin; j < end; ++j) {
+          for (int d = 0; d < 3; ++d)
+            x[d][count] = soa[d][j];
+          id[count++] = j;
+        }
+#endif
+      }
+      void pad() {
+        for (std::size_t k = count; k % 16 != 0; ++k) {
+          for (auto& a : x)
+            a[k] = kFar;
+          id[k] = kNone;
+        }
+      }
     };
+    Candidates fluidCand, wallCand;
     std::vector<std::uint32_t> hits, bhits;
     std::uint32_t lastCell = NeighborGrid::kOutside;
-    Range fr[9], br[9];
-    int nfr = 0, nbr = 0;
-    std::size_t fTotal = 0, bTotal = 0;
     std::size_t cursor = r.begin() * stride;
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       const std::uint32_t cell = mCell[i];
       if (cell != lastCell) {
         lastCell = cell;
-        nfr = nbr = 0;
-        fTotal = bTotal = 0;
+        fluidCand.clear();
+        wallCand.clear();
         mGrid.forEachNeighbourRow(cell, [&](std::uint32_t first, std::uint32_t end) {
-          if (mFluidStart[end] > mFluidStart[first]) {
-            fr[nfr++] = {mFluidStart[first], mFluidStart[end]};
-            fTotal += mFluidStart[end] - mFluidStart[first];
-          }
-          if (mBStart[end] > mBStart[first]) {
-            br[nbr++] = {mBStart[first], mBStart[end]};
-            bTotal += mBStart[end] - mBStart[first];
-          }
+          if (mFluidStart[end] > mFluidStart[first])
+            fluidCand.add(mSoA, mFluidStart[first], mFluidStart[end]);
+          if (mBStart[end] > mBStart[first]) wallCand.add(mBSoA, mBStart[first], mBStart[end]);
         });
-        hits.resize(fTotal + 32);
-        bhits.resize(bTotal + 32);
+        fluidCand.pad();
+        wallCand.pad();
+        hits.resize(fluidCand.count + 32);
+        bhits.resize(wallCand.count + 32);
       }
       const Rec4 pi = mRec[i];
-      auto collect = [&](const Range* ranges, int count,
-                         const std::array<std::vector<float>, 3>& soa, std::uint32_t self,
-                         std::vector<std::uint32_t>& out) {
+      auto collect = [&](const Candidates& c, std::uint32_t self, std::vector<std::uint32_t>& out) {
         std::size_t found = 0;
 #if defined(__AVX512F__)
         const __m512 cx = _mm512_set1_ps(pi.x), cy = _mm512_set1_ps(pi.y),
                      cz = _mm512_set1_ps(pi.z);
         const __m512 limit = _mm512_set1_ps(support2);
         const __m512i selfv = _mm512_set1_epi32(static_cast<int>(self));
-        const __m512i lanes =
-            _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-        for (int q = 0; q < count; ++q) {
-          for (std::uint32_t j = ranges[q].begin; j < ranges[q].end; j += 16) {
-            const std::uint32_t left = ranges[q].end - j;
-            const __mmask16 valid = left >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << left) - 1u);
-            const __m512 dx = _mm512_sub_ps(cx, _mm512_maskz_loadu_ps(valid, soa[0].data() + j));
-            const __m512 dy = _mm512_sub_ps(cy, _mm512_maskz_loadu_ps(valid, soa[1].data() + j));
-            const __m512 dz = _mm512_sub_ps(cz, _mm512_maskz_loadu_ps(valid, soa[2].data() + j));
-            const __m512 s =
-                _mm512_fmadd_ps(dx, dx, _mm512_fmadd_ps(dy, dy, _mm512_mul_ps(dz, dz)));
-            const __m512i idx = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(j)), lanes);
-            const __mmask16 hit = _mm512_mask_cmp_ps_mask(valid, s, limit, _CMP_LT_OQ) &
-                                  _mm512_cmpneq_epi32_mask(idx, selfv);
-            _mm512_storeu_si512(&out[found], _mm512_maskz_compress_epi32(hit, idx));
-            found += static_cast<std::size_t>(__builtin_popcount(hit));
-          }
+        for (std::size_t j = 0; j < c.count; j += 16) {
+          const __m512 dx = _mm512_sub_ps(cx, _mm512_loadu_ps(c.x[0].data() + j));
+          const __m512 dy = _mm512_sub_ps(cy, _mm512_loadu_ps(c.x[1].data() + j));
+          const __m512 dz = _mm512_sub_ps(cz, _mm512_loadu_ps(c.x[2].data() + j));
+          const __m512 s = _mm512_fmadd_ps(dx, dx, _mm512_fmadd_ps(dy, dy, _mm512_mul_ps(dz, dz)));
+          const __m512i idx = _mm512_loadu_si512(c.id.data() + j);
+          const __mmask16 hit =
+              _mm512_cmp_ps_mask(s, limit, _CMP_LT_OQ) & _mm512_cmpneq_epi32_mask(idx, selfv);
+          _mm512_storeu_si512(&out[found], _mm512_maskz_compress_epi32(hit, idx));
+          found += static_cast<std::size_t>(__builtin_popcount(hit));
         }
 #else
-        for (int q = 0; q < count; ++q) {
-          for (std::uint32_t j = ranges[q].begin; j < ranges[q].end; ++j) {
-            const float dx = pi.x - soa[0][j], dy = pi.y - soa[1][j], dz = pi.z - soa[2][j];
-            out[found] = j;
-            found += (dx * dx + dy * dy + dz * dz < support2) & (j != self);
-          }
+        for (std::size_t j = 0; j < c.count; ++j) {
+          const float dx = pi.x - c.x[0][j], dy = pi.y - c.x[1][j], dz = pi.z - c.x[2][j];
+          out[found] = c.id[j];
+          found += (dx * dx + dy * dy + dz * dz < support2) & (c.id[j] != self);
         }
 #endif
         return found;
       };
-      const std::size_t nf = collect(fr, nfr, mSoA, static_cast<std::uint32_t>(i), hits);
-      const std::size_t nb =
-          collect(br, nbr, mBSoA, std::numeric_limits<std::uint32_t>::max(), bhits);
+      const std::size_t nf = collect(fluidCand, static_cast<std::uint32_t>(i), hits);
+      const std::size_t nb = collect(wallCand, kNone, bhits);
       const std::size_t padded = (nf + 7) / 8 * 8;
       if (padded > stride) {
         overflow.store(true, std::memory_order_relaxed);
