@@ -786,7 +786,17 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
         bhits.resize(wallCand.count + 32);
       }
       const Rec4 pi = mRec[i];
-      auto collect = [&](const Candidates& c, std::uint32_t self, std::vector<std::uint32_t>& out) {
+      std::int16_t* list16 = mList16.data() + cursor;
+#if defined(__AVX512F__)
+      // The fluid hits' offsets j - i, converted and stored as 16 bits by collect() while the
+      // hits are in registers (converting them in a second loop read back the vectors just
+      // compressed to memory, a store-forwarding stall each), and their range for the 16-bit
+      // check.
+      __m512i offsetLo = _mm512_setzero_si512(), offsetHi = offsetLo;
+#endif
+      auto collect = [&](const Candidates& c, std::uint32_t self, std::vector<std::uint32_t>& out,
+                         auto withOffsets) {
+        constexpr bool kOffsets = decltype(withOffsets)::value;
         std::size_t found = 0;
 #if defined(__AVX512F__)
         const __m512 cx = _mm512_set1_ps(pi.x), cy = _mm512_set1_ps(pi.y),
@@ -801,8 +811,20 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
           const __m512i idx = _mm512_loadu_si512(c.id.data() + j);
           const __mmask16 hit =
               _mm512_cmp_ps_mask(s, limit, _CMP_LT_OQ) & _mm512_cmpneq_epi32_mask(idx, selfv);
-          _mm512_storeu_si512(&out[found], _mm512_maskz_compress_epi32(hit, idx));
-          found += static_cast<std::size_t>(__builtin_popcount(hit));
+          const __m512i packed = _mm512_maskz_compress_epi32(hit, idx);
+          _mm512_storeu_si512(&out[found], packed);
+          const unsigned count = static_cast<unsigned>(__builtin_popcount(hit));
+          if constexpr (kOffsets) {
+            const __mmask16 first = static_cast<__mmask16>((1u << count) - 1u);
+            const __m512i off = _mm512_maskz_sub_epi32(first, packed, selfv);
+            offsetLo = _mm512_mask_min_epi32(offsetLo, __mmask16(0xFFFF), offsetLo, off);
+            offsetHi = _mm512_mask_max_epi32(offsetHi, __mmask16(0xFFFF), offsetHi, off);
+            // A particle with more than `stride` neighbours is listed again with a larger
+            // stride (overflow): nothing is written past its slots.
+            if (found + count <= stride)
+              _mm512_mask_cvtepi32_storeu_epi16(list16 + found, first, off);
+          }
+          found += count;
         }
 #else
         for (std::size_t j = 0; j < c.count; ++j) {
@@ -813,8 +835,9 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
 #endif
         return found;
       };
-      const std::size_t nf = collect(fluidCand, static_cast<std::uint32_t>(i), hits);
-      const std::size_t nb = collect(wallCand, kNone, bhits);
+      const std::size_t nf =
+          collect(fluidCand, static_cast<std::uint32_t>(i), hits, std::true_type{});
+      const std::size_t nb = collect(wallCand, kNone, bhits, std::false_type{});
       const std::size_t padded = (nf + 7) / 8 * 8;
       if (padded > stride) {
         overflow.store(true, std::memory_order_relaxed);
@@ -829,28 +852,13 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
       if (mWriteWide)
         std::copy(hits.begin(), hits.begin() + static_cast<std::ptrdiff_t>(padded),
                   mList.begin() + static_cast<std::ptrdiff_t>(at));
-      std::int16_t* list16 = mList16.data() + at;
       bool fits = true;
 #if defined(__AVX512F__)
-      // Sixteen offsets at a time, range-checked by their minimum and maximum (the scalar loop
-      // below and a memset for the padding took a tenth of the factors).
-      {
-        const __m512i self = _mm512_set1_epi32(static_cast<int>(i));
-        __m512i lo = _mm512_setzero_si512(), hi = lo;
-        for (std::size_t k = 0; k < padded; k += 16) {
-          const std::size_t left = nf > k ? nf - k : 0;
-          const __mmask16 valid = left >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << left) - 1u);
-          const __m512i off = _mm512_maskz_sub_epi32(valid, _mm512_loadu_si512(hits.data() + k),
-                                                     self);  // padding: 0, the particle
-          lo = _mm512_mask_min_epi32(lo, __mmask16(0xFFFF), lo, off);
-          hi = _mm512_mask_max_epi32(hi, __mmask16(0xFFFF), hi, off);
-          const std::size_t room = padded - k;
-          const __mmask16 store = room >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << room) - 1u);
-          _mm512_mask_cvtepi32_storeu_epi16(list16 + k, store, off);
-        }
-        fits = (_mm512_cmplt_epi32_mask(lo, _mm512_set1_epi32(-32768)) |
-                _mm512_cmpgt_epi32_mask(hi, _mm512_set1_epi32(32767))) == 0;
-      }
+      // The padding: offset 0, the particle itself.
+      _mm512_mask_cvtepi32_storeu_epi16(
+          list16 + nf, static_cast<__mmask16>((1u << (padded - nf)) - 1u), _mm512_setzero_si512());
+      fits = (_mm512_cmplt_epi32_mask(offsetLo, _mm512_set1_epi32(-32768)) |
+              _mm512_cmpgt_epi32_mask(offsetHi, _mm512_set1_epi32(32767))) == 0;
 #else
       for (std::size_t k = 0; k < nf; ++k) {
         const std::ptrdiff_t offset =
