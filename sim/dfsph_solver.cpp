@@ -311,9 +311,10 @@ class DfsphSolver final : public Simulation {
   std::vector<Rec4> mRec;  ///< x, y, z (float), w = k of the current solve; far record at end
   std::array<std::vector<float>, 3> mSoA;
   std::vector<std::uint32_t> mKeys, mOrder, mFluidStart, mCell;
-  std::vector<float> mRho;           ///< rho / rho0
-  std::vector<float> mAlpha;         ///< m^-2 ... see alpha above (units m^2)
-  std::vector<Eigen::Vector3f> mSb;  ///< s_i, 1/m
+  std::vector<std::uint32_t> mCursor;  ///< sortFluid()'s write positions per cell
+  std::vector<float> mRho;             ///< rho / rho0
+  std::vector<float> mAlpha;           ///< m^-2 ... see alpha above (units m^2)
+  std::vector<Eigen::Vector3f> mSb;    ///< s_i, 1/m
   /// a_i = sum_b V_b (g . x_ib) grad W_ib, m/s^2: the hydrostatic part of the mirrored wall
   /// pressure (thick walls; zero otherwise), added to the velocity with gravity each step.
   std::vector<Eigen::Vector3f> mWallHydro;
@@ -610,7 +611,30 @@ void DfsphSolver<Dim, Kernel>::sortFluid() {
     for (std::size_t i = r.begin(); i < r.end(); ++i)
       mKeys[i] = mGrid.cellOf(mX[i].data());
   });
-  mGrid.countingSort(mKeys, mOrder, mFluidStart);
+  // The grid's stable counting sort, with one histogram and serial passes: the grid spans
+  // four container heights of air (about 126k cells for the 60k particles of the solver-bench
+  // dam break), and NeighborGrid::countingSort's per-chunk histograms (4 x 126k counters
+  // zeroed and scanned three times a step) took 4 % of the run's CPU; these passes over one
+  // histogram cost a fraction of that. The same order (by cell, then by index) and starts.
+  {
+    const std::size_t cells = mGrid.cellCount();
+    mFluidStart.assign(cells + 1, 0u);
+    std::uint32_t* start = mFluidStart.data();
+    std::size_t total = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (mKeys[i] == NeighborGrid::kOutside) continue;
+      ++start[mKeys[i] + 1];
+      ++total;
+    }
+    for (std::size_t c = 1; c <= cells; ++c)
+      start[c] += start[c - 1];
+    mCursor.assign(start, start + cells);
+    mOrder.resize(total);
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint32_t key = mKeys[i];
+      if (key != NeighborGrid::kOutside) mOrder[mCursor[key]++] = static_cast<std::uint32_t>(i);
+    }
+  }
   const std::size_t kept = mOrder.size();
   mStats.removedParticles += n - kept;
   // One permutation for every attribute (the far record of mV goes back at the end), into
@@ -1830,6 +1854,7 @@ std::size_t DfsphSolver<Dim, Kernel>::memoryBytes() const {
   add(mOrder);
   add(mFluidStart);
   add(mCell);
+  add(mCursor);
   add(mRho);
   add(mAlpha);
   add(mSb);
