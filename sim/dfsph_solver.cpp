@@ -359,7 +359,7 @@ class DfsphSolver final : public Simulation {
   // Permutation buffers of sortFluid().
   std::vector<Eigen::Vector3d> mSortX;
   std::vector<Rec4> mSortV;
-  std::vector<float> mSortF;
+  std::vector<float> mSortF, mSortF2;
   std::vector<std::uint32_t> mSortI;
 
   // The state at the start of the step, restored when the step fails.
@@ -637,38 +637,41 @@ void DfsphSolver<Dim, Kernel>::sortFluid() {
   }
   const std::size_t kept = mOrder.size();
   mStats.removedParticles += n - kept;
-  // One permutation for every attribute (the far record of mV goes back at the end), into
-  // buffers kept from step to step (no allocation and first touch of fresh pages each step).
-  auto permute = [&](auto& values, auto& scratch) {
-    scratch.resize(kept);
-    forRanges(kept, 4096, [&](const auto& r) {
-      for (std::size_t k = r.begin(); k < r.end(); ++k)
-        scratch[k] = values[mOrder[k]];
-    });
-    values.swap(scratch);
-  };
-  permute(mX, mSortX);
-  permute(mV, mSortV);
-  mV.push_back(Rec4{});
-  permute(mKappa, mSortF);
-  permute(mKappaV, mSortF);
-  permute(mId, mSortI);
+  // One pass applies the permutation to every attribute and writes the float records of the
+  // new order (seven passes over the particles did the same), into buffers kept from step to
+  // step (no allocation and first touch of fresh pages each step); mV's far record goes back at
+  // the end.
+  mSortX.resize(kept);
+  mSortV.resize(kept + 1);
+  mSortF.resize(kept);
+  mSortF2.resize(kept);
+  mSortI.resize(kept);
   mCell.resize(kept);
-  for (std::size_t k = 0; k < kept; ++k)
-    mCell[k] = mKeys[mOrder[k]];
-  mStats.fluidParticles = kept;
-
   mRec.resize(kept + 1);
   for (auto& a : mSoA)
     a.resize(kept + 16);
   forRanges(kept, 2048, [&](const auto& r) {
-    for (std::size_t i = r.begin(); i < r.end(); ++i) {
-      const Eigen::Vector3f x = mX[i].template cast<float>();
-      mRec[i] = Rec4{x[0], x[1], x[2], 0.0f};
+    for (std::size_t k = r.begin(); k < r.end(); ++k) {
+      const std::uint32_t from = mOrder[k];
+      mSortX[k] = mX[from];
+      mSortV[k] = mV[from];
+      mSortF[k] = mKappa[from];
+      mSortF2[k] = mKappaV[from];
+      mSortI[k] = mId[from];
+      mCell[k] = mKeys[from];
+      const Eigen::Vector3f x = mSortX[k].template cast<float>();
+      mRec[k] = Rec4{x[0], x[1], x[2], 0.0f};
       for (int d = 0; d < 3; ++d)
-        mSoA[d][i] = x[d];
+        mSoA[d][k] = x[d];
     }
   });
+  mSortV[kept] = Rec4{};
+  mX.swap(mSortX);
+  mV.swap(mSortV);
+  mKappa.swap(mSortF);
+  mKappaV.swap(mSortF2);
+  mId.swap(mSortI);
+  mStats.fluidParticles = kept;
   mRec[kept] = Rec4{kFar, kFar, kFar, 0.0f};
   mRho.resize(kept);
   mAlpha.resize(kept);
@@ -1875,6 +1878,7 @@ std::size_t DfsphSolver<Dim, Kernel>::memoryBytes() const {
   add(mSortX);
   add(mSortV);
   add(mSortF);
+  add(mSortF2);
   add(mSortI);
   add(mSaveX);
   add(mSaveV);
