@@ -823,7 +823,7 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
 #endif
       auto collect = [&](const Candidates& c, std::uint32_t self, std::vector<std::uint32_t>& out,
                          auto withOffsets) {
-        constexpr bool kOffsets = decltype(withOffsets)::value;
+        [[maybe_unused]] constexpr bool kOffsets = decltype(withOffsets)::value;
         std::size_t found = 0;
 #if defined(__AVX512F__)
         const __m512 cx = _mm512_set1_ps(pi.x), cy = _mm512_set1_ps(pi.y),
