@@ -311,9 +311,10 @@ class DfsphSolver final : public Simulation {
   std::vector<Rec4> mRec;  ///< x, y, z (float), w = k of the current solve; far record at end
   std::array<std::vector<float>, 3> mSoA;
   std::vector<std::uint32_t> mKeys, mOrder, mFluidStart, mCell;
-  std::vector<float> mRho;           ///< rho / rho0
-  std::vector<float> mAlpha;         ///< m^-2 ... see alpha above (units m^2)
-  std::vector<Eigen::Vector3f> mSb;  ///< s_i, 1/m
+  std::vector<std::uint32_t> mCursor;  ///< sortFluid()'s write positions per cell
+  std::vector<float> mRho;             ///< rho / rho0
+  std::vector<float> mAlpha;           ///< m^-2 ... see alpha above (units m^2)
+  std::vector<Eigen::Vector3f> mSb;    ///< s_i, 1/m
   /// a_i = sum_b V_b (g . x_ib) grad W_ib, m/s^2: the hydrostatic part of the mirrored wall
   /// pressure (thick walls; zero otherwise), added to the velocity with gravity each step.
   std::vector<Eigen::Vector3f> mWallHydro;
@@ -358,7 +359,7 @@ class DfsphSolver final : public Simulation {
   // Permutation buffers of sortFluid().
   std::vector<Eigen::Vector3d> mSortX;
   std::vector<Rec4> mSortV;
-  std::vector<float> mSortF;
+  std::vector<float> mSortF, mSortF2;
   std::vector<std::uint32_t> mSortI;
 
   // The state at the start of the step, restored when the step fails.
@@ -610,41 +611,67 @@ void DfsphSolver<Dim, Kernel>::sortFluid() {
     for (std::size_t i = r.begin(); i < r.end(); ++i)
       mKeys[i] = mGrid.cellOf(mX[i].data());
   });
-  mGrid.countingSort(mKeys, mOrder, mFluidStart);
+  // The grid's stable counting sort, with one histogram and serial passes: the grid spans
+  // four container heights of air (about 126k cells for the 60k particles of the solver-bench
+  // dam break), and NeighborGrid::countingSort's per-chunk histograms (4 x 126k counters
+  // zeroed and scanned three times a step) took 4 % of the run's CPU; these passes over one
+  // histogram cost a fraction of that. The same order (by cell, then by index) and starts.
+  {
+    const std::size_t cells = mGrid.cellCount();
+    mFluidStart.assign(cells + 1, 0u);
+    std::uint32_t* start = mFluidStart.data();
+    std::size_t total = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (mKeys[i] == NeighborGrid::kOutside) continue;
+      ++start[mKeys[i] + 1];
+      ++total;
+    }
+    for (std::size_t c = 1; c <= cells; ++c)
+      start[c] += start[c - 1];
+    mCursor.assign(start, start + cells);
+    mOrder.resize(total);
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint32_t key = mKeys[i];
+      if (key != NeighborGrid::kOutside) mOrder[mCursor[key]++] = static_cast<std::uint32_t>(i);
+    }
+  }
   const std::size_t kept = mOrder.size();
   mStats.removedParticles += n - kept;
-  // One permutation for every attribute (the far record of mV goes back at the end), into
-  // buffers kept from step to step (no allocation and first touch of fresh pages each step).
-  auto permute = [&](auto& values, auto& scratch) {
-    scratch.resize(kept);
-    forRanges(kept, 4096, [&](const auto& r) {
-      for (std::size_t k = r.begin(); k < r.end(); ++k)
-        scratch[k] = values[mOrder[k]];
-    });
-    values.swap(scratch);
-  };
-  permute(mX, mSortX);
-  permute(mV, mSortV);
-  mV.push_back(Rec4{});
-  permute(mKappa, mSortF);
-  permute(mKappaV, mSortF);
-  permute(mId, mSortI);
+  // One pass applies the permutation to every attribute and writes the float records of the
+  // new order (seven passes over the particles did the same), into buffers kept from step to
+  // step (no allocation and first touch of fresh pages each step); mV's far record goes back at
+  // the end.
+  mSortX.resize(kept);
+  mSortV.resize(kept + 1);
+  mSortF.resize(kept);
+  mSortF2.resize(kept);
+  mSortI.resize(kept);
   mCell.resize(kept);
-  for (std::size_t k = 0; k < kept; ++k)
-    mCell[k] = mKeys[mOrder[k]];
-  mStats.fluidParticles = kept;
-
   mRec.resize(kept + 1);
   for (auto& a : mSoA)
     a.resize(kept + 16);
   forRanges(kept, 2048, [&](const auto& r) {
-    for (std::size_t i = r.begin(); i < r.end(); ++i) {
-      const Eigen::Vector3f x = mX[i].template cast<float>();
-      mRec[i] = Rec4{x[0], x[1], x[2], 0.0f};
+    for (std::size_t k = r.begin(); k < r.end(); ++k) {
+      const std::uint32_t from = mOrder[k];
+      mSortX[k] = mX[from];
+      mSortV[k] = mV[from];
+      mSortF[k] = mKappa[from];
+      mSortF2[k] = mKappaV[from];
+      mSortI[k] = mId[from];
+      mCell[k] = mKeys[from];
+      const Eigen::Vector3f x = mSortX[k].template cast<float>();
+      mRec[k] = Rec4{x[0], x[1], x[2], 0.0f};
       for (int d = 0; d < 3; ++d)
-        mSoA[d][i] = x[d];
+        mSoA[d][k] = x[d];
     }
   });
+  mSortV[kept] = Rec4{};
+  mX.swap(mSortX);
+  mV.swap(mSortV);
+  mKappa.swap(mSortF);
+  mKappaV.swap(mSortF2);
+  mId.swap(mSortI);
+  mStats.fluidParticles = kept;
   mRec[kept] = Rec4{kFar, kFar, kFar, 0.0f};
   mRho.resize(kept);
   mAlpha.resize(kept);
@@ -715,78 +742,129 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
   constexpr bool laminar = Visc == ViscosityType::Laminar;
   std::atomic<bool> overflow{false};
   std::atomic<bool> wide{false};
+  constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
 
   forRanges(n, 128, [&](const auto& r) {
-    struct Range {
-      std::uint32_t begin, end;
+    // The candidates of a cell: the particles of its neighbour cells, copied once per cell into
+    // one contiguous run (positions and indices, in row order, padded to 16 with far points),
+    // which each particle of the cell scans without a per-row loop or a partial vector per row:
+    // a row of three cells holds about 24 particles, so rows scanned one by one took 18 vectors
+    // of 16 where the run takes 14. The hits and their order are the same.
+    struct Candidates {
+      std::array<std::vector<float>, 3> x;
+      std::vector<std::uint32_t> id;
+      std::size_t count = 0;
+      void clear() { count = 0; }
+      void add(const std::array<std::vector<float>, 3>& soa, std::uint32_t begin,
+               std::uint32_t end) {
+        const std::size_t need = count + (end - begin) + 16;
+        if (id.size() < need) {
+          for (auto& a : x)
+            a.resize(need);
+          id.resize(need);
+        }
+#if defined(__AVX512F__)
+        // Sixteen at a time (a library copy per row and axis cost more than the scan saved): the
+        // arrays are padded by 16, and what is written past the run is overwritten or unused.
+        const __m512i lanes =
+            _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        for (std::uint32_t j = begin; j < end; j += 16) {
+          const std::size_t at = count + (j - begin);
+          for (int d = 0; d < 3; ++d)
+            _mm512_storeu_ps(x[d].data() + at, _mm512_loadu_ps(soa[d].data() + j));
+          _mm512_storeu_si512(id.data() + at,
+                              _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(j)), lanes));
+        }
+        count += end - begin;
+#else
+        for (std::uint32_t j = begin; j < end; ++j) {
+          for (int d = 0; d < 3; ++d)
+            x[d][count] = soa[d][j];
+          id[count++] = j;
+        }
+#endif
+      }
+      void pad() {
+        for (std::size_t k = count; k % 16 != 0; ++k) {
+          for (auto& a : x)
+            a[k] = kFar;
+          id[k] = kNone;
+        }
+      }
     };
+    Candidates fluidCand, wallCand;
     std::vector<std::uint32_t> hits, bhits;
     std::uint32_t lastCell = NeighborGrid::kOutside;
-    Range fr[9], br[9];
-    int nfr = 0, nbr = 0;
-    std::size_t fTotal = 0, bTotal = 0;
     std::size_t cursor = r.begin() * stride;
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
       const std::uint32_t cell = mCell[i];
       if (cell != lastCell) {
         lastCell = cell;
-        nfr = nbr = 0;
-        fTotal = bTotal = 0;
+        fluidCand.clear();
+        wallCand.clear();
         mGrid.forEachNeighbourRow(cell, [&](std::uint32_t first, std::uint32_t end) {
-          if (mFluidStart[end] > mFluidStart[first]) {
-            fr[nfr++] = {mFluidStart[first], mFluidStart[end]};
-            fTotal += mFluidStart[end] - mFluidStart[first];
-          }
-          if (mBStart[end] > mBStart[first]) {
-            br[nbr++] = {mBStart[first], mBStart[end]};
-            bTotal += mBStart[end] - mBStart[first];
-          }
+          if (mFluidStart[end] > mFluidStart[first])
+            fluidCand.add(mSoA, mFluidStart[first], mFluidStart[end]);
+          if (mBStart[end] > mBStart[first]) wallCand.add(mBSoA, mBStart[first], mBStart[end]);
         });
-        hits.resize(fTotal + 32);
-        bhits.resize(bTotal + 32);
+        fluidCand.pad();
+        wallCand.pad();
+        hits.resize(fluidCand.count + 32);
+        bhits.resize(wallCand.count + 32);
       }
       const Rec4 pi = mRec[i];
-      auto collect = [&](const Range* ranges, int count,
-                         const std::array<std::vector<float>, 3>& soa, std::uint32_t self,
-                         std::vector<std::uint32_t>& out) {
+      std::int16_t* list16 = mList16.data() + cursor;
+#if defined(__AVX512F__)
+      // The fluid hits' offsets j - i, converted and stored as 16 bits by collect() while the
+      // hits are in registers (converting them in a second loop read back the vectors just
+      // compressed to memory, a store-forwarding stall each), and their range for the 16-bit
+      // check.
+      __m512i offsetLo = _mm512_setzero_si512(), offsetHi = offsetLo;
+#endif
+      auto collect = [&](const Candidates& c, std::uint32_t self, std::vector<std::uint32_t>& out,
+                         auto withOffsets) {
+        [[maybe_unused]] constexpr bool kOffsets = decltype(withOffsets)::value;
         std::size_t found = 0;
 #if defined(__AVX512F__)
         const __m512 cx = _mm512_set1_ps(pi.x), cy = _mm512_set1_ps(pi.y),
                      cz = _mm512_set1_ps(pi.z);
         const __m512 limit = _mm512_set1_ps(support2);
         const __m512i selfv = _mm512_set1_epi32(static_cast<int>(self));
-        const __m512i lanes =
-            _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-        for (int q = 0; q < count; ++q) {
-          for (std::uint32_t j = ranges[q].begin; j < ranges[q].end; j += 16) {
-            const std::uint32_t left = ranges[q].end - j;
-            const __mmask16 valid = left >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << left) - 1u);
-            const __m512 dx = _mm512_sub_ps(cx, _mm512_maskz_loadu_ps(valid, soa[0].data() + j));
-            const __m512 dy = _mm512_sub_ps(cy, _mm512_maskz_loadu_ps(valid, soa[1].data() + j));
-            const __m512 dz = _mm512_sub_ps(cz, _mm512_maskz_loadu_ps(valid, soa[2].data() + j));
-            const __m512 s =
-                _mm512_fmadd_ps(dx, dx, _mm512_fmadd_ps(dy, dy, _mm512_mul_ps(dz, dz)));
-            const __m512i idx = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(j)), lanes);
-            const __mmask16 hit = _mm512_mask_cmp_ps_mask(valid, s, limit, _CMP_LT_OQ) &
-                                  _mm512_cmpneq_epi32_mask(idx, selfv);
-            _mm512_storeu_si512(&out[found], _mm512_maskz_compress_epi32(hit, idx));
-            found += static_cast<std::size_t>(__builtin_popcount(hit));
+        for (std::size_t j = 0; j < c.count; j += 16) {
+          const __m512 dx = _mm512_sub_ps(cx, _mm512_loadu_ps(c.x[0].data() + j));
+          const __m512 dy = _mm512_sub_ps(cy, _mm512_loadu_ps(c.x[1].data() + j));
+          const __m512 dz = _mm512_sub_ps(cz, _mm512_loadu_ps(c.x[2].data() + j));
+          const __m512 s = _mm512_fmadd_ps(dx, dx, _mm512_fmadd_ps(dy, dy, _mm512_mul_ps(dz, dz)));
+          const __m512i idx = _mm512_loadu_si512(c.id.data() + j);
+          const __mmask16 hit =
+              _mm512_cmp_ps_mask(s, limit, _CMP_LT_OQ) & _mm512_cmpneq_epi32_mask(idx, selfv);
+          const __m512i packed = _mm512_maskz_compress_epi32(hit, idx);
+          _mm512_storeu_si512(&out[found], packed);
+          const unsigned count = static_cast<unsigned>(__builtin_popcount(hit));
+          if constexpr (kOffsets) {
+            const __mmask16 first = static_cast<__mmask16>((1u << count) - 1u);
+            const __m512i off = _mm512_maskz_sub_epi32(first, packed, selfv);
+            offsetLo = _mm512_mask_min_epi32(offsetLo, __mmask16(0xFFFF), offsetLo, off);
+            offsetHi = _mm512_mask_max_epi32(offsetHi, __mmask16(0xFFFF), offsetHi, off);
+            // A particle with more than `stride` neighbours is listed again with a larger
+            // stride (overflow): nothing is written past its slots.
+            if (found + count <= stride)
+              _mm512_mask_cvtepi32_storeu_epi16(list16 + found, first, off);
           }
+          found += count;
         }
 #else
-        for (int q = 0; q < count; ++q) {
-          for (std::uint32_t j = ranges[q].begin; j < ranges[q].end; ++j) {
-            const float dx = pi.x - soa[0][j], dy = pi.y - soa[1][j], dz = pi.z - soa[2][j];
-            out[found] = j;
-            found += (dx * dx + dy * dy + dz * dz < support2) & (j != self);
-          }
+        for (std::size_t j = 0; j < c.count; ++j) {
+          const float dx = pi.x - c.x[0][j], dy = pi.y - c.x[1][j], dz = pi.z - c.x[2][j];
+          out[found] = c.id[j];
+          found += (dx * dx + dy * dy + dz * dz < support2) & (c.id[j] != self);
         }
 #endif
         return found;
       };
-      const std::size_t nf = collect(fr, nfr, mSoA, static_cast<std::uint32_t>(i), hits);
-      const std::size_t nb =
-          collect(br, nbr, mBSoA, std::numeric_limits<std::uint32_t>::max(), bhits);
+      const std::size_t nf =
+          collect(fluidCand, static_cast<std::uint32_t>(i), hits, std::true_type{});
+      const std::size_t nb = collect(wallCand, kNone, bhits, std::false_type{});
       const std::size_t padded = (nf + 7) / 8 * 8;
       if (padded > stride) {
         overflow.store(true, std::memory_order_relaxed);
@@ -801,28 +879,13 @@ bool DfsphSolver<Dim, Kernel>::computeFactorsWith(std::size_t stride) {
       if (mWriteWide)
         std::copy(hits.begin(), hits.begin() + static_cast<std::ptrdiff_t>(padded),
                   mList.begin() + static_cast<std::ptrdiff_t>(at));
-      std::int16_t* list16 = mList16.data() + at;
       bool fits = true;
 #if defined(__AVX512F__)
-      // Sixteen offsets at a time, range-checked by their minimum and maximum (the scalar loop
-      // below and a memset for the padding took a tenth of the factors).
-      {
-        const __m512i self = _mm512_set1_epi32(static_cast<int>(i));
-        __m512i lo = _mm512_setzero_si512(), hi = lo;
-        for (std::size_t k = 0; k < padded; k += 16) {
-          const std::size_t left = nf > k ? nf - k : 0;
-          const __mmask16 valid = left >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << left) - 1u);
-          const __m512i off = _mm512_maskz_sub_epi32(valid, _mm512_loadu_si512(hits.data() + k),
-                                                     self);  // padding: 0, the particle
-          lo = _mm512_mask_min_epi32(lo, __mmask16(0xFFFF), lo, off);
-          hi = _mm512_mask_max_epi32(hi, __mmask16(0xFFFF), hi, off);
-          const std::size_t room = padded - k;
-          const __mmask16 store = room >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << room) - 1u);
-          _mm512_mask_cvtepi32_storeu_epi16(list16 + k, store, off);
-        }
-        fits = (_mm512_cmplt_epi32_mask(lo, _mm512_set1_epi32(-32768)) |
-                _mm512_cmpgt_epi32_mask(hi, _mm512_set1_epi32(32767))) == 0;
-      }
+      // The padding: offset 0, the particle itself.
+      _mm512_mask_cvtepi32_storeu_epi16(
+          list16 + nf, static_cast<__mmask16>((1u << (padded - nf)) - 1u), _mm512_setzero_si512());
+      fits = (_mm512_cmplt_epi32_mask(offsetLo, _mm512_set1_epi32(-32768)) |
+              _mm512_cmpgt_epi32_mask(offsetHi, _mm512_set1_epi32(32767))) == 0;
 #else
       for (std::size_t k = 0; k < nf; ++k) {
         const std::ptrdiff_t offset =
@@ -1794,6 +1857,7 @@ std::size_t DfsphSolver<Dim, Kernel>::memoryBytes() const {
   add(mOrder);
   add(mFluidStart);
   add(mCell);
+  add(mCursor);
   add(mRho);
   add(mAlpha);
   add(mSb);
@@ -1814,6 +1878,7 @@ std::size_t DfsphSolver<Dim, Kernel>::memoryBytes() const {
   add(mSortX);
   add(mSortV);
   add(mSortF);
+  add(mSortF2);
   add(mSortI);
   add(mSaveX);
   add(mSaveV);
