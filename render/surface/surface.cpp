@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <numbers>
@@ -34,6 +35,16 @@ namespace sluice::surface {
 namespace {
 
 using GridT = openvdb::FloatGrid;
+
+/// Marks a function to be compiled twice, for AVX2 and for the baseline, the one for this CPU
+/// picked at load time (GCC / Clang target_clones, an ifunc): the row kernels below double their
+/// vector width on AVX2 and keep their values (the same IEEE operations per lane, no fusion:
+/// -ffp-contract=off), so every CPU computes the same meshes.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define SLUICE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define SLUICE_VECTOR_CLONES
+#endif
 
 /// Narrow-band half width in voxels: OpenVDB's default, wide enough for the WENO5
 /// reinitialisation stencils and for one-voxel moves of the surface between re-trackings (2 was
@@ -75,21 +86,137 @@ void initializeOpenVdb() {
   std::call_once(once, [] { openvdb::initialize(); });
 }
 
-/// ParticlesToLevelSet's particle-list concept over a ParticleFrame (positions only: every sphere
-/// has the same radius).
-class ParticleList {
- public:
-  using PosType = openvdb::Vec3R;
-  explicit ParticleList(const std::vector<Eigen::Vector3f>& positions) : mPositions(positions) {}
-  std::size_t size() const { return mPositions.size(); }
-  void getPos(std::size_t n, openvdb::Vec3R& xyz) const {
-    const Eigen::Vector3f& p = mPositions[n];
-    xyz = openvdb::Vec3R(p.x(), p.y(), p.z());
+/// The voxels of the leaf at (ox, oy, oz) from the `count` sphere centres (index space) of
+/// rasterizeSpheres: `v` the minimum over the spheres of float(dx (|c - P| - R)) where
+/// |c - P|^2 < max2 (else `background`), `exact` 1 where some |c - P|^2 <= min2. Rows are
+/// computed whole and branch-free (the compiler vectorises the z loop), a row outside every
+/// sphere's reach skipped; the expressions are ParticlesToLevelSet's (x2 + y2, then + z2, in
+/// double).
+SLUICE_VECTOR_CLONES void sphereLeaf(const openvdb::Vec3d* centres, std::size_t count, int ox,
+                                     int oy, int oz, double dx, double R, double max2, double min2,
+                                     float background, float* v, std::uint8_t* exact) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  std::fill_n(v, 512, background);
+  std::fill_n(exact, 512, std::uint8_t(0));
+  for (std::size_t i = 0; i < count; ++i) {
+    const openvdb::Vec3d P = centres[i];
+    double z2[8];
+    for (int z = 0; z < 8; ++z)
+      z2[z] = openvdb::math::Pow2((oz + z) - P[2]);
+    for (int x = 0; x < 8; ++x) {
+      const double x2 = openvdb::math::Pow2((ox + x) - P[0]);
+      if (x2 >= max2) continue;
+      for (int y = 0; y < 8; ++y) {
+        const double x2y2 = x2 + openvdb::math::Pow2((oy + y) - P[1]);
+        if (x2y2 >= max2) continue;
+        float* row = v + x * 64 + y * 8;
+        // In double up to the conversion (a mask of one width: the loop vectorises); out of
+        // reach is +inf, which the minimum ignores.
+        float d[8];
+        for (int z = 0; z < 8; ++z) {
+          const double x2y2z2 = x2y2 + z2[z];
+          const double e = dx * (std::sqrt(x2y2z2) - R);
+          d[z] = static_cast<float>(x2y2z2 < max2 ? e : kInf);
+        }
+        for (int z = 0; z < 8; ++z)
+          row[z] = d[z] < row[z] ? d[z] : row[z];
+        // A particle on (or, with a radius over the half width, near) a voxel centre: rare,
+        // so apart from the vectorised row.
+        if (x2y2 <= min2)
+          for (int z = 0; z < 8; ++z)
+            if (x2y2 + z2[z] <= min2) exact[x * 64 + y * 8 + z] = 1;
+      }
+    }
   }
+}
 
- private:
-  const std::vector<Eigen::Vector3f>& mPositions;
-};
+/// The union of spheres of radius `radius` (m) around `positions` into the empty narrow-band
+/// level set `grid`: the same tree, values and active states as OpenVDB's
+/// ParticlesToLevelSet::rasterizeSpheres + finalize(prune) (kept term for term: the index-space
+/// centre from the grid's map, squared distances in double, d = float(dx (|c - P| - R)) for every
+/// voxel closer than R + halfwidth, the union as the minimum, a voxel with a particle exactly on
+/// its centre inactive at -background, then pruneLevelSet), but gathered per leaf: the particles
+/// binned by the leaf of their centre, each touched leaf computed densely from the particles of
+/// its 27 neighbour bins (the reach R + halfwidth, 5 voxels at the defaults, is under a leaf), in
+/// parallel without the per-thread grids OpenVDB unions afterwards. Measured on the refined dam
+/// break's 100k shell spheres: docs/surface.md, "Session 7". Returns the particles ignored as
+/// OpenVDB does (a radius under 1.5 or over 100 voxels: all of them).
+std::size_t rasterizeSpheres(GridT& grid, const std::vector<Eigen::Vector3f>& positions,
+                             double radius) {
+  const double dx = grid.voxelSize()[0], R = radius / dx, w = grid.background() / dx;
+  if (R < 1.5 || R > 100.0) return positions.size();  // ParticlesToLevelSet's mRmin, mRmax
+  const double max = R + w, max2 = max * max, min2 = std::pow(std::max(0.0, R - w), 2);
+  const float background = grid.background(), inside = -background;
+  const openvdb::math::MapBase& map = *grid.transform().baseMap();
+  const std::size_t n = positions.size();
+  std::vector<openvdb::Vec3d> centres(n);
+  // (leaf of the centre, particle), sorted: each leaf's particles contiguous.
+  std::vector<std::pair<openvdb::Coord, std::uint32_t>> bins(n);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      const auto& p = positions[i];
+      centres[i] = map.applyInverseMap(openvdb::Vec3d(p.x(), p.y(), p.z()));
+      const openvdb::Coord c(openvdb::math::Floor(centres[i][0]),
+                             openvdb::math::Floor(centres[i][1]),
+                             openvdb::math::Floor(centres[i][2]));
+      bins[i] = {c & ~7, static_cast<std::uint32_t>(i)};
+    }
+  });
+  std::sort(bins.begin(), bins.end());
+  std::vector<openvdb::Coord> leaves;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i > 0 && bins[i].first == bins[i - 1].first) continue;
+    for (int a = -1; a <= 1; ++a)
+      for (int b = -1; b <= 1; ++b)
+        for (int c = -1; c <= 1; ++c)
+          leaves.push_back(bins[i].first.offsetBy(8 * a, 8 * b, 8 * c));
+  }
+  std::sort(leaves.begin(), leaves.end());
+  leaves.erase(std::unique(leaves.begin(), leaves.end()), leaves.end());
+  const auto binOf = [&](const openvdb::Coord& o) {
+    const auto lo = std::lower_bound(bins.begin(), bins.end(), std::make_pair(o, std::uint32_t(0)));
+    auto hi = lo;
+    while (hi != bins.end() && hi->first == o)
+      ++hi;
+    return std::make_pair(lo, hi);
+  };
+  using Leaf = GridT::TreeType::LeafNodeType;
+  std::vector<std::unique_ptr<Leaf>> built(leaves.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 16), [&](const auto& r) {
+    std::vector<openvdb::Vec3d> near;
+    for (std::size_t l = r.begin(); l < r.end(); ++l) {
+      const openvdb::Coord o = leaves[l];
+      float v[512];
+      std::uint8_t exact[512];
+      near.clear();
+      for (int a = -1; a <= 1; ++a)
+        for (int b = -1; b <= 1; ++b)
+          for (int c = -1; c <= 1; ++c) {
+            const auto [lo, hi] = binOf(o.offsetBy(8 * a, 8 * b, 8 * c));
+            for (auto it = lo; it != hi; ++it)
+              near.push_back(centres[it->second]);
+          }
+      sphereLeaf(near.data(), near.size(), o.x(), o.y(), o.z(), dx, R, max2, min2, background, v,
+                 exact);
+      auto leaf = std::make_unique<Leaf>(o, background, false);
+      bool touched = false;
+      for (int i = 0; i < 512; ++i) {
+        if (exact[i]) {
+          leaf->setValueOff(i, inside);
+          touched = true;
+        } else if (v[i] < background) {
+          leaf->setValueOn(i, v[i]);
+          touched = true;
+        }
+      }
+      if (touched) built[l] = std::move(leaf);
+    }
+  });
+  for (auto& leaf : built)
+    if (leaf) grid.tree().addLeaf(leaf.release());
+  openvdb::tools::pruneLevelSet(grid.tree());
+  return 0;
+}
 
 /// Mean height above the particle-centre plane of the union of spheres of radius r over one
 /// face cell of a cubic lattice of spacing dp: the integral of sqrt(r^2 - x^2 - y^2) over the
@@ -371,16 +498,6 @@ class LeafWindow {
 };
 using WenoWindow = LeafWindow<3, 1>;
 using CurvatureWindow = LeafWindow<1, 2>;
-
-/// Marks a function to be compiled twice, for AVX2 and for the baseline, the one for this CPU
-/// picked at load time (GCC / Clang target_clones, an ifunc): the row kernels below double their
-/// vector width on AVX2 and keep their values (the same IEEE operations per lane, no fusion:
-/// -ffp-contract=off), so every CPU computes the same meshes.
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-#define SLUICE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define SLUICE_VECTOR_CLONES
-#endif
 
 /// `row(c, out)` computes the 8 values of the z row at `c` in a `Window`; the rows of a leaf
 /// with an active voxel are computed whole (the vectorised update) and kept for the active
@@ -697,10 +814,7 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
     // OpenVDB's PointPartitioner takes &coords[0] of its empty bin list then (UBSan: reference
     // binding to a null pointer, PointPartitioner.h:802).
     if (!rasterized.empty()) {
-      openvdb::tools::ParticlesToLevelSet<GridT> raster(*grid);
-      raster.rasterizeSpheres(ParticleList(rasterized), radius);
-      raster.finalize(/*prune=*/true);
-      st.particlesDropped = raster.getMinCount() + raster.getMaxCount();
+      st.particlesDropped = rasterizeSpheres(*grid, rasterized, radius);
     }
     st.particlesRasterized = rasterized.size() - st.particlesDropped;
   }
