@@ -190,7 +190,7 @@ class CellGrid {
 /// The kernel density pass: relative densities into `density`, or, when `tags` is given, the tags
 /// instead (1 below 1 - threshold). The poly6 sum of each particle runs in a local accumulator
 /// over the contiguous slot ranges of its cell rows, nearest rows first, without a branch
-/// (a = max(0, 1 - q^2) is 0 beyond the support), in a fixed order: deterministic. Every term
+/// (a term is 0 beyond the support), in a fixed order: deterministic. Every term
 /// is >= 0, so the partial sums only grow: the tag pass stops as soon as a particle's sum reaches
 /// the interior bound (an interior particle, most of a fluid), and its tags are exactly those of
 /// the densities (the same sums in the same order, float(sum * norm) monotone in the sum).
@@ -211,9 +211,13 @@ void densityPass(const sim::ParticleFrame& frame, const TaggingParams& params, f
           grid.forEachRangeInSphere(p, [&](std::uint32_t begin, std::uint32_t end) {
             float row = 0.0f;
             for (std::uint32_t t = begin; t < end; ++t) {
-              const float a =
-                  std::max(0.0f, 1.0f - (grid.sorted(t) - p).squaredNorm() * invSupport2);
-              row += a * a * a;
+              // max(0, a)^3 as a select of 1 or 0 times a^3: GCC compiled the max into a branch,
+              // taken for about half the candidates at random (the row's ends lie beyond the
+              // support), mispredicted; the sums are the same (a term beyond the support adds
+              // -0 or +0, which leaves the row as it is).
+              const float a = 1.0f - (grid.sorted(t) - p).squaredNorm() * invSupport2;
+              const float inside = a > 0.0f ? 1.0f : 0.0f;
+              row += inside * (a * a * a);
             }
             sum += row;
             return tags && static_cast<float>(sum * norm) >= limit;
