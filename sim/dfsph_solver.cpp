@@ -1175,29 +1175,47 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
     a.outside += b.outside;
     return a;
   };
+  // Each body runs over a whole range [b, e) with the arrays as local pointers taken in the
+  // body (view()): through members, a store to mActive (unsigned char, which may alias anything)
+  // made the compiler reload every vector's data pointer for every particle, and these vector
+  // updates took a quarter of a pair pass each.
+  struct View {
+    float *res, *dir, *dirDensity, *kappa;
+    const float *alpha, *rho;
+    std::uint8_t* active;
+    Rec4 *vel, *rec;
+    const Rec4* dirVel;
+  };
+  auto view = [this] {
+    return View{mRes.data(),   mDir.data(), mDirDensity.data(), mKappa.data(),
+                mAlpha.data(), mRho.data(), mActive.data(),     mV.data(),
+                mRec.data(),   mDirVelocity.data()};
+  };
   auto reduce = [&](std::size_t grain, auto&& body) {
     return tbb::parallel_deterministic_reduce(
         tbb::blocked_range<std::size_t>(0, n, grain), Sums{},
         [&](const auto& r, Sums s) {
-          for (std::size_t i = r.begin(); i < r.end(); ++i)
-            body(i, s);
+          body(r.begin(), r.end(), s);
           return s;
         },
         join);
   };
-  auto tally = [&](std::size_t i, float r, Sums& s) {
+  auto tally = [](float r, bool inSet, Sums& s) {
     const double excess = std::max(r, 0.0f);
     s.error += excess;
     s.max = std::max(s.max, excess);
-    if (!mActive[i]) s.outside += excess;
+    if (!inSet) s.outside += excess;
   };
   // The residual from the velocities; `fresh` starts a new active set.
   auto trueResidual = [&](bool fresh) {
-    return reduce(kPairGrain, [&](std::size_t i, Sums& s) {
-      const float r = mRho[i] + dtf * divergenceOf(i) - 1.0f;
-      mRes[i] = r;
-      if (fresh) mActive[i] = 0;
-      tally(i, r, s);
+    return reduce(kPairGrain, [&](std::size_t b, std::size_t e, Sums& s) {
+      const View c = view();
+      for (std::size_t i = b; i < e; ++i) {
+        const float r = c.rho[i] + dtf * divergenceOf(i) - 1.0f;
+        c.res[i] = r;
+        if (fresh) c.active[i] = 0;
+        tally(r, c.active[i] != 0, s);
+      }
     });
   };
   SolveResult result;
@@ -1212,21 +1230,27 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
     // compressed particle to the set and takes p = z.
     const bool grow = restart;
     const float b = restart ? 0.0f : static_cast<float>(beta);
-    rz = reduce(1024, [&](std::size_t i, Sums& t) {
-           const float r = mRes[i];
-           if (grow && r > 0.0f && mAlpha[i] > 0.0f) mActive[i] = 1;
-           const float z = mActive[i] ? mAlpha[i] * invDt2 * r : 0.0f;
-           const float p = z + b * mDir[i];
-           mDir[i] = p;
-           mRec[i].w = p;
-           t.rz += static_cast<double>(r) * z;
+    rz = reduce(1024, [&](std::size_t begin, std::size_t end, Sums& t) {
+           const View c = view();
+           for (std::size_t i = begin; i < end; ++i) {
+             const float r = c.res[i];
+             if (grow && r > 0.0f && c.alpha[i] > 0.0f) c.active[i] = 1;
+             const float z = c.active[i] ? c.alpha[i] * invDt2 * r : 0.0f;
+             const float p = z + b * c.dir[i];
+             c.dir[i] = p;
+             c.rec[i].w = p;
+             t.rz += static_cast<double>(r) * z;
+           }
          }).rz;
     restart = false;
     applyPressure(dtf, mDirVelocity.data());
-    const double pq = reduce(kPairGrain, [&](std::size_t i, Sums& t) {
-                        const float q = dt2 * divergenceOf(i, mDirVelocity.data());
-                        mDirDensity[i] = q;
-                        t.rz += static_cast<double>(mDir[i]) * q;
+    const double pq = reduce(kPairGrain, [&](std::size_t begin, std::size_t end, Sums& t) {
+                        const View c = view();
+                        for (std::size_t i = begin; i < end; ++i) {
+                          const float q = dt2 * divergenceOf(i, c.dirVel);
+                          c.dirDensity[i] = q;
+                          t.rz += static_cast<double>(c.dir[i]) * q;
+                        }
                       }).rz;
     if (!(pq > 0.0) || !std::isfinite(pq) || !std::isfinite(rz)) {
       result.converged = false;
@@ -1234,18 +1258,22 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
     }
     const float a = static_cast<float>(rz / pq);
     const float adt = a * dtf;
-    s = reduce(1024, [&](std::size_t i, Sums& t) {
-      mKappa[i] += a * mDir[i];
-      const Rec4 w = mDirVelocity[i];
-      Rec4& v = mV[i];
-      v.x -= adt * w.x;
-      v.y -= adt * w.y;
-      v.z -= adt * w.z;
-      const float r = mRes[i] - a * mDirDensity[i];
-      mRes[i] = r;
-      const float z = mActive[i] ? mAlpha[i] * invDt2 * r : 0.0f;
-      t.rz += static_cast<double>(r) * z;
-      tally(i, r, t);
+    s = reduce(1024, [&](std::size_t begin, std::size_t end, Sums& t) {
+      const View c = view();
+      for (std::size_t i = begin; i < end; ++i) {
+        c.kappa[i] += a * c.dir[i];
+        const Rec4 w = c.dirVel[i];
+        Rec4& v = c.vel[i];
+        v.x -= adt * w.x;
+        v.y -= adt * w.y;
+        v.z -= adt * w.z;
+        const float r = c.res[i] - a * c.dirDensity[i];
+        c.res[i] = r;
+        const bool inSet = c.active[i] != 0;
+        const float z = inSet ? c.alpha[i] * invDt2 * r : 0.0f;
+        t.rz += static_cast<double>(r) * z;
+        tally(r, inSet, t);
+      }
     });
     ++result.iterations;
     result.averageError = s.error / static_cast<double>(n);
