@@ -244,11 +244,11 @@ class DfsphSolver final : public Simulation {
   /// velocities mV or of another per-particle vector field (the conjugate-gradient solve's
   /// G p), with the same wall term.
   float divergenceOf(std::size_t i) const { return divergenceOf(i, mV.data()); }
-  float divergenceOf(std::size_t i, const Rec4* field) const;
+  [[gnu::always_inline]] inline float divergenceOf(std::size_t i, const Rec4* field) const;
   /// divergenceOf() over the list `list` of indices into `rec` and `vel` (absolute, or offsets
   /// from particle i's own records); `vi` is particle i's own vector.
   template <class Index>
-  float divergenceSum(std::size_t i, const Rec4* rec, const Rec4* vel, const Index* list,
+  [[gnu::always_inline]] inline float divergenceSum(std::size_t i, const Rec4* rec, const Rec4* vel, const Index* list,
                       Rec4 vi) const;
   /// Applies the pressures k in mRec[.].w to the velocities (the second half): v -= dt G k.
   /// With `store`, writes G k there instead (the conjugate-gradient solve's direction).
@@ -345,6 +345,7 @@ class DfsphSolver final : public Simulation {
   /// factors, and half the bytes took about 20 % off the density solve (docs/benchmarks.md).
   std::vector<GradStore> mGradF;
   float mGradUnit = 1.0f;    ///< mGradF holds the factor in this unit (of order one)
+  float mPairScale = 1.0f;   ///< float(V) mGradUnit: the pair passes' factor on their sums
   std::vector<float> mStep;  ///< k of the current iteration
   /// Velocity divergence per particle at the positions and velocities of computeFactors(), i.e.
   /// at the start of the divergence solve (its warm start reads it instead of a pair pass).
@@ -392,6 +393,7 @@ DfsphSolver<Dim, Kernel>::DfsphSolver(const SimParams& params)
   // off it is pushed against the walls every step, which injects energy into a still tank.
   // SPlisHSPlasH makes the same point with a mass of 0.8 dp^3 rho0 for its kernel.
   mVolume = 1.0 / latticeKernelSum();
+  mPairScale = static_cast<float>(mVolume) * mGradUnit;
   mMass = params.restDensity * mVolume;
   for (int d = 0; d < Dim; ++d)
     mGravity[d] = static_cast<float>(params.gravity[d]);
@@ -1031,7 +1033,7 @@ float DfsphSolver<Dim, Kernel>::divergenceSum(std::size_t i, const Rec4* rec, co
     acc = acc + f * ((ui - U) * dx + (vvi - V) * dy + (wi - W) * dz);
   }
   const Eigen::Vector3f& s = mSb[i];
-  return static_cast<float>(mVolume) * mGradUnit * laneSum(acc) +
+  return mPairScale * laneSum(acc) +
          mBoundaryFactor * (vi.x * s[0] + vi.y * s[1] + vi.z * s[2]);
 }
 
