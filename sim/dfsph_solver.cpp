@@ -248,8 +248,8 @@ class DfsphSolver final : public Simulation {
   /// divergenceOf() over the list `list` of indices into `rec` and `vel` (absolute, or offsets
   /// from particle i's own records); `vi` is particle i's own vector.
   template <class Index>
-  [[gnu::always_inline]] inline float divergenceSum(std::size_t i, const Rec4* rec, const Rec4* vel, const Index* list,
-                      Rec4 vi) const;
+  [[gnu::always_inline]] inline float divergenceSum(std::size_t i, const Rec4* rec, const Rec4* vel,
+                                                    const Index* list, Rec4 vi) const;
   /// Applies the pressures k in mRec[.].w to the velocities (the second half): v -= dt G k.
   /// With `store`, writes G k there instead (the conjugate-gradient solve's direction).
   void applyPressure(float dt, Rec4* store = nullptr);
@@ -262,7 +262,7 @@ class DfsphSolver final : public Simulation {
   /// The density solve's iterations as preconditioned conjugate gradients on the linearised
   /// system (see densitySolve), from the pressure already applied to the velocities.
   SolveResult densityConjugateGradient(double dt, double tolerance, int minIterations,
-                                       int maxIterations);
+                                       int maxIterations, bool warmStart);
   SolveResult divergenceSolve(double dt);
   /// The Jacobi iterations both solves share (Bender & Koschier 2017, Algorithms 2 and 3):
   /// `residual(i, e)` sets particle i's pressure step in mStep and adds its error to `e`; each
@@ -1033,8 +1033,7 @@ float DfsphSolver<Dim, Kernel>::divergenceSum(std::size_t i, const Rec4* rec, co
     acc = acc + f * ((ui - U) * dx + (vvi - V) * dy + (wi - W) * dz);
   }
   const Eigen::Vector3f& s = mSb[i];
-  return mPairScale * laneSum(acc) +
-         mBoundaryFactor * (vi.x * s[0] + vi.y * s[1] + vi.z * s[2]);
+  return mPairScale * laneSum(acc) + mBoundaryFactor * (vi.x * s[0] + vi.y * s[1] + vi.z * s[2]);
 }
 
 template <int Dim, class Kernel>
@@ -1113,23 +1112,11 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
   const float invDt2 = static_cast<float>(1.0 / (dt * dt));
   SolveResult result;
   if (n == 0) return result;
-  if (opt.warmStart) {
-    // As SPlisHSPlasH: half the last pressure, and only where the fluid is being compressed
-    // (a pressure kept where the fluid expands would push it apart step after step).
-    forRanges(n, kPairGrain, [&](const auto& r) {
-      for (std::size_t i = r.begin(); i < r.end(); ++i) {
-        const float predicted = mRho[i] + dtf * divergenceOf(i);
-        mStep[i] = predicted > 1.0f ? kWarmStart * mKappa[i] : 0.0f;
-      }
-    });
-    std::fill(mKappa.begin(), mKappa.end(), 0.0f);
-    packPressure(mStep, &mKappa, 1.0f);
-    applyPressure(dtf);
-  } else {
-    std::fill(mKappa.begin(), mKappa.end(), 0.0f);
-  }
-  SolveResult cg =
-      densityConjugateGradient(dt, opt.maxDensityError, opt.minIterations, opt.maxIterations);
+  // The warm start (the last step's pressure, scaled by a line search) is the conjugate
+  // gradients' first step: see densityConjugateGradient.
+  if (!opt.warmStart) std::fill(mKappa.begin(), mKappa.end(), 0.0f);
+  SolveResult cg = densityConjugateGradient(dt, opt.maxDensityError, opt.minIterations,
+                                            opt.maxIterations, opt.warmStart);
   if (cg.converged || cg.iterations >= opt.maxIterations) return cg;
   // The conjugate gradients broke down (a direction without curvature): Jacobi iterations
   // (Bender & Koschier 2017, Algorithm 3) finish from where they stopped.
@@ -1147,7 +1134,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
 
 template <int Dim, class Kernel>
 typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::densityConjugateGradient(
-    double dt, double tolerance, int minIterations, int maxIterations) {
+    double dt, double tolerance, int minIterations, int maxIterations, bool warmStart) {
   // The pressure k moves the velocities by -dt G k (applyPressure) and the predicted density
   // rho*_i = rho_i + dt div_i by -dt^2 D G k, where the divergence D is the adjoint of G, wall
   // terms included (D = G^T: see the header comment), so M = dt^2 G^T G is symmetric positive
@@ -1168,13 +1155,14 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
   const float invDt2 = static_cast<float>(1.0 / (dt * dt));
   const float dt2 = static_cast<float>(dt * dt);
   struct Sums {
-    double error = 0, max = 0, rz = 0, outside = 0;
+    double error = 0, max = 0, rz = 0, outside = 0, dot = 0;
   };
   auto join = [](Sums a, const Sums& b) {
     a.error += b.error;
     a.max = std::max(a.max, b.max);
     a.rz += b.rz;
     a.outside += b.outside;
+    a.dot += b.dot;
     return a;
   };
   // Each body runs over a whole range [b, e) with the arrays as local pointers taken in the
@@ -1189,8 +1177,8 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
     const Rec4* dirVel;
   };
   auto view = [this] {
-    return View{mRes.data(),   mDir.data(), mDirDensity.data(), mKappa.data(),
-                mAlpha.data(), mRho.data(), mActive.data(),     mV.data(),
+    return View{mRes.data(),   mDir.data(),        mDirDensity.data(), mKappa.data(),
+                mAlpha.data(), mRho.data(),        mActive.data(),     mV.data(),
                 mRec.data(),   mDirVelocity.data()};
   };
   auto reduce = [&](std::size_t grain, auto&& body) {
@@ -1220,8 +1208,85 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
       }
     });
   };
+  // One step along the direction p: k += a p, v -= a dt G p, r -= a dt^2 D G p (G p in
+  // mDirVelocity, dt^2 D G p in mDirDensity), with the sums of the new residual.
+  auto advance = [&](float a) {
+    const float adt = a * dtf;
+    return reduce(1024, [&](std::size_t begin, std::size_t end, Sums& t) {
+      const View c = view();
+      for (std::size_t i = begin; i < end; ++i) {
+        c.kappa[i] += a * c.dir[i];
+        const Rec4 w = c.dirVel[i];
+        Rec4& v = c.vel[i];
+        v.x -= adt * w.x;
+        v.y -= adt * w.y;
+        v.z -= adt * w.z;
+        const float r = c.res[i] - a * c.dirDensity[i];
+        c.res[i] = r;
+        const bool inSet = c.active[i] != 0;
+        const float z = inSet ? c.alpha[i] * invDt2 * r : 0.0f;
+        t.rz += static_cast<double>(r) * z;
+        tally(r, inSet, t);
+      }
+    });
+  };
+  // w = G p, then q = dt^2 D w; returns p . q (and r . p in `dot`).
+  auto curvature = [&] {
+    applyPressure(dtf, mDirVelocity.data());
+    return reduce(kPairGrain, [&](std::size_t begin, std::size_t end, Sums& t) {
+      const View c = view();
+      for (std::size_t i = begin; i < end; ++i) {
+        const float q = dt2 * divergenceOf(i, c.dirVel);
+        c.dirDensity[i] = q;
+        t.rz += static_cast<double>(c.dir[i]) * q;
+        t.dot += static_cast<double>(c.res[i]) * c.dir[i];
+      }
+    });
+  };
   SolveResult result;
-  Sums s = trueResidual(true);
+  Sums s;
+  if (warmStart) {
+    // The warm start: the last step's pressure field, scaled by the factor that minimises the
+    // solve's quadratic along it (one conjugate-gradient step with p = k_last), instead of
+    // SPlisHSPlasH's fixed half of it where the fluid is being compressed. k is independent of
+    // dt (the predicted compression grows as dt^2), so the hydrostatic part of the last pressure
+    // is nearly right, and rebuilding half of it every step, the slowest mode of any Krylov
+    // solve, took most of the iterations. The field is taken whole: restricted to the particles
+    // compressed now (about half of the bulk, changing from step to step) it is rough, its
+    // gradient large, and the line search took only 0.15-0.26 of it. Where the pressure falls
+    // (a released column's face) the scale is smaller; a particle outside the active set keeps
+    // the scaled pressure, which decays by that factor step by step. The same three passes as
+    // the fixed warm start (the predicted density, G p, D G p); measured in docs/benchmarks.md.
+    s = reduce(kPairGrain, [&](std::size_t begin, std::size_t end, Sums& t) {
+      const View c = view();
+      for (std::size_t i = begin; i < end; ++i) {
+        c.res[i] = c.rho[i] + dtf * divergenceOf(i) - 1.0f;
+        c.active[i] = 0;
+        const float p = c.kappa[i];
+        c.kappa[i] = 0.0f;
+        c.dir[i] = p;
+        c.rec[i].w = p;
+        t.dot += static_cast<double>(p) * p;
+      }
+    });
+    double step = 0.0;
+    if (s.dot > 0.0) {
+      const Sums pq = curvature();
+      if (pq.rz > 0.0 && std::isfinite(pq.rz) && std::isfinite(pq.dot))
+        step = std::max(0.0, pq.dot / pq.rz);
+    }
+    if (step > 0.0) {
+      s = advance(static_cast<float>(step));
+    } else {
+      s = reduce(1024, [&](std::size_t begin, std::size_t end, Sums& t) {
+        const View c = view();
+        for (std::size_t i = begin; i < end; ++i)
+          tally(c.res[i], false, t);
+      });
+    }
+  } else {
+    s = trueResidual(true);
+  }
   result.averageError = s.error / static_cast<double>(n);
   result.maxResidual = s.max;
   bool restart = true;
@@ -1245,38 +1310,12 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
            }
          }).rz;
     restart = false;
-    applyPressure(dtf, mDirVelocity.data());
-    const double pq = reduce(kPairGrain, [&](std::size_t begin, std::size_t end, Sums& t) {
-                        const View c = view();
-                        for (std::size_t i = begin; i < end; ++i) {
-                          const float q = dt2 * divergenceOf(i, c.dirVel);
-                          c.dirDensity[i] = q;
-                          t.rz += static_cast<double>(c.dir[i]) * q;
-                        }
-                      }).rz;
+    const double pq = curvature().rz;
     if (!(pq > 0.0) || !std::isfinite(pq) || !std::isfinite(rz)) {
       result.converged = false;
       return result;
     }
-    const float a = static_cast<float>(rz / pq);
-    const float adt = a * dtf;
-    s = reduce(1024, [&](std::size_t begin, std::size_t end, Sums& t) {
-      const View c = view();
-      for (std::size_t i = begin; i < end; ++i) {
-        c.kappa[i] += a * c.dir[i];
-        const Rec4 w = c.dirVel[i];
-        Rec4& v = c.vel[i];
-        v.x -= adt * w.x;
-        v.y -= adt * w.y;
-        v.z -= adt * w.z;
-        const float r = c.res[i] - a * c.dirDensity[i];
-        c.res[i] = r;
-        const bool inSet = c.active[i] != 0;
-        const float z = inSet ? c.alpha[i] * invDt2 * r : 0.0f;
-        t.rz += static_cast<double>(r) * z;
-        tally(r, inSet, t);
-      }
-    });
+    s = advance(static_cast<float>(rz / pq));
     ++result.iterations;
     result.averageError = s.error / static_cast<double>(n);
     result.maxResidual = s.max;
