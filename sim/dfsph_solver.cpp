@@ -1154,6 +1154,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
   const float dtf = static_cast<float>(dt);
   const float invDt2 = static_cast<float>(1.0 / (dt * dt));
   const float dt2 = static_cast<float>(dt * dt);
+  const int surface = mSurfaceNeighbours;
   struct Sums {
     double error = 0, max = 0, rz = 0, outside = 0, dot = 0;
   };
@@ -1251,18 +1252,20 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
     // SPlisHSPlasH's fixed half of it where the fluid is being compressed. k is independent of
     // dt (the predicted compression grows as dt^2), so the hydrostatic part of the last pressure
     // is nearly right, and rebuilding half of it every step, the slowest mode of any Krylov
-    // solve, took most of the iterations. The field is taken whole: restricted to the particles
-    // compressed now (about half of the bulk, changing from step to step) it is rough, its
-    // gradient large, and the line search took only 0.15-0.26 of it. Where the pressure falls
-    // (a released column's face) the scale is smaller; a particle outside the active set keeps
-    // the scaled pressure, which decays by that factor step by step. The same three passes as
-    // the fixed warm start (the predicted density, G p, D G p); measured in docs/benchmarks.md.
+    // solve, took most of the iterations. The field is taken whole in the bulk: restricted to the
+    // particles compressed now (about half of the bulk, changing from step to step) it is rough,
+    // its gradient large, and the line search took only 0.15-0.26 of it. Free-surface particles
+    // (the divergence solve's criterion) start from none, as the surface's pressure is zero: a
+    // pressure kept on the expanding particles of jets threw more of them over the walls. Where
+    // the pressure falls (a released column's face) the scale is smaller; a particle outside the
+    // active set keeps the scaled pressure, which decays by that factor step by step. The same
+    // three passes as the fixed warm start (the predicted density, G p, D G p).
     s = reduce(kPairGrain, [&](std::size_t begin, std::size_t end, Sums& t) {
       const View c = view();
       for (std::size_t i = begin; i < end; ++i) {
         c.res[i] = c.rho[i] + dtf * divergenceOf(i) - 1.0f;
         c.active[i] = 0;
-        const float p = c.kappa[i];
+        const float p = mNeighbours[i] < surface ? 0.0f : c.kappa[i];
         c.kappa[i] = 0.0f;
         c.dir[i] = p;
         c.rec[i].w = p;
