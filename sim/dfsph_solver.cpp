@@ -77,6 +77,12 @@ constexpr int kMaxRetries = 3;
 // 12.7 / 18.1 iterations a step; without restarts the solve missed its bound in a third of the
 // steps.
 constexpr double kRestartOutside = 0.5;
+// The density solve confirms its stopping test on a residual recomputed from the velocities (one
+// pair pass) only after this many updates of the residual since it was last recomputed: the
+// updated residual agreed with the recomputed one to six digits in every solve checked, and the
+// check never changed a solve's outcome in the 1 s dam break (docs/benchmarks.md); after a few
+// updates it was a tenth of the solve's passes.
+constexpr int kConfirmAfter = 8;
 // Particles per task of the solves' pair passes (the range boundaries depend on n and this
 // only: see the determinism note above). 1024 gave the same figures as 256 on the loaded
 // machine (the bench got about one core), so it stays at 256.
@@ -1294,6 +1300,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
   result.maxResidual = s.max;
   bool restart = true;
   double rz = 0.0, beta = 0.0;
+  int confirmed = 0;  // updates of the residual when it was last recomputed from the velocities
   while ((result.averageError > tolerance || result.iterations < minIterations) &&
          result.iterations < maxIterations) {
     // p = z + beta p with z = alpha r / dt^2 on the active set; a restart first adds every
@@ -1322,7 +1329,9 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
     ++result.iterations;
     result.averageError = s.error / static_cast<double>(n);
     result.maxResidual = s.max;
-    if (result.averageError <= tolerance && result.iterations >= minIterations) {
+    if (result.averageError <= tolerance && result.iterations >= minIterations &&
+        result.iterations + (warmStart ? 1 : 0) - confirmed >= kConfirmAfter) {
+      confirmed = result.iterations + (warmStart ? 1 : 0);
       s = trueResidual(false);
       result.averageError = s.error / static_cast<double>(n);
       result.maxResidual = s.max;
