@@ -321,7 +321,7 @@ class LeafWindow {
     const float* self = leaf.buffer().data();
     for (int x = 0; x < 8; ++x)
       for (int y = 0; y < 8; ++y)
-        std::copy_n(self + x * 64 + y * 8, 8, mV + at(x, y, 0));
+        copyRun<8>(self + x * 64 + y * 8, mV + at(x, y, 0));
     const openvdb::Coord o = leaf.origin();
     for (int a = -1; a <= 1; ++a)
       for (int b = -1; b <= 1; ++b)
@@ -337,14 +337,15 @@ class LeafWindow {
           const auto lo = [](int k) { return k < 0 ? -Pad : k == 0 ? 0 : 8; };
           const auto hi = [](int k) { return k < 0 ? 0 : k == 0 ? 8 : 8 + Pad; };
           // z runs, contiguous in the leaf and in the window.
-          const int z0 = lo(c), n = hi(c) - z0;
+          const int z0 = lo(c);
           for (int x = lo(a); x < hi(a); ++x)
             for (int y = lo(b); y < hi(b); ++y) {
               float* w = mV + at(x, y, z0);
               if (d) {
-                std::copy_n(d + ((x + 8) % 8) * 64 + ((y + 8) % 8) * 8 + (z0 + 8) % 8, n, w);
+                const float* from = d + ((x + 8) % 8) * 64 + ((y + 8) % 8) * 8 + (z0 + 8) % 8;
+                c == 0 ? copyRun<8>(from, w) : copyRun<Pad>(from, w);
               } else {
-                std::fill_n(w, n, tile);
+                c == 0 ? fillRun<8>(tile, w) : fillRun<Pad>(tile, w);
               }
             }
         }
@@ -353,63 +354,114 @@ class LeafWindow {
   const float* data() const { return mV; }
 
  private:
+  // Runs of a length known at compile time, copied inline (std::copy_n of a run length known
+  // only at run time was a memmove call per run: 3.5 % of the filter chain's CPU time).
+  template <int N>
+  static void copyRun(const float* from, float* to) {
+    for (int k = 0; k < N; ++k)
+      to[k] = from[k];
+  }
+  template <int N>
+  static void fillRun(float v, float* to) {
+    for (int k = 0; k < N; ++k)
+      to[k] = v;
+  }
+
   float mV[kSide * kSide * kSide];
 };
 using WenoWindow = LeafWindow<3, 1>;
 using CurvatureWindow = LeafWindow<1, 2>;
 
-/// One Jacobi update of the active voxels of `leafs`: `row(c, out)` computes the 8 values of
-/// the z row at `c` in a `Window` gathered once per leaf, whole rows with an active voxel (the
-/// vectorised update), kept for the active voxels only, into the leaves' aux buffer 1, which then
-/// replaces the leaf buffers (inactive voxels keep their values).
-template <class Window, class Leafs, class RowFn>
-void updateActiveRows(Leafs& leafs, const RowFn& row) {
+/// Marks a function to be compiled twice, for AVX2 and for the baseline, the one for this CPU
+/// picked at load time (GCC / Clang target_clones, an ifunc): the row kernels below double their
+/// vector width on AVX2 and keep their values (the same IEEE operations per lane, no fusion:
+/// -ffp-contract=off), so every CPU computes the same meshes.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define SLUICE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define SLUICE_VECTOR_CLONES
+#endif
+
+/// `row(c, out)` computes the 8 values of the z row at `c` in a `Window`; the rows of a leaf
+/// with an active voxel are computed whole (the vectorised update) and kept for the active
+/// voxels only, in `result` (the leaf's values, x * 64 + y * 8 + z).
+template <class Window, class RowFn>
+[[gnu::always_inline]] inline void updateLeafRows(const float* window, const LeafMask& mask,
+                                                  float* result, const RowFn& row) {
+  for (int x = 0; x < 8; ++x)
+    for (int y = 0; y < 8; ++y) {
+      const unsigned bits = mask.template getWord<std::uint8_t>(x * 8 + y);
+      if (!bits) continue;
+      float v[8];
+      row(window + Window::at(x, y, 0), v);
+      for (int z = 0; z < 8; ++z)
+        if (bits >> z & 1u) result[x * 64 + y * 8 + z] = v[z];
+    }
+}
+
+/// One Jacobi update of the active voxels of `leafs`: `leafFn(window, mask, result)` updates one
+/// leaf (updateLeafRows) from a `Window` gathered once per leaf into the leaves' aux buffer 1,
+/// which then replaces the leaf buffers (inactive voxels keep their values).
+template <class Window, class Leafs, class LeafFn>
+void updateActiveRows(Leafs& leafs, const LeafFn& leafFn) {
   tbb::parallel_for(leafs.leafRange(1), [&](const auto& range) {
     openvdb::tree::ValueAccessor<const GridT::TreeType> acc(leafs.tree());
     auto window = std::make_unique<Window>();
     for (auto it = range.begin(); it; ++it) {
       window->gather(*it, acc);
-      const auto& mask = it->getValueMask();
-      float* result = it.buffer(1).data();
-      for (int x = 0; x < 8; ++x)
-        for (int y = 0; y < 8; ++y) {
-          const unsigned bits = mask.template getWord<std::uint8_t>(x * 8 + y);
-          if (!bits) continue;
-          float v[8];
-          row(window->data() + Window::at(x, y, 0), v);
-          for (int z = 0; z < 8; ++z)
-            if (bits >> z & 1u) result[x * 64 + y * 8 + z] = v[z];
-        }
+      leafFn(window->data(), it->getValueMask(), it.buffer(1).data());
     }
   });
   leafs.swapLeafBuffer(1, false);
 }
 
+/// Jiang & Peng 2000's fifth-order WENO approximation of a one-sided derivative from the five
+/// first differences v1..v5 (unscaled, world units): OpenVDB 10's math::WENO5 with its defaults
+/// (Shu's weights gamma = 0.1, 0.6, 0.3 over (beta + eps)^2, eps = 1e-8) term for term, but in
+/// float throughout where OpenVDB widens to double (its constants are doubles): the double
+/// divisions were most of a reinitialisation sweep's time. Measured against OpenVDB's arithmetic
+/// on the 786k refined dam break: the same triangles, vertices within 1.4e-4 voxel, sweeps 1.6x
+/// faster (docs/surface.md, "Session 7"). Forced inline: called 6 times a voxel, and only inlined
+/// does the row vectorise.
+[[gnu::always_inline]] inline float weno5(float v1, float v2, float v3, float v4, float v5) {
+  constexpr float kC = 13.0f / 12.0f, kEps = 1.0e-8f;
+  const auto sq = [](float x) { return x * x; };
+  const float b1 = kC * sq(v1 - 2.0f * v2 + v3) + 0.25f * sq(v1 - 4.0f * v2 + 3.0f * v3) + kEps;
+  const float b2 = kC * sq(v2 - 2.0f * v3 + v4) + 0.25f * sq(v2 - v4) + kEps;
+  const float b3 = kC * sq(v3 - 2.0f * v4 + v5) + 0.25f * sq(3.0f * v3 - 4.0f * v4 + v5) + kEps;
+  const float a1 = 0.1f / sq(b1), a2 = 0.6f / sq(b2), a3 = 0.3f / sq(b3);
+  return (a1 * (2.0f * v1 - 7.0f * v2 + 11.0f * v3) + a2 * (5.0f * v3 - v2 + 2.0f * v4) +
+          a3 * (2.0f * v3 + 5.0f * v4 - v5)) /
+         (6.0f * (a1 + a2 + a3));
+}
+
 /// One reinitialisation update for the 8 voxels of the z row starting at `c` (a LeafWindow
-/// pointer): exactly the arithmetic of LevelSetTracker's Normalizer::eval with HJWENO5_BIAS
-/// (OpenVDB's D1<FD/BD_HJWENO5> differences along each axis, math::GodunovsNormSqrd with
-/// std::max / std::min spelled as value selects, the Euler step of |grad phi| = 1), so the same
-/// values bit for bit (checked against OpenVDB 10.0, Debian 12's). The scheme: reinitialisation
-/// towards |grad phi| = 1 (Sussman, Smereka & Osher 1994) with the smoothed sign of Peng et al.
-/// 1999 and fifth-order WENO differences for Hamilton-Jacobi equations (Jiang & Peng 2000).
-/// Branch-free over the row, so the compiler vectorises it (with -fno-math-errno -fno-trapping-math
-/// on this file, which change no value).
-void reinitRow(const float* c, float* out, float dt, float invDx) {
-  using openvdb::math::D1;
+/// pointer): the update of LevelSetTracker's Normalizer::eval with HJWENO5_BIAS (HJ-WENO5
+/// one-sided differences along each axis, weno5 above; math::GodunovsNormSqrd with std::max /
+/// std::min spelled as value selects; the Euler step of |grad phi| = 1). The scheme:
+/// reinitialisation towards |grad phi| = 1 (Sussman, Smereka & Osher 1994) with the smoothed sign
+/// of Peng et al. 1999 and fifth-order WENO differences for Hamilton-Jacobi equations (Jiang &
+/// Peng 2000). Branch-free over the row, so the compiler vectorises it (with -fno-math-errno
+/// -fno-trapping-math on this file).
+[[gnu::always_inline]] inline void reinitRow(const float* c, float* out, float dt, float invDx) {
   using openvdb::math::Pow2;
   constexpr int sx = WenoWindow::kSide * WenoWindow::kSide, sy = WenoWindow::kSide;
   const auto mx = [](float a, float b) { return a < b ? b : a; };  // std::max
   const auto mn = [](float a, float b) { return b < a ? b : a; };  // std::min
+  // OpenVDB's D1<FD_HJWENO5> / D1<BD_HJWENO5>: WENO5 of the first differences, forward
+  // (xp3 - xp2, ..., xm1 - xm2) and backward (xm2 - xm3, ..., xp2 - xp1), s the stride.
+  const auto fd = [](const float* p, int s) {
+    return weno5(p[3 * s] - p[2 * s], p[2 * s] - p[s], p[s] - p[0], p[0] - p[-s],
+                 p[-s] - p[-2 * s]);
+  };
+  const auto bd = [](const float* p, int s) {
+    return weno5(p[-2 * s] - p[-3 * s], p[-s] - p[-2 * s], p[0] - p[-s], p[s] - p[0],
+                 p[2 * s] - p[s]);
+  };
   for (int z = 0; z < 8; ++z) {
     const float* p = c + z;
-    using FD = D1<openvdb::math::FD_HJWENO5>;
-    using BD = D1<openvdb::math::BD_HJWENO5>;
-    const float fx = FD::difference(p[3 * sx], p[2 * sx], p[sx], p[0], p[-sx], p[-2 * sx]);
-    const float bx = BD::difference(p[-3 * sx], p[-2 * sx], p[-sx], p[0], p[sx], p[2 * sx]);
-    const float fy = FD::difference(p[3 * sy], p[2 * sy], p[sy], p[0], p[-sy], p[-2 * sy]);
-    const float by = BD::difference(p[-3 * sy], p[-2 * sy], p[-sy], p[0], p[sy], p[2 * sy]);
-    const float fz = FD::difference(p[3], p[2], p[1], p[0], p[-1], p[-2]);
-    const float bz = BD::difference(p[-3], p[-2], p[-1], p[0], p[1], p[2]);
+    const float fx = fd(p, sx), bx = bd(p, sx), fy = fd(p, sy), by = bd(p, sy);
+    const float fz = fd(p, 1), bz = bd(p, 1);
     const float phi0 = p[0], zero = 0.0f;
     const float outside = mx(Pow2(mx(bx, zero)), Pow2(mn(fx, zero))) +
                           mx(Pow2(mx(by, zero)), Pow2(mn(fy, zero))) +
@@ -425,19 +477,29 @@ void reinitRow(const float* c, float* out, float dt, float invDx) {
   }
 }
 
-/// `sweeps` reinitialisation sweeps of the band: the same arithmetic as
-/// LevelSetTracker::normalize() with its defaults (HJWENO5_BIAS, TVD_RK1, no mask; an Euler step
-/// of |grad phi| = 1 with dt = 0.3 dx, Jacobi over the active voxels), so the same values bit
-/// for bit (reinitRow), but the stencil reads a dense LeafWindow gathered once per leaf instead of
-/// 19 accessor look-ups per voxel, and the rows are vectorised.
+/// reinitRow over the active rows of one leaf (updateLeafRows), AVX2 where the CPU has it.
+SLUICE_VECTOR_CLONES void reinitLeaf(const float* window, const LeafMask& mask, float* result,
+                                     float dt, float invDx) {
+  // The lambda inlined too (its own function would be the baseline's, not this clone's).
+  updateLeafRows<WenoWindow>(
+      window, mask, result, [&](const float* c, float* out) __attribute__((always_inline)) {
+        reinitRow(c, out, dt, invDx);
+      });
+}
+
+/// `sweeps` reinitialisation sweeps of the band: LevelSetTracker::normalize() with its defaults
+/// (HJWENO5_BIAS, TVD_RK1, no mask; an Euler step of |grad phi| = 1 with dt = 0.3 dx, Jacobi
+/// over the active voxels), in float (reinitRow), the stencil reading a dense LeafWindow
+/// gathered once per leaf instead of 19 accessor look-ups per voxel, the rows vectorised.
 void normalizeBand(TrackerT& tracker, int sweeps) {
   if (sweeps <= 0) return;
   auto& leafs = tracker.leafs();
   const float dx = tracker.voxelSize(), dt = dx * 0.3f, invDx = 1.0f / dx;
   leafs.rebuildAuxBuffers(1);
   for (int n = 0; n < sweeps; ++n)
-    updateActiveRows<WenoWindow>(leafs,
-                                 [&](const float* c, float* out) { reinitRow(c, out, dt, invDx); });
+    updateActiveRows<WenoWindow>(leafs, [&](const float* w, const LeafMask& m, float* out) {
+      reinitLeaf(w, m, out, dt, invDx);
+    });
   leafs.removeAuxBuffers();
 }
 
@@ -462,7 +524,8 @@ void trackBand(TrackerT& tracker, int sweeps) {
 /// in float, then widened to double, as the stencil does; 0 where the gradient vanishes), so the
 /// same values bit for bit; branch-free, vectorised. Mean-curvature flow of a level set: Osher &
 /// Fedkiw 2003, ch. 4.
-void curvatureRow(const float* c, float* out, float dt, float invDx2) {
+[[gnu::always_inline]] inline void curvatureRow(const float* c, float* out, float dt,
+                                                float invDx2) {
   constexpr int sx = CurvatureWindow::kSide * CurvatureWindow::kSide, sy = CurvatureWindow::kSide;
   using openvdb::math::Pow2;
   for (int z = 0; z < 8; ++z) {
@@ -484,6 +547,15 @@ void curvatureRow(const float* c, float* out, float dt, float invDx2) {
   }
 }
 
+/// curvatureRow over the active rows of one leaf (updateLeafRows), AVX2 where the CPU has it.
+SLUICE_VECTOR_CLONES void curvatureLeaf(const float* window, const LeafMask& mask, float* result,
+                                        float dt, float invDx2) {
+  updateLeafRows<CurvatureWindow>(
+      window, mask, result, [&](const float* c, float* out) __attribute__((always_inline)) {
+        curvatureRow(c, out, dt, invDx2);
+      });
+}
+
 /// One step of LevelSetFilter::meanCurvature() (phi += dt |grad phi| kappa, dt = dx^2 / 3) by
 /// curvatureRow over a CurvatureWindow per leaf (the same values), then trackBand with `sweeps`.
 void meanCurvatureStep(TrackerT& tracker, int sweeps) {
@@ -493,8 +565,9 @@ void meanCurvatureStep(TrackerT& tracker, int sweeps) {
   const float inv2Dx = static_cast<float>(0.5 / static_cast<double>(dx));
   const float invDx2 = static_cast<float>(4.0 * inv2Dx * inv2Dx);
   leafs.rebuildAuxBuffers(1, false);
-  updateActiveRows<CurvatureWindow>(
-      leafs, [&](const float* c, float* out) { curvatureRow(c, out, dt, invDx2); });
+  updateActiveRows<CurvatureWindow>(leafs, [&](const float* w, const LeafMask& m, float* out) {
+    curvatureLeaf(w, m, out, dt, invDx2);
+  });
   trackBand(tracker, sweeps);
 }
 
