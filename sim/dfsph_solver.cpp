@@ -77,6 +77,12 @@ constexpr int kMaxRetries = 3;
 // 12.7 / 18.1 iterations a step; without restarts the solve missed its bound in a third of the
 // steps.
 constexpr double kRestartOutside = 0.5;
+// The density solve confirms its stopping test on a residual recomputed from the velocities (one
+// pair pass) only after this many updates of the residual since it was last recomputed: the
+// updated residual agreed with the recomputed one to six digits in every solve checked, and the
+// check never changed a solve's outcome in the 1 s dam break (docs/benchmarks.md); after a few
+// updates it was a tenth of the solve's passes.
+constexpr int kConfirmAfter = 8;
 // Particles per task of the solves' pair passes (the range boundaries depend on n and this
 // only: see the determinism note above). 1024 gave the same figures as 256 on the loaded
 // machine (the bench got about one core), so it stays at 256.
@@ -244,12 +250,12 @@ class DfsphSolver final : public Simulation {
   /// velocities mV or of another per-particle vector field (the conjugate-gradient solve's
   /// G p), with the same wall term.
   float divergenceOf(std::size_t i) const { return divergenceOf(i, mV.data()); }
-  float divergenceOf(std::size_t i, const Rec4* field) const;
+  [[gnu::always_inline]] inline float divergenceOf(std::size_t i, const Rec4* field) const;
   /// divergenceOf() over the list `list` of indices into `rec` and `vel` (absolute, or offsets
   /// from particle i's own records); `vi` is particle i's own vector.
   template <class Index>
-  float divergenceSum(std::size_t i, const Rec4* rec, const Rec4* vel, const Index* list,
-                      Rec4 vi) const;
+  [[gnu::always_inline]] inline float divergenceSum(std::size_t i, const Rec4* rec, const Rec4* vel,
+                                                    const Index* list, Rec4 vi) const;
   /// Applies the pressures k in mRec[.].w to the velocities (the second half): v -= dt G k.
   /// With `store`, writes G k there instead (the conjugate-gradient solve's direction).
   void applyPressure(float dt, Rec4* store = nullptr);
@@ -262,7 +268,7 @@ class DfsphSolver final : public Simulation {
   /// The density solve's iterations as preconditioned conjugate gradients on the linearised
   /// system (see densitySolve), from the pressure already applied to the velocities.
   SolveResult densityConjugateGradient(double dt, double tolerance, int minIterations,
-                                       int maxIterations);
+                                       int maxIterations, bool warmStart);
   SolveResult divergenceSolve(double dt);
   /// The Jacobi iterations both solves share (Bender & Koschier 2017, Algorithms 2 and 3):
   /// `residual(i, e)` sets particle i's pressure step in mStep and adds its error to `e`; each
@@ -345,6 +351,7 @@ class DfsphSolver final : public Simulation {
   /// factors, and half the bytes took about 20 % off the density solve (docs/benchmarks.md).
   std::vector<GradStore> mGradF;
   float mGradUnit = 1.0f;    ///< mGradF holds the factor in this unit (of order one)
+  float mPairScale = 1.0f;   ///< float(V) mGradUnit: the pair passes' factor on their sums
   std::vector<float> mStep;  ///< k of the current iteration
   /// Velocity divergence per particle at the positions and velocities of computeFactors(), i.e.
   /// at the start of the divergence solve (its warm start reads it instead of a pair pass).
@@ -392,6 +399,7 @@ DfsphSolver<Dim, Kernel>::DfsphSolver(const SimParams& params)
   // off it is pushed against the walls every step, which injects energy into a still tank.
   // SPlisHSPlasH makes the same point with a mass of 0.8 dp^3 rho0 for its kernel.
   mVolume = 1.0 / latticeKernelSum();
+  mPairScale = static_cast<float>(mVolume) * mGradUnit;
   mMass = params.restDensity * mVolume;
   for (int d = 0; d < Dim; ++d)
     mGravity[d] = static_cast<float>(params.gravity[d]);
@@ -1031,8 +1039,7 @@ float DfsphSolver<Dim, Kernel>::divergenceSum(std::size_t i, const Rec4* rec, co
     acc = acc + f * ((ui - U) * dx + (vvi - V) * dy + (wi - W) * dz);
   }
   const Eigen::Vector3f& s = mSb[i];
-  return static_cast<float>(mVolume) * mGradUnit * laneSum(acc) +
-         mBoundaryFactor * (vi.x * s[0] + vi.y * s[1] + vi.z * s[2]);
+  return mPairScale * laneSum(acc) + mBoundaryFactor * (vi.x * s[0] + vi.y * s[1] + vi.z * s[2]);
 }
 
 template <int Dim, class Kernel>
@@ -1111,23 +1118,11 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
   const float invDt2 = static_cast<float>(1.0 / (dt * dt));
   SolveResult result;
   if (n == 0) return result;
-  if (opt.warmStart) {
-    // As SPlisHSPlasH: half the last pressure, and only where the fluid is being compressed
-    // (a pressure kept where the fluid expands would push it apart step after step).
-    forRanges(n, kPairGrain, [&](const auto& r) {
-      for (std::size_t i = r.begin(); i < r.end(); ++i) {
-        const float predicted = mRho[i] + dtf * divergenceOf(i);
-        mStep[i] = predicted > 1.0f ? kWarmStart * mKappa[i] : 0.0f;
-      }
-    });
-    std::fill(mKappa.begin(), mKappa.end(), 0.0f);
-    packPressure(mStep, &mKappa, 1.0f);
-    applyPressure(dtf);
-  } else {
-    std::fill(mKappa.begin(), mKappa.end(), 0.0f);
-  }
-  SolveResult cg =
-      densityConjugateGradient(dt, opt.maxDensityError, opt.minIterations, opt.maxIterations);
+  // The warm start (the last step's pressure, scaled by a line search) is the conjugate
+  // gradients' first step: see densityConjugateGradient.
+  if (!opt.warmStart) std::fill(mKappa.begin(), mKappa.end(), 0.0f);
+  SolveResult cg = densityConjugateGradient(dt, opt.maxDensityError, opt.minIterations,
+                                            opt.maxIterations, opt.warmStart);
   if (cg.converged || cg.iterations >= opt.maxIterations) return cg;
   // The conjugate gradients broke down (a direction without curvature): Jacobi iterations
   // (Bender & Koschier 2017, Algorithm 3) finish from where they stopped.
@@ -1145,7 +1140,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
 
 template <int Dim, class Kernel>
 typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::densityConjugateGradient(
-    double dt, double tolerance, int minIterations, int maxIterations) {
+    double dt, double tolerance, int minIterations, int maxIterations, bool warmStart) {
   // The pressure k moves the velocities by -dt G k (applyPressure) and the predicted density
   // rho*_i = rho_i + dt div_i by -dt^2 D G k, where the divergence D is the adjoint of G, wall
   // terms included (D = G^T: see the header comment), so M = dt^2 G^T G is symmetric positive
@@ -1165,92 +1160,178 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::density
   const float dtf = static_cast<float>(dt);
   const float invDt2 = static_cast<float>(1.0 / (dt * dt));
   const float dt2 = static_cast<float>(dt * dt);
+  const int surface = mSurfaceNeighbours;
   struct Sums {
-    double error = 0, max = 0, rz = 0, outside = 0;
+    double error = 0, max = 0, rz = 0, outside = 0, dot = 0;
   };
   auto join = [](Sums a, const Sums& b) {
     a.error += b.error;
     a.max = std::max(a.max, b.max);
     a.rz += b.rz;
     a.outside += b.outside;
+    a.dot += b.dot;
     return a;
+  };
+  // Each body runs over a whole range [b, e) with the arrays as local pointers taken in the
+  // body (view()): through members, a store to mActive (unsigned char, which may alias anything)
+  // made the compiler reload every vector's data pointer for every particle, and these vector
+  // updates took a quarter of a pair pass each.
+  struct View {
+    float *res, *dir, *dirDensity, *kappa;
+    const float *alpha, *rho;
+    std::uint8_t* active;
+    Rec4 *vel, *rec;
+    const Rec4* dirVel;
+  };
+  auto view = [this] {
+    return View{mRes.data(),   mDir.data(),        mDirDensity.data(), mKappa.data(),
+                mAlpha.data(), mRho.data(),        mActive.data(),     mV.data(),
+                mRec.data(),   mDirVelocity.data()};
   };
   auto reduce = [&](std::size_t grain, auto&& body) {
     return tbb::parallel_deterministic_reduce(
         tbb::blocked_range<std::size_t>(0, n, grain), Sums{},
         [&](const auto& r, Sums s) {
-          for (std::size_t i = r.begin(); i < r.end(); ++i)
-            body(i, s);
+          body(r.begin(), r.end(), s);
           return s;
         },
         join);
   };
-  auto tally = [&](std::size_t i, float r, Sums& s) {
+  auto tally = [](float r, bool inSet, Sums& s) {
     const double excess = std::max(r, 0.0f);
     s.error += excess;
     s.max = std::max(s.max, excess);
-    if (!mActive[i]) s.outside += excess;
+    if (!inSet) s.outside += excess;
   };
   // The residual from the velocities; `fresh` starts a new active set.
   auto trueResidual = [&](bool fresh) {
-    return reduce(kPairGrain, [&](std::size_t i, Sums& s) {
-      const float r = mRho[i] + dtf * divergenceOf(i) - 1.0f;
-      mRes[i] = r;
-      if (fresh) mActive[i] = 0;
-      tally(i, r, s);
+    return reduce(kPairGrain, [&](std::size_t b, std::size_t e, Sums& s) {
+      const View c = view();
+      for (std::size_t i = b; i < e; ++i) {
+        const float r = c.rho[i] + dtf * divergenceOf(i) - 1.0f;
+        c.res[i] = r;
+        if (fresh) c.active[i] = 0;
+        tally(r, c.active[i] != 0, s);
+      }
+    });
+  };
+  // One step along the direction p: k += a p, v -= a dt G p, r -= a dt^2 D G p (G p in
+  // mDirVelocity, dt^2 D G p in mDirDensity), with the sums of the new residual.
+  auto advance = [&](float a) {
+    const float adt = a * dtf;
+    return reduce(1024, [&](std::size_t begin, std::size_t end, Sums& t) {
+      const View c = view();
+      for (std::size_t i = begin; i < end; ++i) {
+        c.kappa[i] += a * c.dir[i];
+        const Rec4 w = c.dirVel[i];
+        Rec4& v = c.vel[i];
+        v.x -= adt * w.x;
+        v.y -= adt * w.y;
+        v.z -= adt * w.z;
+        const float r = c.res[i] - a * c.dirDensity[i];
+        c.res[i] = r;
+        const bool inSet = c.active[i] != 0;
+        const float z = inSet ? c.alpha[i] * invDt2 * r : 0.0f;
+        t.rz += static_cast<double>(r) * z;
+        tally(r, inSet, t);
+      }
+    });
+  };
+  // w = G p, then q = dt^2 D w; returns p . q (and r . p in `dot`).
+  auto curvature = [&] {
+    applyPressure(dtf, mDirVelocity.data());
+    return reduce(kPairGrain, [&](std::size_t begin, std::size_t end, Sums& t) {
+      const View c = view();
+      for (std::size_t i = begin; i < end; ++i) {
+        const float q = dt2 * divergenceOf(i, c.dirVel);
+        c.dirDensity[i] = q;
+        t.rz += static_cast<double>(c.dir[i]) * q;
+        t.dot += static_cast<double>(c.res[i]) * c.dir[i];
+      }
     });
   };
   SolveResult result;
-  Sums s = trueResidual(true);
+  Sums s;
+  if (warmStart) {
+    // The warm start: the last step's pressure field, scaled by the factor that minimises the
+    // solve's quadratic along it (one conjugate-gradient step with p = k_last), instead of
+    // SPlisHSPlasH's fixed half of it where the fluid is being compressed. k is independent of
+    // dt (the predicted compression grows as dt^2), so the hydrostatic part of the last pressure
+    // is nearly right, and rebuilding half of it every step, the slowest mode of any Krylov
+    // solve, took most of the iterations. The field is taken whole in the bulk: restricted to the
+    // particles compressed now (about half of the bulk, changing from step to step) it is rough,
+    // its gradient large, and the line search took only 0.15-0.26 of it. Free-surface particles
+    // (the divergence solve's criterion) start from none, as the surface's pressure is zero: a
+    // pressure kept on the expanding particles of jets threw more of them over the walls. Where
+    // the pressure falls (a released column's face) the scale is smaller; a particle outside the
+    // active set keeps the scaled pressure, which decays by that factor step by step. The same
+    // three passes as the fixed warm start (the predicted density, G p, D G p).
+    s = reduce(kPairGrain, [&](std::size_t begin, std::size_t end, Sums& t) {
+      const View c = view();
+      for (std::size_t i = begin; i < end; ++i) {
+        c.res[i] = c.rho[i] + dtf * divergenceOf(i) - 1.0f;
+        c.active[i] = 0;
+        const float p = mNeighbours[i] < surface ? 0.0f : c.kappa[i];
+        c.kappa[i] = 0.0f;
+        c.dir[i] = p;
+        c.rec[i].w = p;
+        t.dot += static_cast<double>(p) * p;
+      }
+    });
+    double step = 0.0;
+    if (s.dot > 0.0) {
+      const Sums pq = curvature();
+      if (pq.rz > 0.0 && std::isfinite(pq.rz) && std::isfinite(pq.dot))
+        step = std::max(0.0, pq.dot / pq.rz);
+    }
+    if (step > 0.0) {
+      s = advance(static_cast<float>(step));
+    } else {
+      s = reduce(1024, [&](std::size_t begin, std::size_t end, Sums& t) {
+        const View c = view();
+        for (std::size_t i = begin; i < end; ++i)
+          tally(c.res[i], false, t);
+      });
+    }
+  } else {
+    s = trueResidual(true);
+  }
   result.averageError = s.error / static_cast<double>(n);
   result.maxResidual = s.max;
   bool restart = true;
   double rz = 0.0, beta = 0.0;
+  int confirmed = 0;  // updates of the residual when it was last recomputed from the velocities
   while ((result.averageError > tolerance || result.iterations < minIterations) &&
          result.iterations < maxIterations) {
     // p = z + beta p with z = alpha r / dt^2 on the active set; a restart first adds every
     // compressed particle to the set and takes p = z.
     const bool grow = restart;
     const float b = restart ? 0.0f : static_cast<float>(beta);
-    rz = reduce(1024, [&](std::size_t i, Sums& t) {
-           const float r = mRes[i];
-           if (grow && r > 0.0f && mAlpha[i] > 0.0f) mActive[i] = 1;
-           const float z = mActive[i] ? mAlpha[i] * invDt2 * r : 0.0f;
-           const float p = z + b * mDir[i];
-           mDir[i] = p;
-           mRec[i].w = p;
-           t.rz += static_cast<double>(r) * z;
+    rz = reduce(1024, [&](std::size_t begin, std::size_t end, Sums& t) {
+           const View c = view();
+           for (std::size_t i = begin; i < end; ++i) {
+             const float r = c.res[i];
+             if (grow && r > 0.0f && c.alpha[i] > 0.0f) c.active[i] = 1;
+             const float z = c.active[i] ? c.alpha[i] * invDt2 * r : 0.0f;
+             const float p = z + b * c.dir[i];
+             c.dir[i] = p;
+             c.rec[i].w = p;
+             t.rz += static_cast<double>(r) * z;
+           }
          }).rz;
     restart = false;
-    applyPressure(dtf, mDirVelocity.data());
-    const double pq = reduce(kPairGrain, [&](std::size_t i, Sums& t) {
-                        const float q = dt2 * divergenceOf(i, mDirVelocity.data());
-                        mDirDensity[i] = q;
-                        t.rz += static_cast<double>(mDir[i]) * q;
-                      }).rz;
+    const double pq = curvature().rz;
     if (!(pq > 0.0) || !std::isfinite(pq) || !std::isfinite(rz)) {
       result.converged = false;
       return result;
     }
-    const float a = static_cast<float>(rz / pq);
-    const float adt = a * dtf;
-    s = reduce(1024, [&](std::size_t i, Sums& t) {
-      mKappa[i] += a * mDir[i];
-      const Rec4 w = mDirVelocity[i];
-      Rec4& v = mV[i];
-      v.x -= adt * w.x;
-      v.y -= adt * w.y;
-      v.z -= adt * w.z;
-      const float r = mRes[i] - a * mDirDensity[i];
-      mRes[i] = r;
-      const float z = mActive[i] ? mAlpha[i] * invDt2 * r : 0.0f;
-      t.rz += static_cast<double>(r) * z;
-      tally(i, r, t);
-    });
+    s = advance(static_cast<float>(rz / pq));
     ++result.iterations;
     result.averageError = s.error / static_cast<double>(n);
     result.maxResidual = s.max;
-    if (result.averageError <= tolerance && result.iterations >= minIterations) {
+    if (result.averageError <= tolerance && result.iterations >= minIterations &&
+        result.iterations + (warmStart ? 1 : 0) - confirmed >= kConfirmAfter) {
+      confirmed = result.iterations + (warmStart ? 1 : 0);
       s = trueResidual(false);
       result.averageError = s.error / static_cast<double>(n);
       result.maxResidual = s.max;
