@@ -92,14 +92,21 @@ void initializeOpenVdb() {
 /// computed whole and branch-free (the compiler vectorises the z loop), a row outside every
 /// sphere's reach skipped; the expressions are ParticlesToLevelSet's (x2 + y2, then + z2, in
 /// double).
-SLUICE_VECTOR_CLONES void sphereLeaf(const openvdb::Vec3d* centres, std::size_t count, int ox,
-                                     int oy, int oz, double dx, double R, double max2, double min2,
-                                     float background, float* v, std::uint8_t* exact) {
+SLUICE_VECTOR_CLONES void sphereLeaf(const openvdb::Vec3d* __restrict centres, std::size_t count,
+                                     int ox, int oy, int oz, double dx, double R, double reach,
+                                     double max2, double min2, float background,
+                                     float* __restrict v, std::uint8_t* __restrict exact) {
   constexpr double kInf = std::numeric_limits<double>::infinity();
   std::fill_n(v, 512, background);
   std::fill_n(exact, 512, std::uint8_t(0));
   for (std::size_t i = 0; i < count; ++i) {
     const openvdb::Vec3d P = centres[i];
+    // The z range of the sphere's bounding box in the leaf (ParticlesToLevelSet's lo, hi): a
+    // voxel beyond it is out of reach anyway. A bound known only at run time also keeps GCC
+    // from unrolling the row loop completely, the form it then fails to vectorise.
+    const int z0 = std::max(0, openvdb::math::Floor(P[2] - reach) - oz);
+    const int z1 = std::min(8, openvdb::math::Ceil(P[2] + reach) - oz + 1);
+    if (z0 >= z1) continue;
     double z2[8];
     for (int z = 0; z < 8; ++z)
       z2[z] = openvdb::math::Pow2((oz + z) - P[2]);
@@ -110,16 +117,13 @@ SLUICE_VECTOR_CLONES void sphereLeaf(const openvdb::Vec3d* centres, std::size_t 
         const double x2y2 = x2 + openvdb::math::Pow2((oy + y) - P[1]);
         if (x2y2 >= max2) continue;
         float* row = v + x * 64 + y * 8;
-        // In double up to the conversion (a mask of one width: the loop vectorises); out of
-        // reach is +inf, which the minimum ignores.
-        float d[8];
-        for (int z = 0; z < 8; ++z) {
+        // Branch-free, vectorised: out of reach is +inf, which the minimum ignores.
+        for (int z = z0; z < z1; ++z) {
           const double x2y2z2 = x2y2 + z2[z];
           const double e = dx * (std::sqrt(x2y2z2) - R);
-          d[z] = static_cast<float>(x2y2z2 < max2 ? e : kInf);
+          const float d = static_cast<float>(x2y2z2 < max2 ? e : kInf);
+          row[z] = d < row[z] ? d : row[z];
         }
-        for (int z = 0; z < 8; ++z)
-          row[z] = d[z] < row[z] ? d[z] : row[z];
         // A particle on (or, with a radius over the half width, near) a voxel centre: rare,
         // so apart from the vectorised row.
         if (x2y2 <= min2)
@@ -196,8 +200,8 @@ std::size_t rasterizeSpheres(GridT& grid, const std::vector<Eigen::Vector3f>& po
             for (auto it = lo; it != hi; ++it)
               near.push_back(centres[it->second]);
           }
-      sphereLeaf(near.data(), near.size(), o.x(), o.y(), o.z(), dx, R, max2, min2, background, v,
-                 exact);
+      sphereLeaf(near.data(), near.size(), o.x(), o.y(), o.z(), dx, R, max, max2, min2, background,
+                 v, exact);
       auto leaf = std::make_unique<Leaf>(o, background, false);
       bool touched = false;
       for (int i = 0; i < 512; ++i) {
