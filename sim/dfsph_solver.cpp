@@ -73,10 +73,12 @@ constexpr double kRejectFactor = 2.0;
 constexpr int kMaxRetries = 3;
 // The density solve's conjugate gradients restart (the active set grows) when the particles
 // outside the active set carry more than this fraction of the average density error. Measured on
-// the first 0.15 s of the 3D dam break: 0.15 / 0.3 / 0.4 / 0.5 / 0.8 took 12.1 / 12.7 / 12.3 /
-// 12.7 / 18.1 iterations a step; without restarts the solve missed its bound in a third of the
-// steps.
-constexpr double kRestartOutside = 0.5;
+// the first 0.15 s of the 3D dam break (session 6, warm start from half the last pressure):
+// 0.15 / 0.3 / 0.4 / 0.5 / 0.8 took 12.1 / 12.7 / 12.3 / 12.7 / 18.1 iterations a step; without
+// restarts the solve missed its bound in a third of the steps. With the line-searched warm start,
+// over the whole second: 0.1 / 0.2 / 0.3 / 0.5 / 0.8 / 1.5 took 3.53 / 3.59 / 3.51 / 3.86 / 4.66
+// / 21.8 iterations a step (1.5: 190 solves missed the bound).
+constexpr double kRestartOutside = 0.2;
 // The density solve confirms its stopping test on a residual recomputed from the velocities (one
 // pair pass) only after this many updates of the residual since it was last recomputed: the
 // updated residual agreed with the recomputed one to six digits in every solve checked, and the
