@@ -65,6 +65,8 @@ struct alignas(16) Rec4 {
 
 // A padding entry of the neighbour lists: a record so far away that every kernel term is 0.
 constexpr float kFar = 1.0e18f;
+// Fraction of the last step's pressure a solve starts from (SPlisHSPlasH's warm start).
+constexpr float kWarmStart = 0.5f;
 // A step is taken again when the speed after its density solve moves a particle further than
 // kRejectFactor times the CFL distance cfl dp (see stepImpl), at most kMaxRetries times a step.
 constexpr double kRejectFactor = 2.0;
@@ -275,11 +277,9 @@ class DfsphSolver final : public Simulation {
   /// iteration adds mStep into `*kappa` and applies it, until the average error over the `n`
   /// fluid particles is at most `tolerance` after at least `minIterations`, or `maxIterations`
   /// have run.
-  /// `initial`, when given, is the residual sweep's result for the starting state (mStep set).
   template <class Residual>
   SolveResult iterate(std::size_t n, float dtf, std::vector<float>* kappa, double tolerance,
-                      int minIterations, int maxIterations, Residual residual,
-                      const ErrorSum* initial = nullptr);
+                      int minIterations, int maxIterations, Residual residual);
   void stepImpl(double maxDt);
   /// Keeps the state at the start of a step, to roll a failed step back (fail() reports it).
   void keepStepStart();
@@ -1362,49 +1362,41 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::diverge
   const int surface = mSurfaceNeighbours;
   SolveResult result;
   if (n == 0) return result;
-  // No warm start: the solve starts from zero pressure, so its first residual is the divergence
-  // computeFactors() summed beside the densities (mDiv) and costs no pair pass. SPlisHSPlasH's
-  // warm start (half the last k, rescaled by dt_old / dt, where the flow compresses) cost a
-  // pressure pass and a divergence pass and saved 0.38 iterations a step (1.47 against 1.85 on
-  // the 3D dam break), 0.8 of the passes an iteration takes: measured in docs/benchmarks.md.
-  std::fill(mKappaV.begin(), mKappaV.end(), 0.0f);
-  const ErrorSum first = tbb::parallel_deterministic_reduce(
-      tbb::blocked_range<std::size_t>(0, n, kPairGrain), ErrorSum{},
-      [&](const auto& r, ErrorSum e) {
-        for (std::size_t i = r.begin(); i < r.end(); ++i) {
-          const float div = mNeighbours[i] < surface ? 0.0f : std::max(mDiv[i], 0.0f);
-          mStep[i] = div * mAlpha[i] * invDt;
-          const double err = static_cast<double>(div) * dt;
-          e.sum += err;
-          e.max = std::max(e.max, err);
-        }
-        return e;
-      },
-      [](ErrorSum a, const ErrorSum& b) {
-        a.sum += b.sum;
-        a.max = std::max(a.max, b.max);
-        return a;
-      });
+  if (opt.warmStart) {
+    // k of the divergence solve scales as 1/dt: half the last value rescaled to this step, where
+    // the flow compresses (SPlisHSPlasH).
+    const float scale = static_cast<float>(kWarmStart * (mLastDt > 0.0 ? mLastDt / dt : 1.0));
+    forRanges(n, kPairGrain, [&](const auto& r) {
+      for (std::size_t i = r.begin(); i < r.end(); ++i) {
+        const bool compressing = mNeighbours[i] >= surface && mDiv[i] > 0.0f;
+        mStep[i] = compressing ? scale * mKappaV[i] : 0.0f;
+      }
+    });
+    std::fill(mKappaV.begin(), mKappaV.end(), 0.0f);
+    packPressure(mStep, &mKappaV, 1.0f);
+    applyPressure(dtf);
+  } else {
+    std::fill(mKappaV.begin(), mKappaV.end(), 0.0f);
+  }
   // At least one iteration, as SPlisHSPlasH: stopping at none when the warm start met the bound
   // was measured on the 3D dam break (97 % of the steps skipped the solve) and lost, since the
   // looser velocities threw more spray and shortened the steps (docs/benchmarks.md).
-  return iterate(
-      n, dtf, &mKappaV, opt.maxDivergenceError, 1, opt.maxDivergenceIterations,
-      [&](std::size_t i, ErrorSum& e) {
-        const float div = mNeighbours[i] < surface ? 0.0f : std::max(divergenceOf(i), 0.0f);
-        mStep[i] = div * mAlpha[i] * invDt;
-        const double err = static_cast<double>(div) * dt;
-        e.sum += err;
-        e.max = std::max(e.max, err);
-      },
-      &first);
+  return iterate(n, dtf, &mKappaV, opt.maxDivergenceError, 1, opt.maxDivergenceIterations,
+                 [&](std::size_t i, ErrorSum& e) {
+                   const float div =
+                       mNeighbours[i] < surface ? 0.0f : std::max(divergenceOf(i), 0.0f);
+                   mStep[i] = div * mAlpha[i] * invDt;
+                   const double err = static_cast<double>(div) * dt;
+                   e.sum += err;
+                   e.max = std::max(e.max, err);
+                 });
 }
 
 template <int Dim, class Kernel>
 template <class Residual>
 typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::iterate(
     std::size_t n, float dtf, std::vector<float>* kappa, double tolerance, int minIterations,
-    int maxIterations, Residual residual, const ErrorSum* initial) {
+    int maxIterations, Residual residual) {
   auto residuals = [&] {
     return tbb::parallel_deterministic_reduce(
         tbb::blocked_range<std::size_t>(0, n, kPairGrain), ErrorSum{},
@@ -1420,7 +1412,7 @@ typename DfsphSolver<Dim, Kernel>::SolveResult DfsphSolver<Dim, Kernel>::iterate
         });
   };
   SolveResult result;
-  ErrorSum e = initial ? *initial : residuals();
+  ErrorSum e = residuals();
   result.averageError = e.sum / static_cast<double>(n);
   result.maxResidual = e.max;
   while ((result.averageError > tolerance || result.iterations < minIterations) &&
