@@ -1,10 +1,20 @@
 #pragma once
 /// @file
-/// Small helpers shared by the density-based stages of render/surface (tagging, 2D contour).
-/// Internal: not part of the module's public API.
+/// Small helpers shared by the stages of render/surface (tagging, 2D contour, the level set's row
+/// kernels). Internal: not part of the module's public API.
 
 #include <sstream>
 #include <string>
+
+/// Marks a function to be compiled twice, for AVX2 and for the baseline, the one for this CPU
+/// picked at load time (GCC / Clang target_clones, an ifunc): the row kernels double their vector
+/// width on AVX2 and keep their values (the same IEEE operations per lane, no fusion:
+/// -ffp-contract=off on the files that use it), so every CPU computes the same results.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define SLUICE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define SLUICE_VECTOR_CLONES
+#endif
 
 namespace sluice::surface::detail {
 

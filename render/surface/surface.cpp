@@ -29,22 +29,13 @@
 
 #include "common/errors.h"
 #include "render/surface/averaged.h"
+#include "render/surface/poly6.h"
 #include "render/surface/tagging.h"
 
 namespace sluice::surface {
 namespace {
 
 using GridT = openvdb::FloatGrid;
-
-/// Marks a function to be compiled twice, for AVX2 and for the baseline, the one for this CPU
-/// picked at load time (GCC / Clang target_clones, an ifunc): the row kernels below double their
-/// vector width on AVX2 and keep their values (the same IEEE operations per lane, no fusion:
-/// -ffp-contract=off), so every CPU computes the same meshes.
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-#define SLUICE_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define SLUICE_VECTOR_CLONES
-#endif
 
 /// Narrow-band half width in voxels: OpenVDB's default, wide enough for the WENO5
 /// reinitialisation stencils and for one-voxel moves of the surface between re-trackings (2 was

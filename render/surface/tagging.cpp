@@ -25,11 +25,16 @@ using detail::poly6;
 /// Uniform grid of cells half a radius wide over a set of particles, sorted by cell (counting
 /// sort): the neighbours of a particle within `radius` are within two cells of its own.
 /// Half-radius cells scan 0.58x the candidates of radius-wide ones (5^3 x 1/8 against 3^3 cells).
+constexpr std::uint32_t kLanes = 8;  ///< partial sums of rowSum
+
 class CellGrid {
  public:
   static constexpr long kReach = 2;
 
-  CellGrid(const std::vector<Eigen::Vector3f>& positions, bool is3d, double radius)
+  /// `coordinates`: also keep the sorted coordinates as separate arrays (xs, ys, zs; the density
+  /// pass's row sums read them).
+  CellGrid(const std::vector<Eigen::Vector3f>& positions, bool is3d, double radius,
+           bool coordinates = false)
       : mIs3d(is3d), mRadius2(static_cast<float>(radius * radius)) {
     const std::size_t n = positions.size();
     mLo = positions[0];
@@ -55,18 +60,34 @@ class CellGrid {
     std::partial_sum(mStart.begin(), mStart.end(), mStart.begin());
     mOrder.resize(n);
     mSorted.resize(n);
+    // Padded by a vector's width: the row sums read whole blocks of kLanes (the slots past a
+    // row's end are multiplied by 0).
+    if (coordinates)
+      for (auto* v : {&mX, &mY, &mZ})
+        v->assign(n + kLanes, 0.0f);
     std::vector<std::uint32_t> fill(mStart.begin(), mStart.end() - 1);
     for (std::size_t i = 0; i < n; ++i) {
       const std::uint32_t slot = fill[cellIndex[i]]++;
       mOrder[slot] = static_cast<std::uint32_t>(i);
       mSorted[slot] = positions[i];
     }
+    if (coordinates)
+      for (std::size_t s = 0; s < n; ++s) {
+        mX[s] = mSorted[s].x();
+        mY[s] = mSorted[s].y();
+        mZ[s] = mSorted[s].z();
+      }
   }
 
   std::size_t size() const { return mOrder.size(); }
   /// Frame index of the particle in sorted slot s.
   std::uint32_t order(std::size_t s) const { return mOrder[s]; }
   const Eigen::Vector3f& sorted(std::size_t s) const { return mSorted[s]; }
+  /// The sorted positions' coordinates as separate arrays (kLanes elements of padding at the end;
+  /// empty unless built with `coordinates`).
+  const float* xs() const { return mX.data(); }
+  const float* ys() const { return mY.data(); }
+  const float* zs() const { return mZ.data(); }
 
   /// Calls `visit(slot, d2)` for every particle closer than the radius to `p` (itself included
   /// when it is one of the particles), in a fixed order, until `visit` returns true; returns
@@ -105,7 +126,7 @@ class CellGrid {
   /// skipped candidate lies beyond the support); the order lets a sum that only has to reach a
   /// bound stop early.
   template <class Rows>
-  bool forEachRangeInSphere(const Eigen::Vector3f& p, Rows&& rows) const {
+  [[gnu::always_inline]] bool forEachRangeInSphere(const Eigen::Vector3f& p, Rows&& rows) const {
     // (dy, dz) cell offsets of the 5 x 5 rows, by dy^2 + dz^2.
     static constexpr int kRows[25][2] = {
         {0, 0},  {-1, 0}, {1, 0},  {0, -1},  {0, 1},   {-1, -1}, {1, -1}, {-1, 1}, {1, 1},
@@ -185,7 +206,53 @@ class CellGrid {
   std::vector<std::uint32_t> mStart;  ///< first sorted slot of each cell, and the end
   std::vector<std::uint32_t> mOrder;
   std::vector<Eigen::Vector3f> mSorted;
+  std::vector<float> mX, mY, mZ;  ///< mSorted by coordinate, padded
 };
+
+/// The poly6 terms max(0, 1 - |q - p|^2 / support^2)^3 of the `len` sorted slots from `x`, `y`,
+/// `z`, summed in kLanes interleaved partial sums (slot t into lane t % kLanes), then the lanes
+/// pairwise in a fixed order: the same sum for a row whatever the vector width (AVX2: one
+/// register of 8; the baseline: two of 4), and the compiler vectorises it (a single ordered sum
+/// does not vectorise). The last, partial block reads the padding or the next row's slots and
+/// multiplies them by 0. Every term is >= 0; max(0, a) is a vector max, not a branch (a row's
+/// ends lie beyond the support for about half the candidates: a branch there was mispredicted).
+[[gnu::always_inline]] inline float rowSum(const float* __restrict x, const float* __restrict y,
+                                           const float* __restrict z, std::uint32_t len, float px,
+                                           float py, float pz, float invSupport2) {
+  static constexpr float kKeep[2 * kLanes] = {1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0};
+  float acc[kLanes] = {};
+  const auto block = [&](const float* bx, const float* by, const float* bz, const float* keep) {
+    for (int l = 0; l < static_cast<int>(kLanes); ++l) {
+      const float dx = bx[l] - px, dy = by[l] - py, dz = bz[l] - pz;
+      const float a = std::max(1.0f - (dx * dx + dy * dy + dz * dz) * invSupport2, 0.0f);
+      acc[l] += keep[l] * (a * a * a);
+    }
+  };
+  std::size_t b = 0;
+  for (; b + kLanes <= len; b += kLanes)
+    block(x + b, y + b, z + b, kKeep);
+  if (b < len) block(x + b, y + b, z + b, kKeep + kLanes - (len - b));  // 1 for the slots left
+  return ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+}
+
+/// The density sum of the particle in sorted slot `s` (densityPass), stopped when `stopAt` >= 0
+/// and the relative sum reaches it; returns the sum and whether it stopped. One function with
+/// its rows and their row sums inlined, compiled for AVX2 and the baseline.
+struct SlotSum {
+  double sum;
+  bool reached;
+};
+SLUICE_VECTOR_CLONES SlotSum slotSum(const CellGrid& grid, std::size_t s, float invSupport2,
+                                     double norm, float stopAt) {
+  const Eigen::Vector3f p = grid.sorted(s);
+  double sum = 0.0;
+  const bool reached = grid.forEachRangeInSphere(p, [&](std::uint32_t begin, std::uint32_t end) {
+    sum += rowSum(grid.xs() + begin, grid.ys() + begin, grid.zs() + begin, end - begin, p.x(),
+                  p.y(), p.z(), invSupport2);
+    return stopAt >= 0.0f && static_cast<float>(sum * norm) >= stopAt;
+  });
+  return {sum, reached};
+}
 
 /// The kernel density pass: relative densities into `density`, or, when `tags` is given, the tags
 /// instead (1 below 1 - threshold). The poly6 sum of each particle runs in a local accumulator
@@ -202,26 +269,10 @@ void densityPass(const sim::ParticleFrame& frame, const TaggingParams& params, f
   const double norm = 1.0 / latticeDensity(is3d ? 3 : 2, params.supportRatio);
   const float limit = static_cast<float>(1.0 - params.threshold);
   const float invSupport2 = static_cast<float>(1.0 / (support * support));
-  const CellGrid grid(frame.positions, is3d, support);
+  const CellGrid grid(frame.positions, is3d, support, /*coordinates=*/true);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
     for (std::size_t s = r.begin(); s < r.end(); ++s) {
-      const Eigen::Vector3f p = grid.sorted(s);
-      double sum = 0.0;
-      const bool interior =
-          grid.forEachRangeInSphere(p, [&](std::uint32_t begin, std::uint32_t end) {
-            float row = 0.0f;
-            for (std::uint32_t t = begin; t < end; ++t) {
-              // max(0, a)^3 as a select of 1 or 0 times a^3: GCC compiled the max into a branch,
-              // taken for about half the candidates at random (the row's ends lie beyond the
-              // support), mispredicted; the sums are the same (a term beyond the support adds
-              // -0 or +0, which leaves the row as it is).
-              const float a = 1.0f - (grid.sorted(t) - p).squaredNorm() * invSupport2;
-              const float inside = a > 0.0f ? 1.0f : 0.0f;
-              row += inside * (a * a * a);
-            }
-            sum += row;
-            return tags && static_cast<float>(sum * norm) >= limit;
-          });
+      const auto [sum, interior] = slotSum(grid, s, invSupport2, norm, tags ? limit : -1.0f);
       if (tags) {
         tags[grid.order(s)] = interior ? 0 : 1;
       } else {
