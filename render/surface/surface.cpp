@@ -336,34 +336,47 @@ openvdb::BoolTree::Ptr morphology(openvdb::BoolTree::Ptr tree, int w, bool dilat
   return tree;
 }
 
-/// Deactivates the voxels whose whole (2w+1)^3 neighbourhood is inside: ParticlesToLevelSet
-/// leaves every voxel of a block of fluid active (a sphere's inside value never goes below -r),
-/// and the filters would otherwise work on the volume instead of the band.
-void trimInterior(GridT& grid) {
+/// Deactivates the voxels of `grid` in `deep` (at the inside value): the trim of the interior.
+/// Leaves without a voxel in `deep` are left as they are.
+void deactivateDeep(GridT& grid, const openvdb::BoolTree& deep) {
   const float inside = -grid.background();
-  const auto mask = morphology(openvdb::tools::sdfInteriorMask(grid.tree(), 0.0f),
-                               static_cast<int>(kHalfWidth), /*dilate=*/false);
   openvdb::tree::LeafManager<GridT::TreeType> leaves(grid.tree());
   leaves.foreach ([&](GridT::TreeType::LeafNodeType& leaf, std::size_t) {
-    const auto* maskLeaf = mask->probeConstLeaf(leaf.origin());
+    const auto* maskLeaf = deep.probeConstLeaf(leaf.origin());
     if (!maskLeaf) return;
     for (auto it = maskLeaf->cbeginValueOn(); it; ++it)
       leaf.setValueOff(it.pos(), inside);
   });
+}
+
+/// Deactivates the voxels whose whole (2w+1)^3 neighbourhood is inside: ParticlesToLevelSet
+/// leaves every voxel of a block of fluid active (a sphere's inside value never goes below -r),
+/// and the filters would otherwise work on the volume instead of the band.
+void trimInterior(GridT& grid) {
+  deactivateDeep(grid, *morphology(openvdb::tools::sdfInteriorMask(grid.tree(), 0.0f),
+                                   static_cast<int>(kHalfWidth), /*dilate=*/false));
   openvdb::tools::pruneLevelSet(grid.tree());
 }
 
-/// Marks the voxels around the interior (untagged) particles as inside: the union of the surface
-/// shell's spheres and these voxels is the union of every particle's sphere up to the interior,
-/// which the filters never see (trimInterior removes it from the band). Each particle marks its
-/// voxel, then a closing (dilate reach + 1, erode 1) fills the lattice cells between particles
+/// Marks the voxels around the interior (untagged) particles as inside and trims the interior
+/// (trimInterior): the union of the surface shell's spheres and these voxels is the union of
+/// every particle's sphere up to the interior, which the filters never see. Each particle marks
+/// its voxel, then a closing (dilate reach + 1, erode 1) fills the lattice cells between particles
 /// and any one- or two-voxel holes of a disordered distribution. The marked region reaches
 /// ceil(dp / 2 voxel) voxels (0.87 dp at the default voxel, diagonally) beyond an interior
 /// particle; interior particles lie at least one spacing inside the outer layer's centres, whose
 /// spheres reach 0.9 dp beyond them, so the zero crossing stays the shell's.
+/// The result is exactly that of marking the voxels (min(value, inside), active) and then
+/// trimInterior, but the trim's mask is taken from the masks (the filled grid's interior is the
+/// marked voxels and the shell's interior), and a leaf that the trim would switch off entirely
+/// and that holds no shell sphere becomes an inside tile at once: most of a fluid's volume never
+/// gets a leaf of floats (docs/surface.md, "Session 8").
 void fillInterior(GridT& grid, const std::vector<Eigen::Vector3f>& interior, double dp,
                   double voxel) {
-  if (interior.empty()) return;
+  if (interior.empty()) {
+    trimInterior(grid);
+    return;
+  }
   // Marked in fixed chunks, a tree each, in parallel, then united in chunk order (a union of
   // voxel sets: the same tree whatever the threads).
   constexpr std::size_t kChunk = 1 << 16;
@@ -383,10 +396,26 @@ void fillInterior(GridT& grid, const std::vector<Eigen::Vector3f>& interior, dou
   const int reach = std::max(1, static_cast<int>(std::ceil(0.5 * dp / voxel - 1e-9)));
   const auto closed = morphology(morphology(marked, reach + 1, /*dilate=*/true), 1, false);
   const openvdb::BoolTree& mask = *closed;
+  // The trim's mask: the interior of the filled grid, eroded.
+  auto filledInterior = openvdb::tools::sdfInteriorMask(grid.tree(), 0.0f);
+  filledInterior->topologyUnion(mask);
+  const auto deep = morphology(filledInterior, static_cast<int>(kHalfWidth), /*dilate=*/false);
   using Leaf = GridT::TreeType::LeafNodeType;
   std::vector<std::pair<const openvdb::BoolTree::LeafNodeType*, Leaf*>> pairs;
-  for (auto it = mask.cbeginLeaf(); it; ++it)
-    pairs.emplace_back(&*it, grid.tree().touchLeaf(it->origin()));
+  std::vector<openvdb::Coord> insideTiles;
+  for (auto it = mask.cbeginLeaf(); it; ++it) {
+    const openvdb::Coord o = it->origin();
+    Leaf* leaf = grid.tree().probeLeaf(o);
+    if (!leaf) {
+      const auto* deepLeaf = deep->probeConstLeaf(o);
+      if (deepLeaf && deepLeaf->isValueMaskOn()) {
+        insideTiles.push_back(o);
+        continue;
+      }
+      leaf = grid.tree().touchLeaf(o);
+    }
+    pairs.emplace_back(&*it, leaf);
+  }
   const float inside = -grid.background();
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, pairs.size(), 16), [&](const auto& r) {
     for (std::size_t i = r.begin(); i < r.end(); ++i) {
@@ -395,6 +424,10 @@ void fillInterior(GridT& grid, const std::vector<Eigen::Vector3f>& interior, dou
         leaf.setValueOn(it.pos(), std::min(leaf.getValue(it.pos()), inside));
     }
   });
+  deactivateDeep(grid, *deep);
+  for (const auto& o : insideTiles)
+    grid.tree().addTile(1, o, inside, false);
+  openvdb::tools::pruneLevelSet(grid.tree());
 }
 
 /// Unions a sphere of radius `dropRadius` (m) around each of `drops` into the level set (the
@@ -817,9 +850,8 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
     if (vdbPath) writeVdb(*vdbPath, grid);
     return mesh;
   }
-  fillInterior(*grid, interior, dp, voxel);
+  fillInterior(*grid, interior, dp, voxel);  // and the trim
   st.particlesRasterized += interior.size();
-  trimInterior(*grid);
   st.rasterSeconds = since(t0);
   t0 = Clock::now();
 
