@@ -77,6 +77,59 @@ void initializeOpenVdb() {
   std::call_once(once, [] { openvdb::initialize(); });
 }
 
+/// The sorted, distinct leaf origins of the 3 x 3 x 3 leaves around each of `origins` (leaf
+/// origins, any order, repeats allowed): a dense bitmap over their bounding box in leaf units,
+/// read out in Coord's lexicographic order, when the box is small (every frame of a tank); a
+/// sort of the 27 neighbours of each otherwise. The same list either way.
+std::vector<openvdb::Coord> neighbourLeaves(const std::vector<openvdb::Coord>& origins) {
+  std::vector<openvdb::Coord> out;
+  if (origins.empty()) return out;
+  openvdb::Coord lo = origins[0], hi = origins[0];
+  for (const auto& o : origins) {
+    lo.minComponent(o);
+    hi.maxComponent(o);
+  }
+  lo.offset(-8);
+  hi.offset(8);
+  const std::int64_t nx = (std::int64_t(hi.x()) - lo.x()) / 8 + 1,
+                     ny = (std::int64_t(hi.y()) - lo.y()) / 8 + 1,
+                     nz = (std::int64_t(hi.z()) - lo.z()) / 8 + 1;
+  if (nx * ny * nz > std::int64_t(64) * std::int64_t(origins.size()) + (1 << 20)) {
+    out.reserve(27 * origins.size());
+    for (const auto& o : origins)
+      for (int a = -1; a <= 1; ++a)
+        for (int b = -1; b <= 1; ++b)
+          for (int c = -1; c <= 1; ++c)
+            out.push_back(o.offsetBy(8 * a, 8 * b, 8 * c));
+    std::sort(out.begin(), out.end());
+    out.erase(std::unique(out.begin(), out.end()), out.end());
+    return out;
+  }
+  // Marked separably: the origins, then spread along z, y and x by one leaf each way.
+  std::vector<std::uint8_t> on(static_cast<std::size_t>(nx * ny * nz), 0), tmp(on.size(), 0);
+  const auto at = [&](std::int64_t i, std::int64_t j, std::int64_t k) {
+    return static_cast<std::size_t>((i * ny + j) * nz + k);
+  };
+  for (const auto& o : origins)
+    on[at((o.x() - lo.x()) / 8, (o.y() - lo.y()) / 8, (o.z() - lo.z()) / 8)] = 1;
+  const std::int64_t n[3] = {nx, ny, nz};
+  for (int axis = 2; axis >= 0; --axis) {
+    const std::int64_t stride = axis == 2 ? 1 : axis == 1 ? nz : ny * nz;
+    for (std::size_t c = 0; c < on.size(); ++c) {
+      const std::int64_t pos = (static_cast<std::int64_t>(c) / stride) % n[axis];
+      tmp[c] = on[c] | (pos > 0 ? on[c - stride] : 0) | (pos + 1 < n[axis] ? on[c + stride] : 0);
+    }
+    on.swap(tmp);
+  }
+  for (std::int64_t i = 0; i < nx; ++i)
+    for (std::int64_t j = 0; j < ny; ++j)
+      for (std::int64_t k = 0; k < nz; ++k)
+        if (on[at(i, j, k)])
+          out.emplace_back(lo.x() + 8 * static_cast<int>(i), lo.y() + 8 * static_cast<int>(j),
+                           lo.z() + 8 * static_cast<int>(k));
+  return out;
+}
+
 /// The voxels of the leaf at (ox, oy, oz) from the `count` sphere centres (index space) of
 /// rasterizeSpheres: `v` the minimum over the spheres of float(dx (|c - P| - R)) where
 /// |c - P|^2 < max2 (else `background`), `exact` 1 where some |c - P|^2 <= min2. Rows are
@@ -158,16 +211,10 @@ std::size_t rasterizeSpheres(GridT& grid, const std::vector<Eigen::Vector3f>& po
     }
   });
   std::sort(bins.begin(), bins.end());
-  std::vector<openvdb::Coord> leaves;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (i > 0 && bins[i].first == bins[i - 1].first) continue;
-    for (int a = -1; a <= 1; ++a)
-      for (int b = -1; b <= 1; ++b)
-        for (int c = -1; c <= 1; ++c)
-          leaves.push_back(bins[i].first.offsetBy(8 * a, 8 * b, 8 * c));
-  }
-  std::sort(leaves.begin(), leaves.end());
-  leaves.erase(std::unique(leaves.begin(), leaves.end()), leaves.end());
+  std::vector<openvdb::Coord> binOrigins;
+  for (std::size_t i = 0; i < n; ++i)
+    if (i == 0 || bins[i].first != bins[i - 1].first) binOrigins.push_back(bins[i].first);
+  const std::vector<openvdb::Coord> leaves = neighbourLeaves(binOrigins);
   const auto binOf = [&](const openvdb::Coord& o) {
     const auto lo = std::lower_bound(bins.begin(), bins.end(), std::make_pair(o, std::uint32_t(0)));
     auto hi = lo;
@@ -243,18 +290,13 @@ using LeafMask = BoolLeaf::NodeMaskType;
 template <bool kDilate>
 std::vector<std::pair<openvdb::Coord, LeafMask>> boxMorphology(const openvdb::BoolTree& in, int w) {
   std::vector<openvdb::Coord> origins;
-  for (auto it = in.cbeginLeaf(); it; ++it) {
-    if (!kDilate) {
-      origins.push_back(it->origin());
-      continue;
-    }
-    for (int a = -1; a <= 1; ++a)
-      for (int b = -1; b <= 1; ++b)
-        for (int c = -1; c <= 1; ++c)
-          origins.push_back(it->origin().offsetBy(8 * a, 8 * b, 8 * c));
+  for (auto it = in.cbeginLeaf(); it; ++it)
+    origins.push_back(it->origin());
+  if (kDilate) {
+    origins = neighbourLeaves(origins);
+  } else {
+    std::sort(origins.begin(), origins.end());
   }
-  std::sort(origins.begin(), origins.end());
-  origins.erase(std::unique(origins.begin(), origins.end()), origins.end());
   std::vector<std::pair<openvdb::Coord, LeafMask>> out(origins.size());
   const int width = 8 + 2 * w;
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, origins.size(), 64), [&](const auto& r) {
@@ -266,6 +308,17 @@ std::vector<std::pair<openvdb::Coord, LeafMask>> boxMorphology(const openvdb::Bo
         for (int b = 0; b < 3; ++b)
           for (int c = 0; c < 3; ++c)
             nb[a][b][c] = acc.probeConstLeaf(o.offsetBy(8 * (a - 1), 8 * (b - 1), 8 * (c - 1)));
+      // A full leaf stays full under a dilation; under an erosion, when its 26 neighbours are
+      // full too (the deep interior of a fluid).
+      const auto isFull = [](const BoolLeaf* l) { return l && l->getValueMask().isOn(); };
+      bool full = isFull(nb[1][1][1]);
+      if (!kDilate)
+        for (int a = 0; a < 27 && full; ++a)
+          full = isFull(nb[a / 9][a / 3 % 3][a % 3]);
+      if (full) {
+        out[i] = {o, LeafMask(true)};
+        continue;
+      }
       // z rows of the window: bit k of row (X, Y) is z = k - w of the column at x = X - w,
       // y = Y - w (a voxel's bit in a leaf mask: x * 64 + y * 8 + z; byte x * 8 + y holds its
       // z row). After the z pass, bit z of zr[X][Y] is the op over z - w .. z + w.
