@@ -77,6 +77,48 @@ void initializeOpenVdb() {
   std::call_once(once, [] { openvdb::initialize(); });
 }
 
+/// The position of a leaf origin in a sorted list of distinct leaf origins, or -1: a dense table
+/// over the list's bounding box in leaf units when that box is small (every frame of a tank), a
+/// binary search otherwise.
+class LeafTable {
+ public:
+  explicit LeafTable(const std::vector<openvdb::Coord>& sorted) : mSorted(sorted) {
+    if (sorted.empty()) return;
+    mLo = mHi = sorted[0];
+    for (const auto& o : sorted) {
+      mLo.minComponent(o);
+      mHi.maxComponent(o);
+    }
+    for (int a = 0; a < 3; ++a)
+      mDims[a] = (std::int64_t(mHi[a]) - mLo[a]) / 8 + 1;
+    const std::int64_t cells = mDims[0] * mDims[1] * mDims[2];
+    if (cells > std::int64_t(64) * std::int64_t(sorted.size()) + (1 << 20)) return;
+    mSlot.assign(static_cast<std::size_t>(cells), -1);
+    for (std::size_t u = 0; u < sorted.size(); ++u)
+      mSlot[static_cast<std::size_t>(cell(sorted[u]))] = static_cast<std::int32_t>(u);
+  }
+  std::int64_t find(const openvdb::Coord& o) const {
+    if (mSorted.empty()) return -1;
+    if (mSlot.empty()) {
+      const auto it = std::lower_bound(mSorted.begin(), mSorted.end(), o);
+      return it != mSorted.end() && *it == o ? it - mSorted.begin() : -1;
+    }
+    for (int a = 0; a < 3; ++a)
+      if (o[a] < mLo[a] || o[a] > mHi[a]) return -1;
+    return mSlot[static_cast<std::size_t>(cell(o))];
+  }
+
+ private:
+  std::int64_t cell(const openvdb::Coord& o) const {
+    return ((std::int64_t(o.x() - mLo.x()) / 8) * mDims[1] + (o.y() - mLo.y()) / 8) * mDims[2] +
+           (o.z() - mLo.z()) / 8;
+  }
+  const std::vector<openvdb::Coord>& mSorted;
+  openvdb::Coord mLo, mHi;
+  std::int64_t mDims[3] = {0, 0, 0};
+  std::vector<std::int32_t> mSlot;
+};
+
 /// The sorted, distinct leaf origins of the 3 x 3 x 3 leaves around each of `origins` (leaf
 /// origins, any order, repeats allowed): a dense bitmap over their bounding box in leaf units,
 /// read out in Coord's lexicographic order, when the box is small (every frame of a tank); a
@@ -211,16 +253,21 @@ std::size_t rasterizeSpheres(GridT& grid, const std::vector<Eigen::Vector3f>& po
     }
   });
   std::sort(bins.begin(), bins.end());
+  // The distinct bins, each the range binFirst[u] .. binFirst[u + 1] of `bins`.
   std::vector<openvdb::Coord> binOrigins;
-  for (std::size_t i = 0; i < n; ++i)
-    if (i == 0 || bins[i].first != bins[i - 1].first) binOrigins.push_back(bins[i].first);
+  std::vector<std::uint32_t> binFirst;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i > 0 && bins[i].first == bins[i - 1].first) continue;
+    binOrigins.push_back(bins[i].first);
+    binFirst.push_back(static_cast<std::uint32_t>(i));
+  }
+  binFirst.push_back(static_cast<std::uint32_t>(n));
   const std::vector<openvdb::Coord> leaves = neighbourLeaves(binOrigins);
+  const LeafTable table(binOrigins);
   const auto binOf = [&](const openvdb::Coord& o) {
-    const auto lo = std::lower_bound(bins.begin(), bins.end(), std::make_pair(o, std::uint32_t(0)));
-    auto hi = lo;
-    while (hi != bins.end() && hi->first == o)
-      ++hi;
-    return std::make_pair(lo, hi);
+    const std::int64_t u = table.find(o);
+    return u < 0 ? std::make_pair(bins.end(), bins.end())
+                 : std::make_pair(bins.begin() + binFirst[u], bins.begin() + binFirst[u + 1]);
   };
   using Leaf = GridT::TreeType::LeafNodeType;
   std::vector<std::unique_ptr<Leaf>> built(leaves.size());
@@ -240,18 +287,24 @@ std::size_t rasterizeSpheres(GridT& grid, const std::vector<Eigen::Vector3f>& po
           }
       sphereLeaf(near.data(), near.size(), o.x(), o.y(), o.z(), dx, R, max, max2, min2, background,
                  v, exact);
+      // Written straight into the leaf's buffer and value mask (v <= background everywhere).
+      std::uint8_t touched = 0;
+      for (int i = 0; i < 512; ++i)
+        touched |= exact[i] | static_cast<std::uint8_t>(v[i] < background);
+      if (!touched) continue;
       auto leaf = std::make_unique<Leaf>(o, background, false);
-      bool touched = false;
-      for (int i = 0; i < 512; ++i) {
-        if (exact[i]) {
-          leaf->setValueOff(i, inside);
-          touched = true;
-        } else if (v[i] < background) {
-          leaf->setValueOn(i, v[i]);
-          touched = true;
+      float* data = leaf->buffer().data();
+      auto& on = leaf->getValueMask();
+      for (int word = 0; word < 8; ++word) {
+        std::uint64_t bits = 0;
+        for (int b = 0; b < 64; ++b) {
+          const int i = 64 * word + b;
+          data[i] = exact[i] ? inside : v[i];
+          bits |= std::uint64_t(!exact[i] & (v[i] < background)) << b;
         }
+        on.template getWord<std::uint64_t>(word) = bits;
       }
-      if (touched) built[l] = std::move(leaf);
+      built[l] = std::move(leaf);
     }
   });
   for (auto& leaf : built)
