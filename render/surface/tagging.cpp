@@ -209,18 +209,18 @@ class CellGrid {
   std::vector<float> mX, mY, mZ;  ///< mSorted by coordinate, padded
 };
 
-/// The poly6 terms max(0, 1 - |q - p|^2 / support^2)^3 of the `len` sorted slots from `x`, `y`,
-/// `z`, summed in kLanes interleaved partial sums (slot t into lane t % kLanes), then the lanes
-/// pairwise in a fixed order: the same sum for a row whatever the vector width (AVX2: one
-/// register of 8; the baseline: two of 4), and the compiler vectorises it (a single ordered sum
-/// does not vectorise). The last, partial block reads the padding or the next row's slots and
-/// multiplies them by 0. Every term is >= 0; max(0, a) is a vector max, not a branch (a row's
-/// ends lie beyond the support for about half the candidates: a branch there was mispredicted).
-[[gnu::always_inline]] inline float rowSum(const float* __restrict x, const float* __restrict y,
-                                           const float* __restrict z, std::uint32_t len, float px,
-                                           float py, float pz, float invSupport2) {
+/// Adds the poly6 terms max(0, 1 - |q - p|^2 / support^2)^3 of the `len` sorted slots from `x`,
+/// `y`, `z` to kLanes interleaved partial sums (slot t of the row into lane t % kLanes): the same
+/// sums whatever the vector width (AVX2: one register of 8; the baseline: two of 4), and the
+/// compiler vectorises it (a single ordered sum does not vectorise). The last, partial block reads
+/// the padding or the next row's slots and multiplies them by 0. Every term is >= 0; max(0, a) is
+/// a vector max, not a branch (a row's ends lie beyond the support for about half the
+/// candidates: a branch there was mispredicted).
+[[gnu::always_inline]] inline void addRow(float* __restrict acc, const float* __restrict x,
+                                          const float* __restrict y, const float* __restrict z,
+                                          std::uint32_t len, float px, float py, float pz,
+                                          float invSupport2) {
   static constexpr float kKeep[2 * kLanes] = {1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0};
-  float acc[kLanes] = {};
   const auto block = [&](const float* bx, const float* by, const float* bz, const float* keep) {
     for (int l = 0; l < static_cast<int>(kLanes); ++l) {
       const float dx = bx[l] - px, dy = by[l] - py, dz = bz[l] - pz;
@@ -232,41 +232,49 @@ class CellGrid {
   for (; b + kLanes <= len; b += kLanes)
     block(x + b, y + b, z + b, kKeep);
   if (b < len) block(x + b, y + b, z + b, kKeep + kLanes - (len - b));  // 1 for the slots left
+}
+
+/// The lanes of addRow summed pairwise in a fixed order.
+[[gnu::always_inline]] inline float laneSum(const float* acc) {
   return ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
 }
 
-/// The density sum of the particle in sorted slot `s` (densityPass), stopped when `stopAt` >= 0
-/// and the relative sum reaches it; returns the sum and whether it stopped. One function with
-/// its rows and their row sums inlined, compiled for AVX2 and the baseline.
+/// The density sum of the particle in sorted slot `s` (densityPass): its rows in order, nearest
+/// first, into one set of lanes (addRow), whose laneSum is the sum. With `stopAt` >= 0 the sum is
+/// checked against it after every row and stops once it reaches it (checking every 2 or 4 rows
+/// was slower: interior particles went on for more rows). Float addition is monotone and every
+/// term is >= 0, so a partial laneSum never exceeds the whole one: `reached` is exactly whether
+/// the whole sum reaches `stopAt`, and the tags are exactly those of the densities (the whole
+/// sums). One function with
+/// its rows inlined, compiled for AVX2 and the baseline.
 struct SlotSum {
-  double sum;
+  float sum;  ///< the whole sum, or the partial one that reached stopAt
   bool reached;
 };
 SLUICE_VECTOR_CLONES SlotSum slotSum(const CellGrid& grid, std::size_t s, float invSupport2,
-                                     double norm, float stopAt) {
+                                     float norm, float stopAt) {
   const Eigen::Vector3f p = grid.sorted(s);
-  double sum = 0.0;
-  const bool reached = grid.forEachRangeInSphere(p, [&](std::uint32_t begin, std::uint32_t end) {
-    sum += rowSum(grid.xs() + begin, grid.ys() + begin, grid.zs() + begin, end - begin, p.x(),
-                  p.y(), p.z(), invSupport2);
-    return stopAt >= 0.0f && static_cast<float>(sum * norm) >= stopAt;
+  float acc[kLanes] = {};
+  const bool stopped = grid.forEachRangeInSphere(p, [&](std::uint32_t begin, std::uint32_t end) {
+    addRow(acc, grid.xs() + begin, grid.ys() + begin, grid.zs() + begin, end - begin, p.x(), p.y(),
+           p.z(), invSupport2);
+    return stopAt >= 0.0f && laneSum(acc) * norm >= stopAt;
   });
-  return {sum, reached};
+  const float sum = laneSum(acc);
+  return {sum, stopped || (stopAt >= 0.0f && sum * norm >= stopAt)};
 }
 
 /// The kernel density pass: relative densities into `density`, or, when `tags` is given, the tags
-/// instead (1 below 1 - threshold). The poly6 sum of each particle runs in a local accumulator
-/// over the contiguous slot ranges of its cell rows, nearest rows first, without a branch
-/// (a term is 0 beyond the support), in a fixed order: deterministic. Every term
-/// is >= 0, so the partial sums only grow: the tag pass stops as soon as a particle's sum reaches
-/// the interior bound (an interior particle, most of a fluid), and its tags are exactly those of
-/// the densities (the same sums in the same order, float(sum * norm) monotone in the sum).
+/// instead (1 below 1 - threshold). The poly6 sum of each particle (slotSum) runs over the
+/// contiguous slot ranges of its cell rows, nearest rows first, in a fixed order: deterministic.
+/// The tag pass stops a particle's sum once it reaches the interior bound (an interior particle,
+/// most of a fluid), and its tags are exactly those of the densities (see slotSum).
 void densityPass(const sim::ParticleFrame& frame, const TaggingParams& params, float* density,
                  std::uint8_t* tags) {
   const std::size_t n = frame.positions.size();
   const bool is3d = frame.dimension == 3;
   const double support = params.supportRatio * frame.spacing;
-  const double norm = 1.0 / latticeDensity(is3d ? 3 : 2, params.supportRatio);
+  const float norm = static_cast<float>(1.0 / latticeDensity(is3d ? 3 : 2, params.supportRatio));
   const float limit = static_cast<float>(1.0 - params.threshold);
   const float invSupport2 = static_cast<float>(1.0 / (support * support));
   const CellGrid grid(frame.positions, is3d, support, /*coordinates=*/true);
