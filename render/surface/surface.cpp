@@ -843,6 +843,81 @@ void writeVdb(const std::filesystem::path& path, GridT::Ptr grid) {
   });
 }
 
+/// OpenVDB's BoxSampler::trilinearInterpolation of the 2 x 2 x 2 values at `v` (strides `sy`,
+/// `sz` = 1 for y, z; x by `sx`) for the fractional coordinates `uvw`, term for term.
+inline float trilinear(const float* v, int sx, int sy, const openvdb::Vec3d& uvw) {
+  const auto lerp = [](float a, float b, double weight) {
+    const double temp = (b - a) * weight;
+    return static_cast<float>(a + static_cast<float>(temp));
+  };
+  return lerp(
+      lerp(lerp(v[0], v[1], uvw[2]), lerp(v[sy], v[sy + 1], uvw[2]), uvw[1]),
+      lerp(lerp(v[sx], v[sx + 1], uvw[2]), lerp(v[sx + sy], v[sx + sy + 1], uvw[2]), uvw[1]),
+      uvw[0]);
+}
+
+/// The unit gradient of `grid` at each of `points` (index space from the grid's transform):
+/// central differences of trilinear samples half a voxel apart along each axis, the values of
+/// openvdb::tools::BoxSampler::sample term for term (a zero gradient gives a zero normal). The
+/// samples of a vertex read the 4^3 voxels from one below to two above its voxel, which lie in a
+/// LeafWindow of two voxels' margin around the vertex's leaf. volumeToMesh emits its points leaf
+/// by leaf, so each thread gathers a window when its next point lies in another leaf (a few
+/// hundred points share one) instead of 48 accessor look-ups per point; a point whose leaf is a
+/// tile (not seen on the bench frames) takes the accessor.
+void vertexNormals(const GridT& grid, const std::vector<openvdb::Vec3s>& points,
+                   std::vector<Eigen::Vector3f>& normals) {
+  using Window = LeafWindow<2, 3>;
+  constexpr int kS = Window::kSide;
+  tbb::parallel_for(
+      tbb::blocked_range<std::size_t>(0, points.size(), 4096),
+      [&](const tbb::blocked_range<std::size_t>& r) {
+        openvdb::tree::ValueAccessor<const GridT::TreeType> acc(grid.tree());
+        auto slow = grid.getConstAccessor();
+        const openvdb::math::Transform& xf = grid.transform();
+        auto window = std::make_unique<Window>();
+        openvdb::Coord windowOrigin(std::numeric_limits<int>::max());
+        for (std::size_t i = r.begin(); i < r.end(); ++i) {
+          const openvdb::Vec3d p = xf.worldToIndex(openvdb::Vec3d(points[i]));
+          const openvdb::Coord origin =
+              openvdb::Coord(static_cast<int>(std::floor(p[0])), static_cast<int>(std::floor(p[1])),
+                             static_cast<int>(std::floor(p[2]))) &
+              ~7;
+          bool dense = origin == windowOrigin;
+          if (!dense) {
+            if (const FloatLeaf* leaf = acc.probeConstLeaf(origin)) {
+              window->gather(*leaf, acc);
+              windowOrigin = origin;
+              dense = true;
+            }
+          }
+          openvdb::Vec3d n;
+          for (int a = 0; a < 3; ++a) {
+            openvdb::Vec3d e(0.0);
+            e[a] = 0.5;
+            if (!dense) {
+              n[a] = openvdb::tools::BoxSampler::sample(slow, p + e) -
+                     openvdb::tools::BoxSampler::sample(slow, p - e);
+              continue;
+            }
+            const auto sample = [&](const openvdb::Vec3d& q) {
+              const int x = static_cast<int>(std::floor(q[0])),
+                        y = static_cast<int>(std::floor(q[1])),
+                        z = static_cast<int>(std::floor(q[2]));
+              const openvdb::Vec3d uvw = q - openvdb::Vec3d(x, y, z);
+              return trilinear(
+                  window->data() + Window::at(x - origin.x(), y - origin.y(), z - origin.z()),
+                  kS * kS, kS, uvw);
+            };
+            n[a] = sample(p + e) - sample(p - e);
+          }
+          const double len = n.length();
+          normals[i] =
+              len > 0 ? Eigen::Vector3f(float(n.x() / len), float(n.y() / len), float(n.z() / len))
+                      : Eigen::Vector3f::Zero();
+        }
+      });
+}
+
 render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& params,
                          SurfaceStats* stats, const std::filesystem::path* vdbPath) {
   if (auto errors = params.validate(); !errors.empty()) throw InputError(std::move(errors));
@@ -1062,27 +1137,7 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
   // Normals: the level set's gradient (central differences of trilinear samples, half a voxel
   // apart) points out of the fluid because the inside is negative.
   mesh.normals.resize(points.size());
-  const GridT& g = *grid;
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 1024),
-                    [&](const tbb::blocked_range<std::size_t>& r) {
-                      auto acc = g.getConstAccessor();
-                      const openvdb::math::Transform& xf = g.transform();
-                      for (std::size_t i = r.begin(); i < r.end(); ++i) {
-                        const openvdb::Vec3d p = xf.worldToIndex(openvdb::Vec3d(points[i]));
-                        openvdb::Vec3d n;
-                        for (int a = 0; a < 3; ++a) {
-                          openvdb::Vec3d e(0.0);
-                          e[a] = 0.5;
-                          n[a] = openvdb::tools::BoxSampler::sample(acc, p + e) -
-                                 openvdb::tools::BoxSampler::sample(acc, p - e);
-                        }
-                        const double len = n.length();
-                        mesh.normals[i] =
-                            len > 0 ? Eigen::Vector3f(float(n.x() / len), float(n.y() / len),
-                                                      float(n.z() / len))
-                                    : Eigen::Vector3f::Zero();
-                      }
-                    });
+  vertexNormals(*grid, points, mesh.normals);
   // A vertex on a flat spot of the field (a crease where two fronts meet) has no gradient: fall
   // back to its area-weighted face normal. Serial, so the sums are deterministic.
   if (std::any_of(mesh.normals.begin(), mesh.normals.end(),
