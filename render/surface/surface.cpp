@@ -1112,27 +1112,35 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
   openvdb::tools::volumeToMesh(*grid, points, tris, quads, 0.0, params.adaptivity);
 
   mesh.vertices.resize(points.size());
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    mesh.vertices[i] = Eigen::Vector3f(points[i].x(), points[i].y(), points[i].z());
-  }
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 1 << 14), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i)
+      mesh.vertices[i] = Eigen::Vector3f(points[i].x(), points[i].y(), points[i].z());
+  });
   // volumeToMesh winds its polygons clockwise seen from outside (the Houdini convention);
-  // OpenGL's front faces are counter-clockwise, so every polygon is reversed.
-  mesh.triangles.reserve(tris.size() + 2 * quads.size());
-  for (const auto& t : tris)
-    mesh.triangles.push_back({t[2], t[1], t[0]});
-  for (const auto& q : quads) {
-    // Split along the shorter diagonal: better-shaped triangles, and a rule that depends on the
-    // geometry only, so the split is as deterministic as the points.
-    const float d02 = (points[q[0]] - points[q[2]]).lengthSqr();
-    const float d13 = (points[q[1]] - points[q[3]]).lengthSqr();
-    if (d02 <= d13) {
-      mesh.triangles.push_back({q[2], q[1], q[0]});
-      mesh.triangles.push_back({q[0], q[3], q[2]});
-    } else {
-      mesh.triangles.push_back({q[3], q[1], q[0]});
-      mesh.triangles.push_back({q[3], q[2], q[1]});
+  // OpenGL's front faces are counter-clockwise, so every polygon is reversed. Each polygon has
+  // its fixed place in the list (the triangles, then two per quad), filled in parallel.
+  mesh.triangles.resize(tris.size() + 2 * quads.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, tris.size(), 1 << 14), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i)
+      mesh.triangles[i] = {tris[i][2], tris[i][1], tris[i][0]};
+  });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, quads.size(), 1 << 14), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      // Split along the shorter diagonal: better-shaped triangles, and a rule that depends on the
+      // geometry only, so the split is as deterministic as the points.
+      const auto& q = quads[i];
+      auto* out = &mesh.triangles[tris.size() + 2 * i];
+      const float d02 = (points[q[0]] - points[q[2]]).lengthSqr();
+      const float d13 = (points[q[1]] - points[q[3]]).lengthSqr();
+      if (d02 <= d13) {
+        out[0] = {q[2], q[1], q[0]};
+        out[1] = {q[0], q[3], q[2]};
+      } else {
+        out[0] = {q[3], q[1], q[0]};
+        out[1] = {q[3], q[2], q[1]};
+      }
     }
-  }
+  });
 
   // Normals: the level set's gradient (central differences of trilinear samples, half a voxel
   // apart) points out of the fluid because the inside is negative.

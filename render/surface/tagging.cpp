@@ -4,6 +4,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
 
 #include <algorithm>
 #include <array>
@@ -37,14 +38,29 @@ class CellGrid {
            bool coordinates = false)
       : mIs3d(is3d), mRadius2(static_cast<float>(radius * radius)) {
     const std::size_t n = positions.size();
-    mLo = positions[0];
-    Eigen::Vector3f hi = positions[0];
-    for (const auto& p : positions) {
-      if (!p.allFinite())
-        throw NumericalError("surface tagging: a particle has a non-finite position");
-      mLo = mLo.cwiseMin(p);
-      hi = hi.cwiseMax(p);
-    }
+    // The bounds and every particle's cell in parallel (min and max are exact in any order);
+    // the counting sort stays serial, so the order within a cell is the frame's.
+    struct Bounds {
+      Eigen::Vector3f lo, hi;
+      bool finite;
+    };
+    const Bounds bounds = tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, n, 1 << 15), Bounds{positions[0], positions[0], true},
+        [&](const auto& r, Bounds b) {
+          for (std::size_t i = r.begin(); i < r.end(); ++i) {
+            b.finite = b.finite && positions[i].allFinite();
+            b.lo = b.lo.cwiseMin(positions[i]);
+            b.hi = b.hi.cwiseMax(positions[i]);
+          }
+          return b;
+        },
+        [](const Bounds& a, const Bounds& b) {
+          return Bounds{a.lo.cwiseMin(b.lo), a.hi.cwiseMax(b.hi), a.finite && b.finite};
+        });
+    if (!bounds.finite)
+      throw NumericalError("surface tagging: a particle has a non-finite position");
+    mLo = bounds.lo;
+    const Eigen::Vector3f hi = bounds.hi;
     mInv = static_cast<float>(kReach / radius);
     for (int a = 0; a < 3; ++a)
       mDims[a] = static_cast<long>((hi[a] - mLo[a]) * mInv) + 1;
@@ -53,10 +69,12 @@ class CellGrid {
     if (cells > 1L << 31) throw InputError("surface tagging: particles spread over too many cells");
     mStart.assign(static_cast<std::size_t>(cells) + 1, 0);
     std::vector<std::uint32_t> cellIndex(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      cellIndex[i] = static_cast<std::uint32_t>(cellOf(positions[i]));
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 15), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i < r.end(); ++i)
+        cellIndex[i] = static_cast<std::uint32_t>(cellOf(positions[i]));
+    });
+    for (std::size_t i = 0; i < n; ++i)
       ++mStart[cellIndex[i] + 1];
-    }
     std::partial_sum(mStart.begin(), mStart.end(), mStart.begin());
     mOrder.resize(n);
     mSorted.resize(n);
@@ -72,11 +90,13 @@ class CellGrid {
       mSorted[slot] = positions[i];
     }
     if (coordinates)
-      for (std::size_t s = 0; s < n; ++s) {
-        mX[s] = mSorted[s].x();
-        mY[s] = mSorted[s].y();
-        mZ[s] = mSorted[s].z();
-      }
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 15), [&](const auto& r) {
+        for (std::size_t s = r.begin(); s < r.end(); ++s) {
+          mX[s] = mSorted[s].x();
+          mY[s] = mSorted[s].y();
+          mZ[s] = mSorted[s].z();
+        }
+      });
   }
 
   std::size_t size() const { return mOrder.size(); }
