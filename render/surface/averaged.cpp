@@ -1,26 +1,179 @@
-// Zhu & Bridson 2005 averaged spheres through OpenVDB's point tools (see averaged.h).
+// Zhu & Bridson 2005 averaged spheres (see averaged.h).
 
 #include "render/surface/averaged.h"
 
 #include <openvdb/points/PointConversion.h>
 #include <openvdb/points/PointRasterizeSDF.h>
+#include <openvdb/tools/Prune.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <utility>
+
+#include "render/surface/leaf_bins.h"
+#include "render/surface/poly6.h"
 
 namespace sluice::surface::detail {
+namespace {
+
+using Leaf = openvdb::FloatGrid::TreeType::LeafNodeType;
+
+/// The kernel sums of one leaf from `count` particles at leaf-local index coordinates (`px`,
+/// `py`, `pz`, relative to the leaf origin): for every voxel c of the leaf, `w` = sum of
+/// k = (1 - |P - c|^2 / S^2)^3 over the particles closer than S (index units), and `sx`, `sy`,
+/// `sz` = sum of k (P - c). Every row of 8 voxels within reach of a particle is computed whole
+/// and branch-free (a voxel out of reach adds 0), so the compiler vectorises it; the particles in
+/// the given order, so the sums are deterministic.
+SLUICE_VECTOR_CLONES void averagedLeaf(const float* __restrict px, const float* __restrict py,
+                                       const float* __restrict pz, std::size_t count, float S,
+                                       float* __restrict w, float* __restrict sx,
+                                       float* __restrict sy, float* __restrict sz) {
+  const float S2 = S * S, invS2 = 1.0f / S2;
+  std::fill_n(w, 512, 0.0f);
+  std::fill_n(sx, 512, 0.0f);
+  std::fill_n(sy, 512, 0.0f);
+  std::fill_n(sz, 512, 0.0f);
+  for (std::size_t i = 0; i < count; ++i) {
+    const float Px = px[i], Py = py[i], Pz = pz[i];
+    if (Pz + S < 0.0f || Pz - S > 7.0f) continue;
+    const int x0 = std::max(0, static_cast<int>(std::ceil(Px - S)));
+    const int x1 = std::min(7, static_cast<int>(std::floor(Px + S)));
+    const int y0 = std::max(0, static_cast<int>(std::ceil(Py - S)));
+    const int y1 = std::min(7, static_cast<int>(std::floor(Py + S)));
+    float ez[8];
+    for (int z = 0; z < 8; ++z)
+      ez[z] = Pz - static_cast<float>(z);
+    for (int x = x0; x <= x1; ++x) {
+      const float ex = Px - static_cast<float>(x);
+      for (int y = y0; y <= y1; ++y) {
+        const float ey = Py - static_cast<float>(y);
+        const float r2 = ex * ex + ey * ey;
+        if (r2 >= S2) continue;
+        const int row = x * 64 + y * 8;
+        for (int z = 0; z < 8; ++z) {
+          const float a = std::max(1.0f - (r2 + ez[z] * ez[z]) * invS2, 0.0f);
+          const float k = a * a * a;
+          w[row + z] += k;
+          sx[row + z] += k * ex;
+          sy[row + z] += k * ey;
+          sz[row + z] += k * ez[z];
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
 
 openvdb::FloatGrid::Ptr rasterizeAveragedSpheres(const std::vector<Eigen::Vector3f>& positions,
                                                  double radius, double support, double halfWidth,
                                                  openvdb::math::Transform::Ptr xform) {
-  std::vector<openvdb::Vec3f> points(positions.size());
-  for (std::size_t i = 0; i < positions.size(); ++i)
-    points[i] = openvdb::Vec3f(positions[i].x(), positions[i].y(), positions[i].z());
-  // The point grid only partitions the points for the neighbour search: voxels one support wide
-  // hold a few dozen points each.
-  const auto pointXform = openvdb::math::Transform::createLinearTransform(support);
-  const auto pointGrid =
-      openvdb::points::createPointDataGrid<openvdb::points::NullCodec,
-                                           openvdb::points::PointDataGrid>(points, *pointXform);
-  return openvdb::points::rasterizeSmoothSpheres<openvdb::points::PointDataGrid>(
-      *pointGrid, radius, support, halfWidth, xform);
+  const double dx = xform->voxelSize()[0];
+  const float background = static_cast<float>(dx * halfWidth);
+  const double S = support / dx;
+  if (S > 7.0) {
+    // A support over 7 voxels reaches past the 27 leaves around a particle's own: OpenVDB's
+    // point tools then (not the default parameters; voxel_ratio below averaging_ratio / 7).
+    std::vector<openvdb::Vec3f> points(positions.size());
+    for (std::size_t i = 0; i < positions.size(); ++i)
+      points[i] = openvdb::Vec3f(positions[i].x(), positions[i].y(), positions[i].z());
+    // The point grid only partitions the points for the neighbour search: voxels one support
+    // wide hold a few dozen points each.
+    const auto pointXform = openvdb::math::Transform::createLinearTransform(support);
+    const auto pointGrid =
+        openvdb::points::createPointDataGrid<openvdb::points::NullCodec,
+                                             openvdb::points::PointDataGrid>(points, *pointXform);
+    return openvdb::points::rasterizeSmoothSpheres<openvdb::points::PointDataGrid>(
+        *pointGrid, radius, support, halfWidth, xform);
+  }
+  auto grid = openvdb::FloatGrid::create(background);
+  grid->setTransform(xform);
+  grid->setGridClass(openvdb::GRID_LEVEL_SET);
+  const std::size_t n = positions.size();
+  if (n == 0) return grid;
+  const openvdb::math::MapBase& map = *xform->baseMap();
+  // Index-space positions, binned by the leaf that holds them (sorted: each bin contiguous).
+  std::vector<openvdb::Vec3d> centres(n);
+  std::vector<std::pair<openvdb::Coord, std::uint32_t>> bins(n);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      const auto& p = positions[i];
+      centres[i] = map.applyInverseMap(openvdb::Vec3d(p.x(), p.y(), p.z()));
+      const openvdb::Coord c(openvdb::math::Floor(centres[i][0]),
+                             openvdb::math::Floor(centres[i][1]),
+                             openvdb::math::Floor(centres[i][2]));
+      bins[i] = {c & ~7, static_cast<std::uint32_t>(i)};
+    }
+  });
+  std::sort(bins.begin(), bins.end());
+  std::vector<openvdb::Coord> binOrigins;
+  std::vector<std::uint32_t> binFirst;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i > 0 && bins[i].first == bins[i - 1].first) continue;
+    binOrigins.push_back(bins[i].first);
+    binFirst.push_back(static_cast<std::uint32_t>(i));
+  }
+  binFirst.push_back(static_cast<std::uint32_t>(n));
+  const std::vector<openvdb::Coord> leaves = neighbourLeaves(binOrigins);
+  const LeafTable table(binOrigins);
+  const float R = static_cast<float>(radius / dx);
+  std::vector<std::unique_ptr<Leaf>> built(leaves.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 16), [&](const auto& r) {
+    std::vector<float> nx, ny, nz;
+    alignas(64) float w[512], sx[512], sy[512], sz[512];
+    for (std::size_t l = r.begin(); l < r.end(); ++l) {
+      const openvdb::Coord o = leaves[l];
+      nx.clear();
+      ny.clear();
+      nz.clear();
+      for (int a = -1; a <= 1; ++a)
+        for (int b = -1; b <= 1; ++b)
+          for (int c = -1; c <= 1; ++c) {
+            const std::int64_t u = table.find(o.offsetBy(8 * a, 8 * b, 8 * c));
+            if (u < 0) continue;
+            for (std::uint32_t k = binFirst[u]; k < binFirst[u + 1]; ++k) {
+              const openvdb::Vec3d& P = centres[bins[k].second];
+              nx.push_back(static_cast<float>(P[0] - o.x()));
+              ny.push_back(static_cast<float>(P[1] - o.y()));
+              nz.push_back(static_cast<float>(P[2] - o.z()));
+            }
+          }
+      averagedLeaf(nx.data(), ny.data(), nz.data(), nx.size(), static_cast<float>(S), w, sx, sy,
+                   sz);
+      // Zhu & Bridson's field: the distance to the kernel-weighted mean position less the
+      // radius, in world units; no particle in reach is outside (background, inactive), and a
+      // value beyond the band is clamped to it and inactive (as rasterizeSmoothSpheres).
+      bool any = false;
+      for (int i = 0; i < 512; ++i)
+        any = any || w[i] > 0.0f;
+      if (!any) continue;
+      auto leaf = std::make_unique<Leaf>(o, background, false);
+      float* data = leaf->buffer().data();
+      auto& on = leaf->getValueMask();
+      bool active = false;
+      for (int i = 0; i < 512; ++i) {
+        if (!(w[i] > 0.0f)) continue;
+        const double inv = 1.0 / w[i];
+        const double mx = sx[i] * inv, my = sy[i] * inv, mz = sz[i] * inv;
+        const float d = static_cast<float>(dx * (std::sqrt(mx * mx + my * my + mz * mz) - R));
+        if (std::fabs(d) >= background) {
+          data[i] = std::copysign(background, d);
+        } else {
+          data[i] = d;
+          on.setOn(i);
+          active = true;
+        }
+      }
+      if (active) built[l] = std::move(leaf);
+    }
+  });
+  for (auto& leaf : built)
+    if (leaf) grid->tree().addLeaf(leaf.release());
+  return grid;
 }
 
 }  // namespace sluice::surface::detail

@@ -1,0 +1,109 @@
+#pragma once
+/// @file
+/// Internal to sluice::surface: leaf-origin bookkeeping shared by the per-leaf rasterisers of
+/// surface.cpp (union of spheres) and averaged.cpp (Zhu & Bridson). Needs only OpenVDB's Coord.
+
+#include <openvdb/math/Coord.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <vector>
+
+namespace sluice::surface::detail {
+
+/// The position of a leaf origin in a sorted list of distinct leaf origins, or -1: a dense table
+/// over the list's bounding box in leaf units when that box is small (every frame of a tank), a
+/// binary search otherwise.
+class LeafTable {
+ public:
+  explicit LeafTable(const std::vector<openvdb::Coord>& sorted) : mSorted(sorted) {
+    if (sorted.empty()) return;
+    mLo = mHi = sorted[0];
+    for (const auto& o : sorted) {
+      mLo.minComponent(o);
+      mHi.maxComponent(o);
+    }
+    for (int a = 0; a < 3; ++a)
+      mDims[a] = (std::int64_t(mHi[a]) - mLo[a]) / 8 + 1;
+    const std::int64_t cells = mDims[0] * mDims[1] * mDims[2];
+    if (cells > std::int64_t(64) * std::int64_t(sorted.size()) + (1 << 20)) return;
+    mSlot.assign(static_cast<std::size_t>(cells), -1);
+    for (std::size_t u = 0; u < sorted.size(); ++u)
+      mSlot[static_cast<std::size_t>(cell(sorted[u]))] = static_cast<std::int32_t>(u);
+  }
+  std::int64_t find(const openvdb::Coord& o) const {
+    if (mSorted.empty()) return -1;
+    if (mSlot.empty()) {
+      const auto it = std::lower_bound(mSorted.begin(), mSorted.end(), o);
+      return it != mSorted.end() && *it == o ? it - mSorted.begin() : -1;
+    }
+    for (int a = 0; a < 3; ++a)
+      if (o[a] < mLo[a] || o[a] > mHi[a]) return -1;
+    return mSlot[static_cast<std::size_t>(cell(o))];
+  }
+
+ private:
+  std::int64_t cell(const openvdb::Coord& o) const {
+    return ((std::int64_t(o.x() - mLo.x()) / 8) * mDims[1] + (o.y() - mLo.y()) / 8) * mDims[2] +
+           (o.z() - mLo.z()) / 8;
+  }
+  const std::vector<openvdb::Coord>& mSorted;
+  openvdb::Coord mLo, mHi;
+  std::int64_t mDims[3] = {0, 0, 0};
+  std::vector<std::int32_t> mSlot;
+};
+
+/// The sorted, distinct leaf origins of the 3 x 3 x 3 leaves around each of `origins` (leaf
+/// origins, any order, repeats allowed): a dense bitmap over their bounding box in leaf units,
+/// read out in Coord's lexicographic order, when the box is small (every frame of a tank); a
+/// sort of the 27 neighbours of each otherwise. The same list either way.
+inline std::vector<openvdb::Coord> neighbourLeaves(const std::vector<openvdb::Coord>& origins) {
+  std::vector<openvdb::Coord> out;
+  if (origins.empty()) return out;
+  openvdb::Coord lo = origins[0], hi = origins[0];
+  for (const auto& o : origins) {
+    lo.minComponent(o);
+    hi.maxComponent(o);
+  }
+  lo.offset(-8);
+  hi.offset(8);
+  const std::int64_t nx = (std::int64_t(hi.x()) - lo.x()) / 8 + 1,
+                     ny = (std::int64_t(hi.y()) - lo.y()) / 8 + 1,
+                     nz = (std::int64_t(hi.z()) - lo.z()) / 8 + 1;
+  if (nx * ny * nz > std::int64_t(64) * std::int64_t(origins.size()) + (1 << 20)) {
+    out.reserve(27 * origins.size());
+    for (const auto& o : origins)
+      for (int a = -1; a <= 1; ++a)
+        for (int b = -1; b <= 1; ++b)
+          for (int c = -1; c <= 1; ++c)
+            out.push_back(o.offsetBy(8 * a, 8 * b, 8 * c));
+    std::sort(out.begin(), out.end());
+    out.erase(std::unique(out.begin(), out.end()), out.end());
+    return out;
+  }
+  // Marked separably: the origins, then spread along z, y and x by one leaf each way.
+  std::vector<std::uint8_t> on(static_cast<std::size_t>(nx * ny * nz), 0), tmp(on.size(), 0);
+  const auto at = [&](std::int64_t i, std::int64_t j, std::int64_t k) {
+    return static_cast<std::size_t>((i * ny + j) * nz + k);
+  };
+  for (const auto& o : origins)
+    on[at((o.x() - lo.x()) / 8, (o.y() - lo.y()) / 8, (o.z() - lo.z()) / 8)] = 1;
+  const std::int64_t n[3] = {nx, ny, nz};
+  for (int axis = 2; axis >= 0; --axis) {
+    const std::int64_t stride = axis == 2 ? 1 : axis == 1 ? nz : ny * nz;
+    for (std::size_t c = 0; c < on.size(); ++c) {
+      const std::int64_t pos = (static_cast<std::int64_t>(c) / stride) % n[axis];
+      tmp[c] = on[c] | (pos > 0 ? on[c - stride] : 0) | (pos + 1 < n[axis] ? on[c + stride] : 0);
+    }
+    on.swap(tmp);
+  }
+  for (std::int64_t i = 0; i < nx; ++i)
+    for (std::int64_t j = 0; j < ny; ++j)
+      for (std::int64_t k = 0; k < nz; ++k)
+        if (on[at(i, j, k)])
+          out.emplace_back(lo.x() + 8 * static_cast<int>(i), lo.y() + 8 * static_cast<int>(j),
+                           lo.z() + 8 * static_cast<int>(k));
+  return out;
+}
+
+}  // namespace sluice::surface::detail
