@@ -69,27 +69,31 @@ SLUICE_VECTOR_CLONES void averagedLeaf(const float* __restrict px, const float* 
 
 }  // namespace
 
+openvdb::FloatGrid::Ptr rasterizeAveragedSpheresOpenVdb(
+    const std::vector<Eigen::Vector3f>& positions, double radius, double support, double halfWidth,
+    openvdb::math::Transform::Ptr xform) {
+  std::vector<openvdb::Vec3f> points(positions.size());
+  for (std::size_t i = 0; i < positions.size(); ++i)
+    points[i] = openvdb::Vec3f(positions[i].x(), positions[i].y(), positions[i].z());
+  // The point grid only partitions the points for the neighbour search: voxels one support wide
+  // hold a few dozen points each.
+  const auto pointXform = openvdb::math::Transform::createLinearTransform(support);
+  const auto pointGrid =
+      openvdb::points::createPointDataGrid<openvdb::points::NullCodec,
+                                           openvdb::points::PointDataGrid>(points, *pointXform);
+  return openvdb::points::rasterizeSmoothSpheres<openvdb::points::PointDataGrid>(
+      *pointGrid, radius, support, halfWidth, xform);
+}
+
 openvdb::FloatGrid::Ptr rasterizeAveragedSpheres(const std::vector<Eigen::Vector3f>& positions,
                                                  double radius, double support, double halfWidth,
                                                  openvdb::math::Transform::Ptr xform) {
   const double dx = xform->voxelSize()[0];
   const float background = static_cast<float>(dx * halfWidth);
   const double S = support / dx;
-  if (S > 7.0) {
-    // A support over 7 voxels reaches past the 27 leaves around a particle's own: OpenVDB's
-    // point tools then (not the default parameters; voxel_ratio below averaging_ratio / 7).
-    std::vector<openvdb::Vec3f> points(positions.size());
-    for (std::size_t i = 0; i < positions.size(); ++i)
-      points[i] = openvdb::Vec3f(positions[i].x(), positions[i].y(), positions[i].z());
-    // The point grid only partitions the points for the neighbour search: voxels one support
-    // wide hold a few dozen points each.
-    const auto pointXform = openvdb::math::Transform::createLinearTransform(support);
-    const auto pointGrid =
-        openvdb::points::createPointDataGrid<openvdb::points::NullCodec,
-                                             openvdb::points::PointDataGrid>(points, *pointXform);
-    return openvdb::points::rasterizeSmoothSpheres<openvdb::points::PointDataGrid>(
-        *pointGrid, radius, support, halfWidth, xform);
-  }
+  // A support over 7 voxels reaches past the 27 leaves around a particle's own: OpenVDB's point
+  // tools then (not the default parameters; voxel_ratio below averaging_ratio / 7).
+  if (S > 7.0) return rasterizeAveragedSpheresOpenVdb(positions, radius, support, halfWidth, xform);
   auto grid = openvdb::FloatGrid::create(background);
   grid->setTransform(xform);
   grid->setGridClass(openvdb::GRID_LEVEL_SET);

@@ -25,4 +25,10 @@ openvdb::FloatGrid::Ptr rasterizeAveragedSpheres(const std::vector<Eigen::Vector
                                                  double radius, double support, double halfWidth,
                                                  openvdb::math::Transform::Ptr xform);
 
+/// The same through openvdb::points::rasterizeSmoothSpheres (the reference; and the path for
+/// supports over 7 voxels).
+openvdb::FloatGrid::Ptr rasterizeAveragedSpheresOpenVdb(
+    const std::vector<Eigen::Vector3f>& positions, double radius, double support, double halfWidth,
+    openvdb::math::Transform::Ptr xform);
+
 }  // namespace sluice::surface::detail
