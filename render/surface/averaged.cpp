@@ -25,9 +25,9 @@ using Leaf = openvdb::FloatGrid::TreeType::LeafNodeType;
 /// The kernel sums of one leaf from `count` particles at leaf-local index coordinates (`px`,
 /// `py`, `pz`, relative to the leaf origin): for every voxel c of the leaf, `w` = sum of
 /// k = (1 - |P - c|^2 / S^2)^3 over the particles closer than S (index units), and `sx`, `sy`,
-/// `sz` = sum of k (P - c). Every row of 8 voxels within reach of a particle is computed whole
-/// and branch-free (a voxel out of reach adds 0), so the compiler vectorises it; the particles in
-/// the given order, so the sums are deterministic.
+/// `sz` = sum of k (P - c). Every row within reach of a particle is computed over the particle's
+/// z range in the leaf, branch-free (a voxel out of reach adds 0), so the compiler vectorises it;
+/// the particles in the given order, so the sums are deterministic.
 SLUICE_VECTOR_CLONES void averagedLeaf(const float* __restrict px, const float* __restrict py,
                                        const float* __restrict pz, std::size_t count, float S,
                                        float* __restrict w, float* __restrict sx,
@@ -44,6 +44,10 @@ SLUICE_VECTOR_CLONES void averagedLeaf(const float* __restrict px, const float* 
     const int x1 = std::min(7, static_cast<int>(std::floor(Px + S)));
     const int y0 = std::max(0, static_cast<int>(std::ceil(Py - S)));
     const int y1 = std::min(7, static_cast<int>(std::floor(Py + S)));
+    // The z range of the particle's reach in the leaf: a bound known only at run time also keeps
+    // GCC from unrolling the row loop completely, the form it then fails to vectorise.
+    const int z0 = std::max(0, static_cast<int>(std::ceil(Pz - S)));
+    const int z1 = std::min(8, static_cast<int>(std::floor(Pz + S)) + 1);
     float ez[8];
     for (int z = 0; z < 8; ++z)
       ez[z] = Pz - static_cast<float>(z);
@@ -54,7 +58,7 @@ SLUICE_VECTOR_CLONES void averagedLeaf(const float* __restrict px, const float* 
         const float r2 = ex * ex + ey * ey;
         if (r2 >= S2) continue;
         const int row = x * 64 + y * 8;
-        for (int z = 0; z < 8; ++z) {
+        for (int z = z0; z < z1; ++z) {
           const float a = std::max(1.0f - (r2 + ez[z] * ez[z]) * invS2, 0.0f);
           const float k = a * a * a;
           w[row + z] += k;
