@@ -8,7 +8,8 @@
 //           cached as a Sluice frame file under --cache-dir (default: bench_cache/ in the build
 //           directory), so only the first run pays for the simulation;
 //   dambreak_1m  the same dam break at 2.88 mm, 990,288 particles: a real ~1M splash. Opt-in (not
-//           in the default --scenes): generating it costs about 2,000-3,000 CPU s (run it once,
+//           in the default --scenes): generating it costs about 3,200 CPU s (34 min wall at two
+//           threads, measured in session 8; run it once,
 //           at low priority: nice -n 19); cached like the others.
 //   dambreak_refined  the 98k dam-break frame (dp 6.2 mm) with every particle replaced by the 8
 //           particles of a 2 x 2 x 2 lattice of spacing dp/2 centred on it (786,320 particles at
@@ -300,7 +301,7 @@ int main(int argc, char** argv) {
     if (std::size_t(b.nx) * b.ny * b.nz > maxParticles) break;
     const int n = clouds[i] >= 1000000 ? std::max(1, runs / 3) : runs;
     if (wanted("block")) report("block", block(b.nx, b.ny, b.nz, dp), n);
-    // The real ~1M dam break (about 2,000-3,000 CPU s of DFSPH to generate) only when asked for
+    // The real ~1M dam break (about 3,200 CPU s of DFSPH to generate) only when asked for
     // by name: the default run stays minutes long.
     if (i < 2 ? wanted("dambreak") : wanted("dambreak_1m")) {
       if (const auto frame = damBreak(damSpacings[i], dam)) {
