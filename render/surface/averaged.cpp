@@ -101,33 +101,10 @@ openvdb::FloatGrid::Ptr rasterizeAveragedSpheres(const std::vector<Eigen::Vector
   auto grid = openvdb::FloatGrid::create(background);
   grid->setTransform(xform);
   grid->setGridClass(openvdb::GRID_LEVEL_SET);
-  const std::size_t n = positions.size();
-  if (n == 0) return grid;
-  const openvdb::math::MapBase& map = *xform->baseMap();
-  // Index-space positions, binned by the leaf that holds them (sorted: each bin contiguous).
-  std::vector<openvdb::Vec3d> centres(n);
-  std::vector<std::pair<openvdb::Coord, std::uint32_t>> bins(n);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
-    for (std::size_t i = r.begin(); i < r.end(); ++i) {
-      const auto& p = positions[i];
-      centres[i] = map.applyInverseMap(openvdb::Vec3d(p.x(), p.y(), p.z()));
-      const openvdb::Coord c(openvdb::math::Floor(centres[i][0]),
-                             openvdb::math::Floor(centres[i][1]),
-                             openvdb::math::Floor(centres[i][2]));
-      bins[i] = {c & ~7, static_cast<std::uint32_t>(i)};
-    }
-  });
-  std::sort(bins.begin(), bins.end());
-  std::vector<openvdb::Coord> binOrigins;
-  std::vector<std::uint32_t> binFirst;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (i > 0 && bins[i].first == bins[i - 1].first) continue;
-    binOrigins.push_back(bins[i].first);
-    binFirst.push_back(static_cast<std::uint32_t>(i));
-  }
-  binFirst.push_back(static_cast<std::uint32_t>(n));
-  const std::vector<openvdb::Coord> leaves = neighbourLeaves(binOrigins);
-  const LeafTable table(binOrigins);
+  if (positions.empty()) return grid;
+  // Index-space positions, binned by the leaf that holds them.
+  const LeafBins bins(positions, *xform->baseMap());
+  const std::vector<openvdb::Coord>& leaves = bins.leaves;
   const float R = static_cast<float>(radius / dx);
   std::vector<std::unique_ptr<Leaf>> built(leaves.size());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 16), [&](const auto& r) {
@@ -138,18 +115,12 @@ openvdb::FloatGrid::Ptr rasterizeAveragedSpheres(const std::vector<Eigen::Vector
       nx.clear();
       ny.clear();
       nz.clear();
-      for (int a = -1; a <= 1; ++a)
-        for (int b = -1; b <= 1; ++b)
-          for (int c = -1; c <= 1; ++c) {
-            const std::int64_t u = table.find(o.offsetBy(8 * a, 8 * b, 8 * c));
-            if (u < 0) continue;
-            for (std::uint32_t k = binFirst[u]; k < binFirst[u + 1]; ++k) {
-              const openvdb::Vec3d& P = centres[bins[k].second];
-              nx.push_back(static_cast<float>(P[0] - o.x()));
-              ny.push_back(static_cast<float>(P[1] - o.y()));
-              nz.push_back(static_cast<float>(P[2] - o.z()));
-            }
-          }
+      bins.forEachNear(o, [&](std::uint32_t i) {
+        const openvdb::Vec3d& P = bins.centres[i];
+        nx.push_back(static_cast<float>(P[0] - o.x()));
+        ny.push_back(static_cast<float>(P[1] - o.y()));
+        nz.push_back(static_cast<float>(P[2] - o.z()));
+      });
       averagedLeaf(nx.data(), ny.data(), nz.data(), nx.size(), static_cast<float>(S), w, sx, sy,
                    sz);
       // Zhu & Bridson's field: the distance to the kernel-weighted mean position less the

@@ -4,9 +4,16 @@
 /// surface.cpp (union of spheres) and averaged.cpp (Zhu & Bridson). Needs only OpenVDB's Coord.
 
 #include <openvdb/math/Coord.h>
+#include <openvdb/math/Math.h>
+#include <openvdb/math/Vec3.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <cstdint>
+#include <memory>
+#include <utility>
 #include <vector>
 
 namespace sluice::surface::detail {
@@ -105,5 +112,62 @@ inline std::vector<openvdb::Coord> neighbourLeaves(const std::vector<openvdb::Co
                            lo.z() + 8 * static_cast<int>(k));
   return out;
 }
+
+/// Particles binned by the leaf that holds their index-space position: `centres` (index space,
+/// from `map`), the bins sorted by (leaf origin, particle), the sorted leaves of the bins'
+/// 27-leaf neighbourhoods (every leaf a particle can reach when its reach is under a leaf), and
+/// forEachNear, which visits the particles of the 27 bins around a leaf in a fixed order. Shared
+/// by the union-of-spheres raster (surface.cpp) and the averaged one (averaged.cpp).
+class LeafBins {
+ public:
+  template <class Map>
+  LeafBins(const std::vector<Eigen::Vector3f>& positions, const Map& map)
+      : centres(positions.size()), mBins(positions.size()) {
+    const std::size_t n = positions.size();
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
+      for (std::size_t i = r.begin(); i < r.end(); ++i) {
+        const auto& p = positions[i];
+        centres[i] = map.applyInverseMap(openvdb::Vec3d(p.x(), p.y(), p.z()));
+        const openvdb::Coord c(openvdb::math::Floor(centres[i][0]),
+                               openvdb::math::Floor(centres[i][1]),
+                               openvdb::math::Floor(centres[i][2]));
+        mBins[i] = {c & ~7, static_cast<std::uint32_t>(i)};
+      }
+    });
+    std::sort(mBins.begin(), mBins.end());
+    // The distinct bins, each the range mFirst[u] .. mFirst[u + 1] of mBins.
+    for (std::size_t i = 0; i < n; ++i) {
+      if (i > 0 && mBins[i].first == mBins[i - 1].first) continue;
+      mOrigins.push_back(mBins[i].first);
+      mFirst.push_back(static_cast<std::uint32_t>(i));
+    }
+    mFirst.push_back(static_cast<std::uint32_t>(n));
+    leaves = neighbourLeaves(mOrigins);
+    mTable = std::make_unique<LeafTable>(mOrigins);
+  }
+
+  /// Calls `visit(particle)` for every particle in the 27 bins around the leaf at `origin`: the
+  /// bins in (x, y, z) offset order, each in particle order.
+  template <class Visit>
+  void forEachNear(const openvdb::Coord& origin, Visit&& visit) const {
+    for (int a = -1; a <= 1; ++a)
+      for (int b = -1; b <= 1; ++b)
+        for (int c = -1; c <= 1; ++c) {
+          const std::int64_t u = mTable->find(origin.offsetBy(8 * a, 8 * b, 8 * c));
+          if (u < 0) continue;
+          for (std::uint32_t k = mFirst[u]; k < mFirst[u + 1]; ++k)
+            visit(mBins[k].second);
+        }
+  }
+
+  std::vector<openvdb::Vec3d> centres;  ///< index-space positions, in the input's order
+  std::vector<openvdb::Coord> leaves;   ///< sorted, distinct: the bins' 27-neighbourhoods
+
+ private:
+  std::vector<std::pair<openvdb::Coord, std::uint32_t>> mBins;
+  std::vector<openvdb::Coord> mOrigins;
+  std::vector<std::uint32_t> mFirst;
+  std::unique_ptr<LeafTable> mTable;  // refers to mOrigins
+};
 
 }  // namespace sluice::surface::detail

@@ -37,7 +37,6 @@ namespace sluice::surface {
 namespace {
 
 using GridT = openvdb::FloatGrid;
-using detail::LeafTable;
 using detail::neighbourLeaves;
 
 /// Narrow-band half width in voxels: OpenVDB's default, wide enough for the WENO5
@@ -145,38 +144,8 @@ std::size_t rasterizeSpheres(GridT& grid, const std::vector<Eigen::Vector3f>& po
   if (R < 1.5 || R > 100.0) return positions.size();  // ParticlesToLevelSet's mRmin, mRmax
   const double max = R + w, max2 = max * max, min2 = std::pow(std::max(0.0, R - w), 2);
   const float background = grid.background(), inside = -background;
-  const openvdb::math::MapBase& map = *grid.transform().baseMap();
-  const std::size_t n = positions.size();
-  std::vector<openvdb::Vec3d> centres(n);
-  // (leaf of the centre, particle), sorted: each leaf's particles contiguous.
-  std::vector<std::pair<openvdb::Coord, std::uint32_t>> bins(n);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
-    for (std::size_t i = r.begin(); i < r.end(); ++i) {
-      const auto& p = positions[i];
-      centres[i] = map.applyInverseMap(openvdb::Vec3d(p.x(), p.y(), p.z()));
-      const openvdb::Coord c(openvdb::math::Floor(centres[i][0]),
-                             openvdb::math::Floor(centres[i][1]),
-                             openvdb::math::Floor(centres[i][2]));
-      bins[i] = {c & ~7, static_cast<std::uint32_t>(i)};
-    }
-  });
-  std::sort(bins.begin(), bins.end());
-  // The distinct bins, each the range binFirst[u] .. binFirst[u + 1] of `bins`.
-  std::vector<openvdb::Coord> binOrigins;
-  std::vector<std::uint32_t> binFirst;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (i > 0 && bins[i].first == bins[i - 1].first) continue;
-    binOrigins.push_back(bins[i].first);
-    binFirst.push_back(static_cast<std::uint32_t>(i));
-  }
-  binFirst.push_back(static_cast<std::uint32_t>(n));
-  const std::vector<openvdb::Coord> leaves = neighbourLeaves(binOrigins);
-  const LeafTable table(binOrigins);
-  const auto binOf = [&](const openvdb::Coord& o) {
-    const std::int64_t u = table.find(o);
-    return u < 0 ? std::make_pair(bins.end(), bins.end())
-                 : std::make_pair(bins.begin() + binFirst[u], bins.begin() + binFirst[u + 1]);
-  };
+  const detail::LeafBins bins(positions, *grid.transform().baseMap());
+  const std::vector<openvdb::Coord>& leaves = bins.leaves;
   using Leaf = GridT::TreeType::LeafNodeType;
   std::vector<std::unique_ptr<Leaf>> built(leaves.size());
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 16), [&](const auto& r) {
@@ -186,13 +155,7 @@ std::size_t rasterizeSpheres(GridT& grid, const std::vector<Eigen::Vector3f>& po
       float v[512];
       std::uint8_t exact[512];
       near.clear();
-      for (int a = -1; a <= 1; ++a)
-        for (int b = -1; b <= 1; ++b)
-          for (int c = -1; c <= 1; ++c) {
-            const auto [lo, hi] = binOf(o.offsetBy(8 * a, 8 * b, 8 * c));
-            for (auto it = lo; it != hi; ++it)
-              near.push_back(centres[it->second]);
-          }
+      bins.forEachNear(o, [&](std::uint32_t i) { near.push_back(bins.centres[i]); });
       sphereLeaf(near.data(), near.size(), o.x(), o.y(), o.z(), dx, R, max, max2, min2, background,
                  v, exact);
       // Written straight into the leaf's buffer and value mask (v <= background everywhere).

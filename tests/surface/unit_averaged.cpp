@@ -43,17 +43,25 @@ void expectSameField(const openvdb::FloatGrid& mine, const openvdb::FloatGrid& r
   EXPECT_EQ(signs, 0u);
 }
 
+/// An nx x ny x nz cubic lattice of spacing dp, each particle moved by up to +-amplitude dp along
+/// each axis.
+std::vector<Eigen::Vector3f> jitteredBlock(int nx, int ny, int nz, double dp, float amplitude,
+                                           std::mt19937& rng) {
+  std::uniform_real_distribution<float> jitter(-amplitude * dp, amplitude * dp);
+  std::vector<Eigen::Vector3f> pos;
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j < ny; ++j)
+      for (int k = 0; k < nz; ++k)
+        pos.emplace_back((i + 0.5) * dp + jitter(rng), (j + 0.5) * dp + jitter(rng),
+                         (k + 0.5) * dp + jitter(rng));
+  return pos;
+}
+
 TEST(AveragedRaster, MatchesOpenVdbOnAJitteredBlockAndASpray) {
   openvdb::initialize();
   const double dp = 0.01;
   std::mt19937 rng(7);
-  std::uniform_real_distribution<float> jitter(-0.15f * dp, 0.15f * dp);
-  std::vector<Eigen::Vector3f> pos;
-  for (int i = 0; i < 18; ++i)
-    for (int j = 0; j < 12; ++j)
-      for (int k = 0; k < 15; ++k)
-        pos.emplace_back((i + 0.5) * dp + jitter(rng), (j + 0.5) * dp + jitter(rng),
-                         (k + 0.5) * dp + jitter(rng));
+  std::vector<Eigen::Vector3f> pos = jitteredBlock(18, 12, 15, dp, 0.15f, rng);
   // A loose spray above it: pairs, clumps and lone drops.
   std::uniform_real_distribution<float> spread(0.0f, 0.18f);
   for (int i = 0; i < 300; ++i)
@@ -69,13 +77,7 @@ TEST(AveragedRaster, MatchesOpenVdbAtAFinerVoxelAndAWiderSupport) {
   openvdb::initialize();
   const double dp = 0.01;
   std::mt19937 rng(11);
-  std::uniform_real_distribution<float> jitter(-0.1f * dp, 0.1f * dp);
-  std::vector<Eigen::Vector3f> pos;
-  for (int i = 0; i < 10; ++i)
-    for (int j = 0; j < 10; ++j)
-      for (int k = 0; k < 10; ++k)
-        pos.emplace_back((i + 0.5) * dp + jitter(rng), (j + 0.5) * dp + jitter(rng),
-                         (k + 0.5) * dp + jitter(rng));
+  const std::vector<Eigen::Vector3f> pos = jitteredBlock(10, 10, 10, dp, 0.1f, rng);
   // voxel dp / 3, support 2.3 dp: 6.9 voxels, the widest the own rasteriser takes.
   const auto xf = openvdb::math::Transform::createLinearTransform(dp / 3.0);
   const auto mine = rasterizeAveragedSpheres(pos, 1.1 * dp, 2.3 * dp, 3.0, xf);
