@@ -1,7 +1,8 @@
 #pragma once
 /// @file
 /// Internal to sluice::surface: leaf-origin bookkeeping shared by the per-leaf rasterisers of
-/// surface.cpp (union of spheres) and averaged.cpp (Zhu & Bridson). Needs only OpenVDB's Coord.
+/// surface.cpp (union of spheres) and averaged.cpp (Zhu & Bridson). Needs only OpenVDB's light
+/// math headers (Coord, Vec3), not its trees.
 
 #include <openvdb/math/Coord.h>
 #include <openvdb/math/Math.h>

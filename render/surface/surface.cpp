@@ -714,8 +714,8 @@ void writeVdb(const std::filesystem::path& path, GridT::Ptr grid) {
   });
 }
 
-/// OpenVDB's BoxSampler::trilinearInterpolation of the 2 x 2 x 2 values at `v` (strides `sy`,
-/// `sz` = 1 for y, z; x by `sx`) for the fractional coordinates `uvw`, term for term.
+/// OpenVDB's BoxSampler::trilinearInterpolation of the 2 x 2 x 2 values at `v` (x stride `sx`,
+/// y stride `sy`, z stride 1) for the fractional coordinates `uvw`, term for term.
 inline float trilinear(const float* v, int sx, int sy, const openvdb::Vec3d& uvw) {
   const auto lerp = [](float a, float b, double weight) {
     const double temp = (b - a) * weight;
@@ -732,9 +732,9 @@ inline float trilinear(const float* v, int sx, int sy, const openvdb::Vec3d& uvw
 /// openvdb::tools::BoxSampler::sample term for term (a zero gradient gives a zero normal). The
 /// samples of a vertex read the 4^3 voxels from one below to two above its voxel, which lie in a
 /// LeafWindow of two voxels' margin around the vertex's leaf. volumeToMesh emits its points leaf
-/// by leaf, so each thread gathers a window when its next point lies in another leaf (a few
-/// hundred points share one) instead of 48 accessor look-ups per point; a point whose leaf is a
-/// tile (not seen on the bench frames) takes the accessor.
+/// by leaf, so each thread gathers a window when its next point lies in another leaf (dozens of
+/// points share one) instead of 48 accessor look-ups per point; a point whose leaf is a tile (not
+/// seen on the bench frames) takes the accessor.
 void vertexNormals(const GridT& grid, const std::vector<openvdb::Vec3s>& points,
                    std::vector<Eigen::Vector3f>& normals) {
   using Window = LeafWindow<2, 3>;
@@ -743,7 +743,6 @@ void vertexNormals(const GridT& grid, const std::vector<openvdb::Vec3s>& points,
       tbb::blocked_range<std::size_t>(0, points.size(), 4096),
       [&](const tbb::blocked_range<std::size_t>& r) {
         openvdb::tree::ValueAccessor<const GridT::TreeType> acc(grid.tree());
-        auto slow = grid.getConstAccessor();
         const openvdb::math::Transform& xf = grid.transform();
         auto window = std::make_unique<Window>();
         openvdb::Coord windowOrigin(std::numeric_limits<int>::max());
@@ -766,8 +765,8 @@ void vertexNormals(const GridT& grid, const std::vector<openvdb::Vec3s>& points,
             openvdb::Vec3d e(0.0);
             e[a] = 0.5;
             if (!dense) {
-              n[a] = openvdb::tools::BoxSampler::sample(slow, p + e) -
-                     openvdb::tools::BoxSampler::sample(slow, p - e);
+              n[a] = openvdb::tools::BoxSampler::sample(acc, p + e) -
+                     openvdb::tools::BoxSampler::sample(acc, p - e);
               continue;
             }
             const auto sample = [&](const openvdb::Vec3d& q) {

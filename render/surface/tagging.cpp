@@ -23,11 +23,11 @@ namespace {
 using detail::formatNumber;
 using detail::poly6;
 
+constexpr std::uint32_t kLanes = 8;  ///< partial sums of addRow
+
 /// Uniform grid of cells half a radius wide over a set of particles, sorted by cell (counting
 /// sort): the neighbours of a particle within `radius` are within two cells of its own.
 /// Half-radius cells scan 0.58x the candidates of radius-wide ones (5^3 x 1/8 against 3^3 cells).
-constexpr std::uint32_t kLanes = 8;  ///< partial sums of rowSum
-
 class CellGrid {
  public:
   static constexpr long kReach = 2;
@@ -265,8 +265,7 @@ class CellGrid {
 /// was slower: interior particles went on for more rows). Float addition is monotone and every
 /// term is >= 0, so a partial laneSum never exceeds the whole one: `reached` is exactly whether
 /// the whole sum reaches `stopAt`, and the tags are exactly those of the densities (the whole
-/// sums). One function with
-/// its rows inlined, compiled for AVX2 and the baseline.
+/// sums). One function with its rows inlined, compiled for AVX2 and the baseline.
 struct SlotSum {
   float sum;  ///< the whole sum, or the partial one that reached stopAt
   bool reached;
