@@ -19,25 +19,59 @@
 
 namespace sluice::surface::detail {
 
-/// The position of a leaf origin in a sorted list of distinct leaf origins, or -1: a dense table
-/// over the list's bounding box in leaf units when that box is small (every frame of a tank), a
-/// binary search otherwise.
-class LeafTable {
+/// The bounding box of a set of leaf origins in leaf units, grown by `margin` leaves each way, and
+/// the rule of both tables below: an array over the box only when it has at most 64 cells per
+/// origin plus 2^20 (every frame of a tank), else a sort or a search (spray scattered far).
+class LeafBox {
  public:
-  explicit LeafTable(const std::vector<openvdb::Coord>& sorted) : mSorted(sorted) {
-    if (sorted.empty()) return;
-    mLo = mHi = sorted[0];
-    for (const auto& o : sorted) {
+  LeafBox(const std::vector<openvdb::Coord>& origins, int margin) {
+    if (origins.empty()) return;
+    mLo = mHi = origins[0];
+    for (const auto& o : origins) {
       mLo.minComponent(o);
       mHi.maxComponent(o);
     }
+    mLo.offset(-8 * margin);
+    mHi.offset(8 * margin);
     for (int a = 0; a < 3; ++a)
       mDims[a] = (std::int64_t(mHi[a]) - mLo[a]) / 8 + 1;
     const std::int64_t cells = mDims[0] * mDims[1] * mDims[2];
-    if (cells > std::int64_t(64) * std::int64_t(sorted.size()) + (1 << 20)) return;
-    mSlot.assign(static_cast<std::size_t>(cells), -1);
+    mDense = cells <= std::int64_t(64) * std::int64_t(origins.size()) + (1 << 20);
+  }
+  bool dense() const { return mDense; }
+  std::size_t cells() const { return static_cast<std::size_t>(mDims[0] * mDims[1] * mDims[2]); }
+  std::int64_t dim(int a) const { return mDims[a]; }
+  bool contains(const openvdb::Coord& o) const {
+    for (int a = 0; a < 3; ++a)
+      if (o[a] < mLo[a] || o[a] > mHi[a]) return false;
+    return true;
+  }
+  /// The cell of a leaf origin inside the box: ((x * ny) + y) * nz + z in leaf units.
+  std::size_t cell(const openvdb::Coord& o) const {
+    return static_cast<std::size_t>(
+        ((std::int64_t(o.x() - mLo.x()) / 8) * mDims[1] + (o.y() - mLo.y()) / 8) * mDims[2] +
+        (o.z() - mLo.z()) / 8);
+  }
+  /// The leaf origin of cell (i, j, k).
+  openvdb::Coord origin(std::int64_t i, std::int64_t j, std::int64_t k) const {
+    return mLo.offsetBy(8 * static_cast<int>(i), 8 * static_cast<int>(j), 8 * static_cast<int>(k));
+  }
+
+ private:
+  openvdb::Coord mLo, mHi;
+  std::int64_t mDims[3] = {0, 0, 0};
+  bool mDense = false;
+};
+
+/// The position of a leaf origin in a sorted list of distinct leaf origins, or -1: a dense table
+/// over the list's bounding box (LeafBox) when that box is small, a binary search otherwise.
+class LeafTable {
+ public:
+  explicit LeafTable(const std::vector<openvdb::Coord>& sorted) : mSorted(sorted), mBox(sorted, 0) {
+    if (sorted.empty() || !mBox.dense()) return;
+    mSlot.assign(mBox.cells(), -1);
     for (std::size_t u = 0; u < sorted.size(); ++u)
-      mSlot[static_cast<std::size_t>(cell(sorted[u]))] = static_cast<std::int32_t>(u);
+      mSlot[mBox.cell(sorted[u])] = static_cast<std::int32_t>(u);
   }
   std::int64_t find(const openvdb::Coord& o) const {
     if (mSorted.empty()) return -1;
@@ -45,40 +79,24 @@ class LeafTable {
       const auto it = std::lower_bound(mSorted.begin(), mSorted.end(), o);
       return it != mSorted.end() && *it == o ? it - mSorted.begin() : -1;
     }
-    for (int a = 0; a < 3; ++a)
-      if (o[a] < mLo[a] || o[a] > mHi[a]) return -1;
-    return mSlot[static_cast<std::size_t>(cell(o))];
+    return mBox.contains(o) ? mSlot[mBox.cell(o)] : -1;
   }
 
  private:
-  std::int64_t cell(const openvdb::Coord& o) const {
-    return ((std::int64_t(o.x() - mLo.x()) / 8) * mDims[1] + (o.y() - mLo.y()) / 8) * mDims[2] +
-           (o.z() - mLo.z()) / 8;
-  }
   const std::vector<openvdb::Coord>& mSorted;
-  openvdb::Coord mLo, mHi;
-  std::int64_t mDims[3] = {0, 0, 0};
+  LeafBox mBox;
   std::vector<std::int32_t> mSlot;
 };
 
 /// The sorted, distinct leaf origins of the 3 x 3 x 3 leaves around each of `origins` (leaf
-/// origins, any order, repeats allowed): a dense bitmap over their bounding box in leaf units,
-/// read out in Coord's lexicographic order, when the box is small (every frame of a tank); a
-/// sort of the 27 neighbours of each otherwise. The same list either way.
+/// origins, any order, repeats allowed): a dense bitmap over their bounding box grown by a leaf
+/// (LeafBox), read out in Coord's lexicographic order, when the box is small; a sort of the 27
+/// neighbours of each otherwise. The same list either way.
 inline std::vector<openvdb::Coord> neighbourLeaves(const std::vector<openvdb::Coord>& origins) {
   std::vector<openvdb::Coord> out;
   if (origins.empty()) return out;
-  openvdb::Coord lo = origins[0], hi = origins[0];
-  for (const auto& o : origins) {
-    lo.minComponent(o);
-    hi.maxComponent(o);
-  }
-  lo.offset(-8);
-  hi.offset(8);
-  const std::int64_t nx = (std::int64_t(hi.x()) - lo.x()) / 8 + 1,
-                     ny = (std::int64_t(hi.y()) - lo.y()) / 8 + 1,
-                     nz = (std::int64_t(hi.z()) - lo.z()) / 8 + 1;
-  if (nx * ny * nz > std::int64_t(64) * std::int64_t(origins.size()) + (1 << 20)) {
+  const LeafBox box(origins, 1);
+  if (!box.dense()) {
     out.reserve(27 * origins.size());
     for (const auto& o : origins)
       for (int a = -1; a <= 1; ++a)
@@ -90,27 +108,23 @@ inline std::vector<openvdb::Coord> neighbourLeaves(const std::vector<openvdb::Co
     return out;
   }
   // Marked separably: the origins, then spread along z, y and x by one leaf each way.
-  std::vector<std::uint8_t> on(static_cast<std::size_t>(nx * ny * nz), 0), tmp(on.size(), 0);
-  const auto at = [&](std::int64_t i, std::int64_t j, std::int64_t k) {
-    return static_cast<std::size_t>((i * ny + j) * nz + k);
-  };
+  std::vector<std::uint8_t> on(box.cells(), 0), tmp(on.size(), 0);
   for (const auto& o : origins)
-    on[at((o.x() - lo.x()) / 8, (o.y() - lo.y()) / 8, (o.z() - lo.z()) / 8)] = 1;
-  const std::int64_t n[3] = {nx, ny, nz};
+    on[box.cell(o)] = 1;
   for (int axis = 2; axis >= 0; --axis) {
-    const std::int64_t stride = axis == 2 ? 1 : axis == 1 ? nz : ny * nz;
+    const std::int64_t n = box.dim(axis);
+    const std::int64_t stride = axis == 2 ? 1 : axis == 1 ? box.dim(2) : box.dim(1) * box.dim(2);
     for (std::size_t c = 0; c < on.size(); ++c) {
-      const std::int64_t pos = (static_cast<std::int64_t>(c) / stride) % n[axis];
-      tmp[c] = on[c] | (pos > 0 ? on[c - stride] : 0) | (pos + 1 < n[axis] ? on[c + stride] : 0);
+      const std::int64_t pos = (static_cast<std::int64_t>(c) / stride) % n;
+      tmp[c] = on[c] | (pos > 0 ? on[c - stride] : 0) | (pos + 1 < n ? on[c + stride] : 0);
     }
     on.swap(tmp);
   }
-  for (std::int64_t i = 0; i < nx; ++i)
-    for (std::int64_t j = 0; j < ny; ++j)
-      for (std::int64_t k = 0; k < nz; ++k)
-        if (on[at(i, j, k)])
-          out.emplace_back(lo.x() + 8 * static_cast<int>(i), lo.y() + 8 * static_cast<int>(j),
-                           lo.z() + 8 * static_cast<int>(k));
+  std::size_t c = 0;
+  for (std::int64_t i = 0; i < box.dim(0); ++i)
+    for (std::int64_t j = 0; j < box.dim(1); ++j)
+      for (std::int64_t k = 0; k < box.dim(2); ++k, ++c)
+        if (on[c]) out.push_back(box.origin(i, j, k));
   return out;
 }
 
@@ -146,6 +160,9 @@ class LeafBins {
     leaves = neighbourLeaves(mOrigins);
     mTable = std::make_unique<LeafTable>(mOrigins);
   }
+  // The table refers to mOrigins: not copied or moved.
+  LeafBins(const LeafBins&) = delete;
+  LeafBins& operator=(const LeafBins&) = delete;
 
   /// Calls `visit(particle)` for every particle in the 27 bins around the leaf at `origin`: the
   /// bins in (x, y, z) offset order, each in particle order.
