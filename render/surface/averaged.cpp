@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <memory>
 #include <utility>
 
@@ -21,12 +22,18 @@ namespace {
 
 using Leaf = openvdb::FloatGrid::TreeType::LeafNodeType;
 
+/// Eight floats (ints) of a z row, as one AVX2 register (two SSE ones on the baseline).
+using Row = float __attribute__((vector_size(32)));
+using RowMask = std::int32_t __attribute__((vector_size(32)));
+
 /// The kernel sums of one leaf from `count` particles at leaf-local index coordinates (`px`,
 /// `py`, `pz`, relative to the leaf origin): for every voxel c of the leaf, `w` = sum of
 /// k = (1 - |P - c|^2 / S^2)^3 over the particles closer than S (index units), and `sx`, `sy`,
-/// `sz` = sum of k (P - c). Every row within reach of a particle is computed over the particle's
-/// z range in the leaf, branch-free (a voxel out of reach adds 0), so the compiler vectorises it;
-/// the particles in the given order, so the sums are deterministic.
+/// `sz` = sum of k (P - c). Every row within reach of a particle is computed whole as one vector
+/// (Row): the voxels of the row outside the particle's z range in the leaf keep their sums (a
+/// select, not an added 0, so no sum changes even in its sign of zero), the others add their
+/// term; the particles in the given order, so the sums are deterministic. (A loop over the z
+/// range vectorised only partly: most rows ran in the scalar remainder.)
 SLUICE_VECTOR_CLONES void averagedLeaf(const float* __restrict px, const float* __restrict py,
                                        const float* __restrict pz, std::size_t count, float S,
                                        float* __restrict w, float* __restrict sx,
@@ -36,6 +43,8 @@ SLUICE_VECTOR_CLONES void averagedLeaf(const float* __restrict px, const float* 
   std::fill_n(sx, 512, 0.0f);
   std::fill_n(sy, 512, 0.0f);
   std::fill_n(sz, 512, 0.0f);
+  const RowMask lane = {0, 1, 2, 3, 4, 5, 6, 7};
+  const Row laneF = {0.0f, 1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f, 7.0f};
   for (std::size_t i = 0; i < count; ++i) {
     const float Px = px[i], Py = py[i], Pz = pz[i];
     if (Pz + S < 0.0f || Pz - S > 7.0f) continue;
@@ -43,13 +52,11 @@ SLUICE_VECTOR_CLONES void averagedLeaf(const float* __restrict px, const float* 
     const int x1 = std::min(7, static_cast<int>(std::floor(Px + S)));
     const int y0 = std::max(0, static_cast<int>(std::ceil(Py - S)));
     const int y1 = std::min(7, static_cast<int>(std::floor(Py + S)));
-    // The z range of the particle's reach in the leaf: a bound known only at run time also keeps
-    // GCC from unrolling the row loop completely, the form it then fails to vectorise.
+    // The z range of the particle's reach in the leaf, as a lane mask.
     const int z0 = std::max(0, static_cast<int>(std::ceil(Pz - S)));
     const int z1 = std::min(8, static_cast<int>(std::floor(Pz + S)) + 1);
-    float ez[8];
-    for (int z = 0; z < 8; ++z)
-      ez[z] = Pz - static_cast<float>(z);
+    const RowMask inReach = (lane >= z0) & (lane < z1);
+    const Row ez = Pz - laneF, ez2 = ez * ez;
     for (int x = x0; x <= x1; ++x) {
       const float ex = Px - static_cast<float>(x);
       for (int y = y0; y <= y1; ++y) {
@@ -57,14 +64,22 @@ SLUICE_VECTOR_CLONES void averagedLeaf(const float* __restrict px, const float* 
         const float r2 = ex * ex + ey * ey;
         if (r2 >= S2) continue;
         const int row = x * 64 + y * 8;
-        for (int z = z0; z < z1; ++z) {
-          const float a = std::max(1.0f - (r2 + ez[z] * ez[z]) * invS2, 0.0f);
-          const float k = a * a * a;
-          w[row + z] += k;
-          sx[row + z] += k * ex;
-          sy[row + z] += k * ey;
-          sz[row + z] += k * ez[z];
-        }
+        Row a = 1.0f - (r2 + ez2) * invS2;
+        a = a < 0.0f ? Row{} : a;  // std::max(a, 0)
+        const Row k = a * a * a;
+        Row W, X, Y, Z;
+        std::memcpy(&W, w + row, sizeof W);
+        std::memcpy(&X, sx + row, sizeof X);
+        std::memcpy(&Y, sy + row, sizeof Y);
+        std::memcpy(&Z, sz + row, sizeof Z);
+        W = inReach ? W + k : W;
+        X = inReach ? X + k * ex : X;
+        Y = inReach ? Y + k * ey : Y;
+        Z = inReach ? Z + k * ez : Z;
+        std::memcpy(w + row, &W, sizeof W);
+        std::memcpy(sx + row, &X, sizeof X);
+        std::memcpy(sy + row, &Y, sizeof Y);
+        std::memcpy(sz + row, &Z, sizeof Z);
       }
     }
   }
