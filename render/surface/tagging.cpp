@@ -3,12 +3,12 @@
 #include "render/surface/tagging.h"
 
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_reduce.h>
 
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <cmath>
 #include <numeric>
 #include <sstream>
@@ -122,7 +122,7 @@ class CellGrid {
   /// range per row of cells; cells x0..x1 of a row are contiguous in the sorted order), in a fixed
   /// order, until `rows` returns true; returns whether it did.
   template <class Rows>
-  bool forEachRange(const Eigen::Vector3f& p, Rows&& rows) const {
+  [[gnu::always_inline]] bool forEachRange(const Eigen::Vector3f& p, Rows&& rows) const {
     long c[3];
     cellCoords(p, c);
     const long z0 = mIs3d ? std::max(0L, c[2] - kReach) : 0,
@@ -283,6 +283,38 @@ SLUICE_VECTOR_CLONES SlotSum slotSum(const CellGrid& grid, std::size_t s, float 
   return {sum, stopped || (stopAt >= 0.0f && sum * norm >= stopAt)};
 }
 
+/// Sets mark[t] for every sorted slot t within the radius of the particle in slot `s` (squared
+/// distance below r2, as scanSlots computes it: Eigen's squaredNorm sums dx^2 + (dy^2 + dz^2)), so
+/// the slots of scanInSphere. The ranges are forEachRange's whole cell rows, not the chord-cut
+/// ones: with each test one vector lane, the cut's square root per row cost more than the
+/// candidates it saved (CPU time 3x lower on the real 1M splash). Each range runs in blocks of
+/// kLanes; the last block's slots past the range are ORed with 0 (their bytes rewritten
+/// unchanged: `mark` has kLanes of padding and belongs to one thread). One function with its rows
+/// inlined, compiled for AVX2 and the baseline.
+SLUICE_VECTOR_CLONES void markSphere(const CellGrid& grid, std::size_t s, float r2,
+                                     std::uint8_t* __restrict mark) {
+  static constexpr std::uint8_t kKeep[2 * kLanes] = {1, 1, 1, 1, 1, 1, 1, 1,
+                                                     0, 0, 0, 0, 0, 0, 0, 0};
+  const Eigen::Vector3f p = grid.sorted(s);
+  const float px = p.x(), py = p.y(), pz = p.z();
+  grid.forEachRange(p, [&](std::uint32_t begin, std::uint32_t end) {
+    const float *x = grid.xs() + begin, *y = grid.ys() + begin, *z = grid.zs() + begin;
+    std::uint8_t* m = mark + begin;
+    const std::uint32_t len = end - begin;
+    const auto block = [&](std::uint32_t b, const std::uint8_t* keep) {
+      for (int l = 0; l < static_cast<int>(kLanes); ++l) {
+        const float dx = x[b + l] - px, dy = y[b + l] - py, dz = z[b + l] - pz;
+        m[b + l] |= keep[l] & static_cast<std::uint8_t>(dx * dx + (dy * dy + dz * dz) < r2);
+      }
+    };
+    std::uint32_t b = 0;
+    for (; b + kLanes <= len; b += kLanes)
+      block(b, kKeep);
+    if (b < len) block(b, kKeep + kLanes - (len - b));
+    return false;
+  });
+}
+
 /// The kernel density pass: relative densities into `density`, or, when `tags` is given, the tags
 /// instead (1 below 1 - threshold). The poly6 sum of each particle (slotSum) runs over the
 /// contiguous slot ranges of its cell rows, nearest rows first, in a fixed order: deterministic.
@@ -383,17 +415,25 @@ std::vector<std::uint8_t> expandTags(const sim::ParticleFrame& frame,
     return out;
   // Scattered from the tagged particles, a fraction of a fluid (gathering for every particle
   // scanned the deep interior too: CPU s 0.31-0.38 against 0.06-0.07 on the 1M block, 0.65-0.75
-  // against 0.18-0.24 on the 786k refined dam break). Concurrent writes only ever store 1, so the
-  // result does not depend on their order.
-  const CellGrid grid(frame.positions, frame.dimension == 3, radius);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, grid.size(), 4096), [&](const auto& r) {
+  // against 0.18-0.24 on the 786k refined dam break), in vectorised blocks (markSphere). Each
+  // thread marks its own copy of the sorted slots (a block rewrites the bytes of its whole
+  // width), and the copies are ORed: the result does not depend on which thread marked what.
+  const CellGrid grid(frame.positions, frame.dimension == 3, radius, /*coordinates=*/true);
+  const std::size_t n = grid.size();
+  const float r2 = static_cast<float>(radius * radius);
+  tbb::enumerable_thread_specific<std::vector<std::uint8_t>> marks(
+      [n] { return std::vector<std::uint8_t>(n + kLanes, 0); });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
+    std::uint8_t* mark = marks.local().data();
     for (std::size_t s = r.begin(); s < r.end(); ++s) {
       if (!tags[grid.order(s)]) continue;
-      grid.scanInSphere(grid.sorted(s), [&](std::uint32_t t, float) {
-        std::atomic_ref<std::uint8_t>(out[grid.order(t)]).store(1, std::memory_order_relaxed);
-        return false;
-      });
+      markSphere(grid, s, r2, mark);
     }
+  });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 14), [&](const auto& r) {
+    for (const auto& mark : marks)
+      for (std::size_t s = r.begin(); s < r.end(); ++s)
+        if (mark[s]) out[grid.order(s)] = 1;
   });
   return out;
 }
