@@ -139,14 +139,14 @@ class CellGrid {
 
   /// Calls `rows(begin, end)` for the sorted slot ranges that can hold a particle within the
   /// radius of `p`, nearest rows first (the cell rows in order of their offset from p's row, each
-  /// cut to the cells its chord through the sphere touches; a row the sphere misses is skipped),
-  /// until `rows` returns true; returns whether it did. Every particle closer than the radius is
-  /// in one range, and the ranges are a fixed function of p: deterministic. The cut skips about
-  /// a third of the candidates of forEachRange, which costs nothing in a sum over the kernel (a
-  /// skipped candidate lies beyond the support); the order lets a sum that only has to reach a
-  /// bound stop early.
+  /// whole, a row the sphere misses skipped), until `rows` returns true; returns whether it did.
+  /// Every particle closer than the radius is in one range, and the ranges are a fixed function
+  /// of p: deterministic. The order lets a sum that only has to reach a bound stop early. (Rows
+  /// cut to the chord of the sphere held a third fewer candidates, but the cut's square root per
+  /// row cost more than they did in vectorised row sums: tagging 25 % slower.)
   template <class Rows>
-  [[gnu::always_inline]] bool forEachRangeInSphere(const Eigen::Vector3f& p, Rows&& rows) const {
+  [[gnu::always_inline]] bool forEachRangeNearestFirst(const Eigen::Vector3f& p,
+                                                       Rows&& rows) const {
     // (dy, dz) cell offsets of the 5 x 5 rows, by dy^2 + dz^2.
     static constexpr int kRows[25][2] = {
         {0, 0},  {-1, 0}, {1, 0},  {0, -1},  {0, 1},   {-1, -1}, {1, -1}, {-1, 1}, {1, 1},
@@ -155,6 +155,7 @@ class CellGrid {
     long c[3];
     cellCoords(p, c);
     const float width = 1.0f / mInv, pad = 0.01f * width;
+    const long x0 = std::max(0L, c[0] - kReach), x1 = std::min(mDims[0] - 1, c[0] + kReach);
     for (const auto& o : kRows) {
       if (!mIs3d && o[1] != 0) continue;
       const long y = c[1] + o[0], z = c[2] + o[1];
@@ -166,26 +167,11 @@ class CellGrid {
         return std::max(0.0f, std::abs(p[a] - centre) - 0.5f * width - pad);
       };
       const float dy = gap(1, y), dz = mIs3d ? gap(2, z) : 0.0f;
-      const float chord2 = mRadius2 - dy * dy - dz * dz;
-      if (chord2 <= 0.0f) continue;
-      const float chord = std::sqrt(chord2) + pad;
-      // Cell of a coordinate as the grid assigns it (monotone in x), clamped to the reach.
-      const auto cellX = [&](float x) {
-        return std::clamp(static_cast<long>(std::max(0.0f, (x - mLo[0]) * mInv)),
-                          std::max(0L, c[0] - kReach), std::min(mDims[0] - 1, c[0] + kReach));
-      };
+      if (mRadius2 - dy * dy - dz * dz <= 0.0f) continue;
       const long row = (z * mDims[1] + y) * mDims[0];
-      if (rows(mStart[row + cellX(p[0] - chord)], mStart[row + cellX(p[0] + chord) + 1]))
-        return true;
+      if (rows(mStart[row + x0], mStart[row + x1 + 1])) return true;
     }
     return false;
-  }
-
-  /// scan() over the ranges of forEachRangeInSphere (a third fewer candidates).
-  template <class Visit>
-  bool scanInSphere(const Eigen::Vector3f& p, Visit&& visit) const {
-    return forEachRangeInSphere(
-        p, [&](std::uint32_t begin, std::uint32_t end) { return scanSlots(p, begin, end, visit); });
   }
 
   /// Same, but the cell of `p` first: a particle in a crowd finds a neighbour in a few distance
@@ -274,23 +260,23 @@ SLUICE_VECTOR_CLONES SlotSum slotSum(const CellGrid& grid, std::size_t s, float 
                                      float norm, float stopAt) {
   const Eigen::Vector3f p = grid.sorted(s);
   float acc[kLanes] = {};
-  const bool stopped = grid.forEachRangeInSphere(p, [&](std::uint32_t begin, std::uint32_t end) {
-    addRow(acc, grid.xs() + begin, grid.ys() + begin, grid.zs() + begin, end - begin, p.x(), p.y(),
-           p.z(), invSupport2);
-    return stopAt >= 0.0f && laneSum(acc) * norm >= stopAt;
-  });
+  const bool stopped =
+      grid.forEachRangeNearestFirst(p, [&](std::uint32_t begin, std::uint32_t end) {
+        addRow(acc, grid.xs() + begin, grid.ys() + begin, grid.zs() + begin, end - begin, p.x(),
+               p.y(), p.z(), invSupport2);
+        return stopAt >= 0.0f && laneSum(acc) * norm >= stopAt;
+      });
   const float sum = laneSum(acc);
   return {sum, stopped || (stopAt >= 0.0f && sum * norm >= stopAt)};
 }
 
 /// Sets mark[t] for every sorted slot t within the radius of the particle in slot `s` (squared
-/// distance below r2, as scanSlots computes it: Eigen's squaredNorm sums dx^2 + (dy^2 + dz^2)), so
-/// the slots of scanInSphere. The ranges are forEachRange's whole cell rows, not the chord-cut
-/// ones: with each test one vector lane, the cut's square root per row cost more than the
-/// candidates it saved (CPU time 3x lower on the real 1M splash). Each range runs in blocks of
-/// kLanes; the last block's slots past the range are ORed with 0 (their bytes rewritten
-/// unchanged: `mark` has kLanes of padding and belongs to one thread). One function with its rows
-/// inlined, compiled for AVX2 and the baseline.
+/// distance below r2, as scanSlots computes it: Eigen's squaredNorm sums dx^2 + (dy^2 + dz^2)).
+/// The ranges are forEachRange's whole cell rows; each runs in blocks of kLanes, the last block's
+/// slots past the range ORed with 0 (their bytes rewritten unchanged: `mark` has kLanes of
+/// padding and belongs to one thread). One function with its rows inlined, compiled for AVX2 and
+/// the baseline. Before, one scalar test and atomic store per candidate over chord-cut rows: 3x
+/// the CPU time on the real 1M splash.
 SLUICE_VECTOR_CLONES void markSphere(const CellGrid& grid, std::size_t s, float r2,
                                      std::uint8_t* __restrict mark) {
   static constexpr std::uint8_t kKeep[2 * kLanes] = {1, 1, 1, 1, 1, 1, 1, 1,
