@@ -143,7 +143,7 @@ class CellGrid {
   /// Every particle closer than the radius is in one range, and the ranges are a fixed function
   /// of p: deterministic. The order lets a sum that only has to reach a bound stop early. (Rows
   /// cut to the chord of the sphere held a third fewer candidates, but the cut's square root per
-  /// row cost more than they did in vectorised row sums: tagging 25 % slower.)
+  /// row cost more than they did in the vectorised row sums: the tag stage took a third longer.)
   template <class Rows>
   [[gnu::always_inline]] bool forEachRangeNearestFirst(const Eigen::Vector3f& p,
                                                        Rows&& rows) const {
