@@ -100,6 +100,8 @@ class CellGrid {
   }
 
   std::size_t size() const { return mOrder.size(); }
+  /// The squared radius in float, as the scans compare it.
+  float radius2() const { return mRadius2; }
   /// Frame index of the particle in sorted slot s.
   std::uint32_t order(std::size_t s) const { return mOrder[s]; }
   const Eigen::Vector3f& sorted(std::size_t s) const { return mSorted[s]; }
@@ -270,19 +272,20 @@ SLUICE_VECTOR_CLONES SlotSum slotSum(const CellGrid& grid, std::size_t s, float 
   return {sum, stopped || (stopAt >= 0.0f && sum * norm >= stopAt)};
 }
 
-/// Sets mark[t] for every sorted slot t within the radius of the particle in slot `s` (squared
-/// distance below r2, as scanSlots computes it: Eigen's squaredNorm sums dx^2 + (dy^2 + dz^2)).
+/// Sets mark[t] for every sorted slot t within the grid's radius of the particle in slot `s`
+/// (squared distance below radius2(), as scanSlots computes it: Eigen's squaredNorm sums
+/// dx^2 + (dy^2 + dz^2)).
 /// The ranges are forEachRange's whole cell rows; each runs in blocks of kLanes, the last block's
 /// slots past the range ORed with 0 (their bytes rewritten unchanged: `mark` has kLanes of
 /// padding and belongs to one thread). One function with its rows inlined, compiled for AVX2 and
 /// the baseline. Before, one scalar test and atomic store per candidate over chord-cut rows: 3x
 /// the CPU time on the real 1M splash.
-SLUICE_VECTOR_CLONES void markSphere(const CellGrid& grid, std::size_t s, float r2,
+SLUICE_VECTOR_CLONES void markSphere(const CellGrid& grid, std::size_t s,
                                      std::uint8_t* __restrict mark) {
   static constexpr std::uint8_t kKeep[2 * kLanes] = {1, 1, 1, 1, 1, 1, 1, 1,
                                                      0, 0, 0, 0, 0, 0, 0, 0};
   const Eigen::Vector3f p = grid.sorted(s);
-  const float px = p.x(), py = p.y(), pz = p.z();
+  const float px = p.x(), py = p.y(), pz = p.z(), r2 = grid.radius2();
   grid.forEachRange(p, [&](std::uint32_t begin, std::uint32_t end) {
     const float *x = grid.xs() + begin, *y = grid.ys() + begin, *z = grid.zs() + begin;
     std::uint8_t* m = mark + begin;
@@ -406,14 +409,13 @@ std::vector<std::uint8_t> expandTags(const sim::ParticleFrame& frame,
   // width), and the copies are ORed: the result does not depend on which thread marked what.
   const CellGrid grid(frame.positions, frame.dimension == 3, radius, /*coordinates=*/true);
   const std::size_t n = grid.size();
-  const float r2 = static_cast<float>(radius * radius);
   tbb::enumerable_thread_specific<std::vector<std::uint8_t>> marks(
       [n] { return std::vector<std::uint8_t>(n + kLanes, 0); });
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
     std::uint8_t* mark = marks.local().data();
     for (std::size_t s = r.begin(); s < r.end(); ++s) {
       if (!tags[grid.order(s)]) continue;
-      markSphere(grid, s, r2, mark);
+      markSphere(grid, s, mark);
     }
   });
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 14), [&](const auto& r) {
