@@ -19,15 +19,16 @@
 //   cloud   a stress case harsher than any dam break: half a settled layer, half thrown uniformly
 //           at random above it at a mean spacing of 1.5 dp (a foam of overlapping spheres).
 // Usage: bench_surface [--runs N] [--max-particles N] [--threads N] [--smooth N]
-// [--voxel-ratio R] [--adaptivity A] [--raster tagged|all|both]
+// [--voxel-ratio R] [--adaptivity A] [--mesher sluice|openvdb] [--raster tagged|all|both]
 // [--method filter_chain|averaged_positions|both]
 // [--scenes block,dambreak,dambreak_refined,cloud (default; also dambreak_1m)]
-// [--cache-dir DIR] [--dam-break-time T] [--no-generate] [--ply-dir DIR].
+// [--cache-dir DIR] [--dam-break-time T] [--no-generate] [--ply-dir DIR] [--vdb-dir DIR].
 // --ply-dir writes the mesh of every case (its last run) as
 // DIR/<scene>_<particles>_<raster>_<method>.ply, for comparing the meshes of two builds
-// (docs/benchmarks.md, "Session 7"); not timed. Each scene runs for every chosen raster mode and
-// smoothing method; "tag" is the tagging time (included in median_s). Results and the machine they
-// were measured on: docs/surface.md.
+// (docs/benchmarks.md, "Session 7"); --vdb-dir the level set of every case likewise as .vdb
+// (bench_mesher's input; one more reconstruction each); neither is timed. Each scene runs for every
+// chosen raster mode and smoothing method; "tag" is the tagging time (included in median_s).
+// Results and the machine they were measured on: docs/surface.md.
 
 #include <sys/resource.h>
 #include <tbb/global_control.h>
@@ -202,6 +203,7 @@ Result timeRuns(const ParticleFrame& frame, int runs) {
 
 std::vector<bool> gRasterModes{true};  // taggedRaster values to run
 std::filesystem::path gPlyDir;         // --ply-dir: where to write the meshes (empty: nowhere)
+std::filesystem::path gVdbDir;         // --vdb-dir: where to write the level sets (empty: nowhere)
 std::vector<sluice::surface::SmoothMethod> gMethods{sluice::surface::SmoothMethod::FilterChain};
 
 void report(const char* name, const ParticleFrame& frame, int runs) {
@@ -224,6 +226,14 @@ void report(const char* name, const ParticleFrame& frame, int runs) {
             gPlyDir / (std::string(name) + "_" + std::to_string(frame.size()) + "_" +
                        (tagged ? "tagged" : "all") + "_" + m + ".ply"),
             r.mesh);
+      }
+      if (!gVdbDir.empty()) {
+        // One more reconstruction, untimed, for its level set (bench_mesher's input).
+        std::filesystem::create_directories(gVdbDir);
+        sluice::surface::reconstructSurface(
+            frame, gParams, nullptr,
+            gVdbDir / (std::string(name) + "_" + std::to_string(frame.size()) + "_" +
+                       (tagged ? "tagged" : "all") + "_" + m + ".vdb"));
       }
     }
   }
@@ -255,10 +265,15 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--smooth")) gParams.smoothIterations = std::atoi(argv[i + 1]);
     if (!std::strcmp(argv[i], "--voxel-ratio")) gParams.voxelRatio = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--adaptivity")) gParams.adaptivity = std::atof(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--mesher")) {
+      gParams.mesher = !std::strcmp(argv[i + 1], "openvdb") ? sluice::surface::Mesher::OpenVdb
+                                                            : sluice::surface::Mesher::Sluice;
+    }
     if (!std::strcmp(argv[i], "--scenes")) scenes = argv[i + 1];
     if (!std::strcmp(argv[i], "--cache-dir")) dam.cacheDir = argv[i + 1];
     if (!std::strcmp(argv[i], "--dam-break-time")) dam.time = std::atof(argv[i + 1]);
     if (!std::strcmp(argv[i], "--ply-dir")) gPlyDir = argv[i + 1];
+    if (!std::strcmp(argv[i], "--vdb-dir")) gVdbDir = argv[i + 1];
     if (!std::strcmp(argv[i], "--raster")) {
       const std::string v = argv[i + 1];
       gRasterModes = v == "all"    ? std::vector<bool>{false}

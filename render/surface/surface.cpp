@@ -30,6 +30,8 @@
 #include "common/errors.h"
 #include "render/surface/averaged.h"
 #include "render/surface/leaf_bins.h"
+#include "render/surface/leaf_window.h"
+#include "render/surface/mesher.h"
 #include "render/surface/poly6.h"
 #include "render/surface/tagging.h"
 
@@ -37,6 +39,7 @@ namespace sluice::surface {
 namespace {
 
 using GridT = openvdb::FloatGrid;
+using detail::LeafWindow;
 using detail::neighbourLeaves;
 
 /// Narrow-band half width in voxels: OpenVDB's default, wide enough for the WENO5
@@ -438,69 +441,6 @@ void stampDrops(GridT& grid, const std::vector<Eigen::Vector3f>& drops, double d
 using TrackerT = openvdb::tools::LevelSetTracker<GridT>;
 using FloatLeaf = GridT::TreeType::LeafNodeType;
 
-/// A leaf's values and the `Pad`-voxel margins its stencil reads from the neighbour leaves, as
-/// one dense block of (8 + 2 Pad)^3 floats (index ((x + Pad) * side + y + Pad) * side + z + Pad
-/// for the leaf's local x, y, z in -Pad .. 7 + Pad). Only the neighbours across at most `Axes`
-/// faces are gathered: 1, the six face slabs (the cross of the WENO5 stencil); 2, also the twelve
-/// edge columns (the curvature stencil's mixed differences). A missing neighbour leaf is one tile
-/// value.
-template <int Pad, int Axes>
-class LeafWindow {
- public:
-  static constexpr int kPad = Pad, kSide = 8 + 2 * Pad;
-
-  void gather(const FloatLeaf& leaf, openvdb::tree::ValueAccessor<const GridT::TreeType>& acc) {
-    const float* self = leaf.buffer().data();
-    for (int x = 0; x < 8; ++x)
-      for (int y = 0; y < 8; ++y)
-        copyRun<8>(self + x * 64 + y * 8, mV + at(x, y, 0));
-    const openvdb::Coord o = leaf.origin();
-    for (int a = -1; a <= 1; ++a)
-      for (int b = -1; b <= 1; ++b)
-        for (int c = -1; c <= 1; ++c) {
-          const int across = (a != 0) + (b != 0) + (c != 0);
-          if (across == 0 || across > Axes) continue;
-          const openvdb::Coord no = o.offsetBy(8 * a, 8 * b, 8 * c);
-          const FloatLeaf* nb = acc.probeConstLeaf(no);
-          const float tile = nb ? 0.0f : acc.getValue(no);
-          const float* d = nb ? nb->buffer().data() : nullptr;
-          // Window range along one axis for neighbour offset k: the margin below, the leaf,
-          // or the margin above.
-          const auto lo = [](int k) { return k < 0 ? -Pad : k == 0 ? 0 : 8; };
-          const auto hi = [](int k) { return k < 0 ? 0 : k == 0 ? 8 : 8 + Pad; };
-          // z runs, contiguous in the leaf and in the window.
-          const int z0 = lo(c);
-          for (int x = lo(a); x < hi(a); ++x)
-            for (int y = lo(b); y < hi(b); ++y) {
-              float* w = mV + at(x, y, z0);
-              if (d) {
-                const float* from = d + ((x + 8) % 8) * 64 + ((y + 8) % 8) * 8 + (z0 + 8) % 8;
-                c == 0 ? copyRun<8>(from, w) : copyRun<Pad>(from, w);
-              } else {
-                c == 0 ? fillRun<8>(tile, w) : fillRun<Pad>(tile, w);
-              }
-            }
-        }
-  }
-  static int at(int x, int y, int z) { return ((x + Pad) * kSide + y + Pad) * kSide + z + Pad; }
-  const float* data() const { return mV; }
-
- private:
-  // Runs of a length known at compile time, copied inline (std::copy_n of a run length known
-  // only at run time was a memmove call per run: 3.5 % of the filter chain's CPU time).
-  template <int N>
-  static void copyRun(const float* from, float* to) {
-    for (int k = 0; k < N; ++k)
-      to[k] = from[k];
-  }
-  template <int N>
-  static void fillRun(float v, float* to) {
-    for (int k = 0; k < N; ++k)
-      to[k] = v;
-  }
-
-  float mV[kSide * kSide * kSide];
-};
 using WenoWindow = LeafWindow<3, 1>;
 using CurvatureWindow = LeafWindow<1, 2>;
 
@@ -714,78 +654,50 @@ void writeVdb(const std::filesystem::path& path, GridT::Ptr grid) {
   });
 }
 
-/// OpenVDB's BoxSampler::trilinearInterpolation of the 2 x 2 x 2 values at `v` (x stride `sx`,
-/// y stride `sy`, z stride 1) for the fractional coordinates `uvw`, term for term.
-inline float trilinear(const float* v, int sx, int sy, const openvdb::Vec3d& uvw) {
-  const auto lerp = [](float a, float b, double weight) {
-    const double temp = (b - a) * weight;
-    return static_cast<float>(a + static_cast<float>(temp));
-  };
-  return lerp(
-      lerp(lerp(v[0], v[1], uvw[2]), lerp(v[sy], v[sy + 1], uvw[2]), uvw[1]),
-      lerp(lerp(v[sx], v[sx + 1], uvw[2]), lerp(v[sx + sy], v[sx + sy + 1], uvw[2]), uvw[1]),
-      uvw[0]);
-}
+/// The mesh of `grid`'s zero crossing by openvdb::tools::volumeToMesh at `adaptivity` (> 0: the
+/// cells of flat regions merged), its polygons wound counter-clockwise seen from outside, and
+/// its vertex normals (detail::vertexNormals).
+void meshOpenVdb(const GridT& grid, double adaptivity, render::Mesh& mesh) {
+  std::vector<openvdb::Vec3s> points;
+  std::vector<openvdb::Vec3I> tris;
+  std::vector<openvdb::Vec4I> quads;
+  openvdb::tools::volumeToMesh(grid, points, tris, quads, 0.0, adaptivity);
 
-/// The unit gradient of `grid` at each of `points` (index space from the grid's transform):
-/// central differences of trilinear samples half a voxel apart along each axis, the values of
-/// openvdb::tools::BoxSampler::sample term for term (a zero gradient gives a zero normal). The
-/// samples of a vertex read the 4^3 voxels from one below to two above its voxel, which lie in a
-/// LeafWindow of two voxels' margin around the vertex's leaf. volumeToMesh emits its points leaf
-/// by leaf, so each thread gathers a window when its next point lies in another leaf (dozens of
-/// points share one) instead of 48 accessor look-ups per point; a point whose leaf is a tile (not
-/// seen on the bench frames) takes the accessor.
-void vertexNormals(const GridT& grid, const std::vector<openvdb::Vec3s>& points,
-                   std::vector<Eigen::Vector3f>& normals) {
-  using Window = LeafWindow<2, 3>;
-  constexpr int kS = Window::kSide;
-  tbb::parallel_for(
-      tbb::blocked_range<std::size_t>(0, points.size(), 4096),
-      [&](const tbb::blocked_range<std::size_t>& r) {
-        openvdb::tree::ValueAccessor<const GridT::TreeType> acc(grid.tree());
-        const openvdb::math::Transform& xf = grid.transform();
-        auto window = std::make_unique<Window>();
-        openvdb::Coord windowOrigin(std::numeric_limits<int>::max());
-        for (std::size_t i = r.begin(); i < r.end(); ++i) {
-          const openvdb::Vec3d p = xf.worldToIndex(openvdb::Vec3d(points[i]));
-          const openvdb::Coord origin =
-              openvdb::Coord(static_cast<int>(std::floor(p[0])), static_cast<int>(std::floor(p[1])),
-                             static_cast<int>(std::floor(p[2]))) &
-              ~7;
-          bool dense = origin == windowOrigin;
-          if (!dense) {
-            if (const FloatLeaf* leaf = acc.probeConstLeaf(origin)) {
-              window->gather(*leaf, acc);
-              windowOrigin = origin;
-              dense = true;
-            }
-          }
-          openvdb::Vec3d n;
-          for (int a = 0; a < 3; ++a) {
-            openvdb::Vec3d e(0.0);
-            e[a] = 0.5;
-            if (!dense) {
-              n[a] = openvdb::tools::BoxSampler::sample(acc, p + e) -
-                     openvdb::tools::BoxSampler::sample(acc, p - e);
-              continue;
-            }
-            const auto sample = [&](const openvdb::Vec3d& q) {
-              const int x = static_cast<int>(std::floor(q[0])),
-                        y = static_cast<int>(std::floor(q[1])),
-                        z = static_cast<int>(std::floor(q[2]));
-              const openvdb::Vec3d uvw = q - openvdb::Vec3d(x, y, z);
-              return trilinear(
-                  window->data() + Window::at(x - origin.x(), y - origin.y(), z - origin.z()),
-                  kS * kS, kS, uvw);
-            };
-            n[a] = sample(p + e) - sample(p - e);
-          }
-          const double len = n.length();
-          normals[i] =
-              len > 0 ? Eigen::Vector3f(float(n.x() / len), float(n.y() / len), float(n.z() / len))
-                      : Eigen::Vector3f::Zero();
-        }
-      });
+  mesh.vertices.resize(points.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 1 << 14), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i)
+      mesh.vertices[i] = Eigen::Vector3f(points[i].x(), points[i].y(), points[i].z());
+  });
+  // volumeToMesh winds its polygons clockwise seen from outside (the Houdini convention);
+  // OpenGL's front faces are counter-clockwise, so every polygon is reversed. Each polygon has
+  // its fixed place in the list (the triangles, then two per quad), filled in parallel.
+  mesh.triangles.resize(tris.size() + 2 * quads.size());
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, tris.size(), 1 << 14), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i)
+      mesh.triangles[i] = {tris[i][2], tris[i][1], tris[i][0]};
+  });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, quads.size(), 1 << 14), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i < r.end(); ++i) {
+      // Split along the shorter diagonal: better-shaped triangles, and a rule that depends on the
+      // geometry only, so the split is as deterministic as the points.
+      const auto& q = quads[i];
+      auto* out = &mesh.triangles[tris.size() + 2 * i];
+      const float d02 = (points[q[0]] - points[q[2]]).lengthSqr();
+      const float d13 = (points[q[1]] - points[q[3]]).lengthSqr();
+      if (d02 <= d13) {
+        out[0] = {q[2], q[1], q[0]};
+        out[1] = {q[0], q[3], q[2]};
+      } else {
+        out[0] = {q[3], q[1], q[0]};
+        out[1] = {q[3], q[2], q[1]};
+      }
+    }
+  });
+
+  // Normals: the level set's gradient (central differences of trilinear samples, half a voxel
+  // apart) points out of the fluid because the inside is negative.
+  mesh.normals.resize(points.size());
+  detail::vertexNormals(grid, points, mesh.normals);
 }
 
 render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& params,
@@ -976,58 +888,23 @@ render::Mesh reconstruct(const sim::ParticleFrame& frame, const SurfaceParams& p
   if (vdbPath) writeVdb(*vdbPath, grid);  // counted in neither stage: it is I/O
   t0 = Clock::now();
 
-  std::vector<openvdb::Vec3s> points;
-  std::vector<openvdb::Vec3I> tris;
-  std::vector<openvdb::Vec4I> quads;
-  openvdb::tools::volumeToMesh(*grid, points, tris, quads, 0.0, params.adaptivity);
-
-  mesh.vertices.resize(points.size());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, points.size(), 1 << 14), [&](const auto& r) {
-    for (std::size_t i = r.begin(); i < r.end(); ++i)
-      mesh.vertices[i] = Eigen::Vector3f(points[i].x(), points[i].y(), points[i].z());
-  });
-  // volumeToMesh winds its polygons clockwise seen from outside (the Houdini convention);
-  // OpenGL's front faces are counter-clockwise, so every polygon is reversed. Each polygon has
-  // its fixed place in the list (the triangles, then two per quad), filled in parallel.
-  mesh.triangles.resize(tris.size() + 2 * quads.size());
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, tris.size(), 1 << 14), [&](const auto& r) {
-    for (std::size_t i = r.begin(); i < r.end(); ++i)
-      mesh.triangles[i] = {tris[i][2], tris[i][1], tris[i][0]};
-  });
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, quads.size(), 1 << 14), [&](const auto& r) {
-    for (std::size_t i = r.begin(); i < r.end(); ++i) {
-      // Split along the shorter diagonal: better-shaped triangles, and a rule that depends on the
-      // geometry only, so the split is as deterministic as the points.
-      const auto& q = quads[i];
-      auto* out = &mesh.triangles[tris.size() + 2 * i];
-      const float d02 = (points[q[0]] - points[q[2]]).lengthSqr();
-      const float d13 = (points[q[1]] - points[q[3]]).lengthSqr();
-      if (d02 <= d13) {
-        out[0] = {q[2], q[1], q[0]};
-        out[1] = {q[0], q[3], q[2]};
-      } else {
-        out[0] = {q[3], q[1], q[0]};
-        out[1] = {q[3], q[2], q[1]};
-      }
-    }
-  });
-
-  // Normals: the level set's gradient (central differences of trilinear samples, half a voxel
-  // apart) points out of the fluid because the inside is negative.
-  mesh.normals.resize(points.size());
-  vertexNormals(*grid, points, mesh.normals);
+  if (params.adaptivity > 0.0 || params.mesher == Mesher::OpenVdb) {
+    meshOpenVdb(*grid, params.adaptivity, mesh);
+  } else {
+    detail::meshZeroCrossing(*grid, mesh);
+  }
   // A vertex on a flat spot of the field (a crease where two fronts meet) has no gradient: fall
   // back to its area-weighted face normal. Serial, so the sums are deterministic.
   if (std::any_of(mesh.normals.begin(), mesh.normals.end(),
                   [](const Eigen::Vector3f& n) { return n.isZero(); })) {
-    std::vector<Eigen::Vector3f> faceSum(points.size(), Eigen::Vector3f::Zero());
+    std::vector<Eigen::Vector3f> faceSum(mesh.vertices.size(), Eigen::Vector3f::Zero());
     for (const auto& t : mesh.triangles) {
       const Eigen::Vector3f& a = mesh.vertices[t[0]];
       const Eigen::Vector3f n = (mesh.vertices[t[1]] - a).cross(mesh.vertices[t[2]] - a);
       for (std::uint32_t v : t)
         faceSum[v] += n;
     }
-    for (std::size_t i = 0; i < points.size(); ++i) {
+    for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
       if (mesh.normals[i].isZero()) mesh.normals[i] = faceSum[i].normalized();
     }
   }

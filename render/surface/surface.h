@@ -25,11 +25,21 @@ enum class SmoothMethod {
   AveragedPositions,
 };
 
+/// How the level set becomes triangles.
+enum class Mesher {
+  /// Sluice's own (render/surface/mesher.h): volumeToMesh's uniform mesh, built leaf by leaf
+  /// with its vertex normals; the mesh of adaptivity 0.
+  Sluice,
+  /// openvdb::tools::volumeToMesh; the mesh of every adaptivity > 0.
+  OpenVdb,
+};
+
 struct SurfaceParams {
-  double voxelRatio = 0.5;   ///< voxel size / particle spacing (dimensionless)
-  double radiusRatio = 1.0;  ///< particle sphere radius / particle spacing (dimensionless)
-  double adaptivity = 0.0;   ///< volumeToMesh adaptivity, 0..1
-  int smoothIterations = 2;  ///< level-set smoothing passes (0: none; FilterChain only)
+  double voxelRatio = 0.5;         ///< voxel size / particle spacing (dimensionless)
+  double radiusRatio = 1.0;        ///< particle sphere radius / particle spacing (dimensionless)
+  double adaptivity = 0.0;         ///< volumeToMesh adaptivity, 0..1 (> 0: Mesher::OpenVdb)
+  Mesher mesher = Mesher::Sluice;  ///< the mesher at adaptivity 0
+  int smoothIterations = 2;        ///< level-set smoothing passes (0: none; FilterChain only)
   SmoothMethod method = SmoothMethod::FilterChain;
   /// Averaged positions: kernel support over particle spacing (dimensionless, >= radius_ratio).
   double averagingRatio = 2.0;
