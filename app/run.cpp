@@ -227,6 +227,10 @@ json makeRunJson(const Scene& scene, const RunOptions& options, const StagePlan&
                                    ? "filter_chain"
                                    : "averaged_positions"},
                     {"tagged_raster", scene.surface.taggedRaster},
+                    {"mesher", scene.surface.adaptivity > 0.0 ||
+                                       scene.surface.mesher == surface::Mesher::OpenVdb
+                                   ? "openvdb"
+                                   : "sluice"},
                     {"exports", report.surfaceExports},
                     {"particles_dropped_last_frame", report.particlesDroppedLast},
                     {"particles_dropped_total", report.particlesDroppedTotal},

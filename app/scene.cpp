@@ -1749,10 +1749,11 @@ Scene parseScene(std::string_view text, const std::string& displayName,
             r.error(p + "/" + item.key(), "applies to 3D scenes only");
         }
       }
-      if (!r.object(v, p,
-                    {"voxel_ratio", "radius_ratio", "smooth_iterations", "adaptivity", "method",
-                     "averaging_ratio", "tagged_raster", "tag_threshold", "tag_support_ratio",
-                     "export_vdb", "export_ply", "view_2d", "contour_cell_ratio"}))
+      if (!r.object(
+              v, p,
+              {"voxel_ratio", "radius_ratio", "smooth_iterations", "adaptivity", "mesher", "method",
+               "averaging_ratio", "tagged_raster", "tag_threshold", "tag_support_ratio",
+               "export_vdb", "export_ply", "view_2d", "contour_cell_ratio"}))
         return;
       read2d();
       with(v, p, "tag_support_ratio", [&](const json& x, const std::string& q) {
@@ -1761,10 +1762,11 @@ Scene parseScene(std::string_view text, const std::string& displayName,
       });
       return;
     }
-    if (!r.object(v, p,
-                  {"voxel_ratio", "radius_ratio", "smooth_iterations", "adaptivity", "method",
-                   "averaging_ratio", "tagged_raster", "tag_threshold", "tag_support_ratio",
-                   "export_vdb", "export_ply", "view_2d", "contour_cell_ratio"}))
+    if (!r.object(
+            v, p,
+            {"voxel_ratio", "radius_ratio", "smooth_iterations", "adaptivity", "mesher", "method",
+             "averaging_ratio", "tagged_raster", "tag_threshold", "tag_support_ratio", "export_vdb",
+             "export_ply", "view_2d", "contour_cell_ratio"}))
       return;
     read2d();
     surface::SurfaceParams& s = scene.surface;
@@ -1780,6 +1782,10 @@ Scene parseScene(std::string_view text, const std::string& displayName,
     });
     with(v, p, "adaptivity", [&](const json& x, const std::string& q) {
       if (auto d = r.number(x, q); d && r.within(q, *d, 0.0, 1.0)) s.adaptivity = *d;
+    });
+    with(v, p, "mesher", [&](const json& x, const std::string& q) {
+      if (auto m = r.choice(x, q, {"sluice", "openvdb"}))
+        s.mesher = *m == "sluice" ? surface::Mesher::Sluice : surface::Mesher::OpenVdb;
     });
     with(v, p, "method", [&](const json& x, const std::string& q) {
       if (auto m = r.choice(x, q, {"filter_chain", "averaged_positions"})) {

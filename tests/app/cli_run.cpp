@@ -231,6 +231,7 @@ TEST(CliRun, SurfaceExportsWithoutFramesWriteVdbAndPlyPerFrame) {
   EXPECT_EQ(j["surface"]["frames"], frames);
   EXPECT_EQ(j["surface"]["exports"], json::array({"vdb", "ply"}));
   EXPECT_EQ(j["surface"]["method"], "averaged_positions");
+  EXPECT_EQ(j["surface"]["mesher"], "sluice");
   EXPECT_GT(j["surface"]["particles_tagged_last_frame"].get<long long>(), 0);
   EXPECT_LT(j["surface"]["particles_tagged_last_frame"].get<long long>(),
             j["particles"]["fluid"].get<long long>());

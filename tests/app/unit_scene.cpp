@@ -456,6 +456,21 @@ TEST(SceneErrors, UnknownKeyGetsAHint) {
       << joined(errors);
 }
 
+TEST(SceneLoad, MesherChoiceAndItsError) {
+  json j = minimalScene();
+  EXPECT_EQ(parseScene(j.dump(), "min.json", "min.json").surface.mesher,
+            sluice::surface::Mesher::Sluice);
+  j["surface"]["mesher"] = "openvdb";
+  EXPECT_EQ(parseScene(j.dump(), "min.json", "min.json").surface.mesher,
+            sluice::surface::Mesher::OpenVdb);
+  j["surface"]["mesher"] = "opnvdb";
+  const auto errors = errorsOf(j.dump(), "X.json");
+  ASSERT_EQ(errors.size(), 1u) << joined(errors);
+  EXPECT_EQ(errors[0],
+            "X.json: /surface/mesher: expected one of 'sluice', 'openvdb', got 'opnvdb' (did you "
+            "mean 'openvdb'?)");
+}
+
 TEST(SceneErrors, SyntaxErrorNamesLineAndColumn) {
   const std::string text = "{\n  \"dimension\": 3,\n  \"container\": { \"min\": [0, 0, 0] ]\n}\n";
   const auto errors = errorsOf(text);
