@@ -132,8 +132,7 @@ bool mayCoverACentre(const std::array<std::uint32_t, 3>& tri, const std::vector<
 }  // namespace
 
 void PixelCentreCuller::cull(const std::vector<Eigen::Vector3f>& vertices,
-                             const std::vector<std::array<std::uint32_t, 3>>& triangles,
-                             const std::vector<CullTarget>& targets,
+                             const TriangleList& triangles, const std::vector<CullTarget>& targets,
                              const std::vector<std::vector<std::uint32_t>*>& outs) {
   const std::size_t nt = targets.size();
   if (nt > kMaxTargets || outs.size() != nt)

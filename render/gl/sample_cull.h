@@ -10,6 +10,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "render/common/mesh.h"
+
 namespace sluice::render {
 
 /// Margin, in pixels, by which a triangle is widened before its coverage is tested: far above
@@ -39,14 +41,12 @@ class PixelCentreCuller {
   /// of triangles for all targets, so the result does not depend on the thread count. Indices
   /// must be in range (the caller checks); `outs` has one vector per target. A target larger
   /// than kMaxSize keeps every triangle.
-  void cull(const std::vector<Eigen::Vector3f>& vertices,
-            const std::vector<std::array<std::uint32_t, 3>>& triangles,
+  void cull(const std::vector<Eigen::Vector3f>& vertices, const TriangleList& triangles,
             const std::vector<CullTarget>& targets,
             const std::vector<std::vector<std::uint32_t>*>& outs);
 
   /// One target (see above).
-  void cull(const std::vector<Eigen::Vector3f>& vertices,
-            const std::vector<std::array<std::uint32_t, 3>>& triangles,
+  void cull(const std::vector<Eigen::Vector3f>& vertices, const TriangleList& triangles,
             const Eigen::Matrix4f& viewProj, int width, int height,
             std::vector<std::uint32_t>& out) {
     cull(vertices, triangles, {CullTarget{viewProj, width, height}}, {&out});

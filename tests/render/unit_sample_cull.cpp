@@ -16,7 +16,7 @@
 namespace sluice::render {
 namespace {
 
-using Triangles = std::vector<std::array<std::uint32_t, 3>>;
+using Triangles = TriangleList;
 
 /// Clip transform that maps window coordinates (x, y in pixels of a width x height target, z
 /// ignored) to themselves: NDC = 2 p / size - 1, w = 1.

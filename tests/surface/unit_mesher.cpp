@@ -148,6 +148,52 @@ TEST(Mesher, SphereMatchesVolumeToMeshVertexForVertex) {
   }
 }
 
+/// The number of connected pieces of the mesh (triangles sharing a vertex are connected).
+int pieces(const sluice::render::Mesh& m) {
+  std::vector<std::uint32_t> parent(m.vertices.size());
+  for (std::uint32_t i = 0; i < parent.size(); ++i)
+    parent[i] = i;
+  const auto find = [&](std::uint32_t v) {
+    while (parent[v] != v)
+      v = parent[v] = parent[parent[v]];
+    return v;
+  };
+  for (const auto& t : m.triangles) {
+    parent[find(t[1])] = find(t[0]);
+    parent[find(t[2])] = find(t[0]);
+  }
+  int n = 0;
+  for (std::uint32_t i = 0; i < parent.size(); ++i)
+    n += find(i) == i;
+  return n;
+}
+
+TEST(Mesher, AmbiguousFaceJoinsItsInsideCornersWhereTheBilinearSaddleIsInside) {
+  // Two inside voxels diagonal on one cell face, everything else outside. The bilinear surface
+  // on the face joins them when the inside values outweigh the outside ones (|inside| >
+  // |outside|: the saddle is inside), else it keeps them apart: one piece, or two.
+  openvdb::initialize();
+  for (const auto& [inside, outside, expected] :
+       {std::tuple{-1.0f, 0.1f, 1}, std::tuple{-0.1f, 1.0f, 2}}) {
+    auto grid = openvdb::FloatGrid::create(outside);
+    grid->setTransform(openvdb::math::Transform::createLinearTransform(0.1));
+    auto acc = grid->getAccessor();
+    for (int x = -2; x <= 3; ++x)
+      for (int y = -2; y <= 3; ++y)
+        for (int z = -2; z <= 3; ++z)
+          acc.setValueOn(openvdb::Coord(x, y, z), outside);
+    acc.setValueOn(openvdb::Coord(0, 0, 0), inside);
+    acc.setValueOn(openvdb::Coord(1, 1, 0), inside);
+    sluice::render::Mesh mesh;
+    MesherStats stats;
+    meshZeroCrossing(*grid, mesh, &stats);
+    EXPECT_EQ(pieces(mesh), expected) << "inside " << inside << ", outside " << outside;
+    EXPECT_EQ(badEdges(mesh), 0u);
+    EXPECT_GT(signedVolume(mesh), 0.0);
+    EXPECT_EQ(stats.ambiguousCells, 2u);  // the two cells sharing the face
+  }
+}
+
 TEST(Mesher, SameMeshOnEveryRun) {
   const auto grid = randomField(20, 0.5, 7);
   sluice::render::Mesh a, b;
