@@ -1,15 +1,19 @@
 // Mesher benchmark: Sluice's own mesher (render/surface/mesher.h) against
 // openvdb::tools::volumeToMesh (adaptivity 0) with the vertex normals Sluice adds to its mesh, on
 // level sets written by `bench_surface --vdb-dir DIR` (the bench frames' fields, just before
-// meshing). Wall s per mesh, the median of --runs, on --threads threads; the own mesher's steps.
+// meshing). Wall s per mesh, the median of --runs, on --threads threads; the own mesher's steps;
+// the largest angle between Sluice's vertex normals and OpenVDB's BoxSampler gradient at
+// volumeToMesh's points.
 // Usage: bench_mesher [--runs N] [--threads N] FILE.vdb ... Results: docs/benchmarks.md.
 
 #include <openvdb/openvdb.h>
+#include <openvdb/tools/Interpolation.h>
 #include <openvdb/tools/VolumeToMesh.h>
 #include <tbb/global_control.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -63,6 +67,7 @@ int main(int argc, char** argv) {
     sluice::render::Mesh mesh;
     sluice::surface::detail::MesherStats stats;
     std::size_t vdbTriangles = 0;
+    double worstAngle = 0.0;  // degrees between vertexNormals and OpenVDB's BoxSampler gradient
     for (int r = 0; r < runs; ++r) {
       {
         // volumeToMesh and the normals, as Sluice's OpenVDB path builds its mesh.
@@ -75,6 +80,25 @@ int main(int argc, char** argv) {
         sluice::surface::detail::vertexNormals(*grid, points, normals);
         vdb.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
         vdbTriangles = tris.size() + 2 * quads.size();
+        if (r == 0) {
+          auto acc = grid->getConstAccessor();
+          for (std::size_t i = 0; i < points.size(); ++i) {
+            const openvdb::Vec3d p = grid->transform().worldToIndex(openvdb::Vec3d(points[i]));
+            openvdb::Vec3d g;
+            for (int a = 0; a < 3; ++a) {
+              openvdb::Vec3d e(0.0);
+              e[a] = 0.5;
+              g[a] = openvdb::tools::BoxSampler::sample(acc, p + e) -
+                     openvdb::tools::BoxSampler::sample(acc, p - e);
+            }
+            if (g.length() == 0.0 || normals[i].isZero()) continue;
+            g.normalize();
+            const double c =
+                std::clamp(g.x() * normals[i].x() + g.y() * normals[i].y() + g.z() * normals[i].z(),
+                           -1.0, 1.0);
+            worstAngle = std::max(worstAngle, std::acos(c) * 180.0 / M_PI);
+          }
+        }
       }
       const auto t0 = std::chrono::steady_clock::now();
       sluice::surface::detail::meshZeroCrossing(*grid, mesh, &stats);
@@ -87,8 +111,9 @@ int main(int argc, char** argv) {
                 mesh.triangles.size(), median(vdb), median(own), median(steps[0]), median(steps[1]),
                 median(steps[2]), median(steps[3]), median(steps[4]), stats.ambiguousCells,
                 stats.splitFaces);
-    if (mesh.triangles.size() != vdbTriangles)
-      std::printf("  (volumeToMesh: %zu triangles)\n", vdbTriangles);
+    std::printf(
+        "  volumeToMesh: %zu triangles; vertex normals within %.2g degrees of BoxSampler's\n",
+        vdbTriangles, worstAngle);
     std::fflush(stdout);
   }
   return 0;
