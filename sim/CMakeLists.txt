@@ -12,6 +12,10 @@ target_compile_options(sluice_sim PRIVATE -fno-math-errno -fopenmp-simd)
 # The pair loops gather neighbour records: without AVX2/AVX-512 gathers they run about 3-4 times
 # slower. Sluice is built where it runs, so the translation units that instantiate the solver
 # (one per dimension) are compiled for the build machine's CPU. Turn off for a portable binary.
+# -ffp-contract=off keeps a*b+c unfused whatever the CPU offers: with GCC's default (fuse where
+# the target has FMA) the arithmetic depended on the build machine, and on an AMD EPYC the 2D
+# violent impact at 10 m/s (tests/sim/stress_impact.cpp) put 52 particles through the wall (0
+# unfused, as on the Intel Xeon the tests were first run on).
 option(SLUICE_NATIVE_ARCH "Compile the SPH pair loops for the build machine's CPU" ON)
 if(SLUICE_NATIVE_ARCH)
   include(CheckCXXCompilerFlag)
@@ -20,6 +24,6 @@ if(SLUICE_NATIVE_ARCH)
     set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/wcsph_2d.cpp
                                 ${CMAKE_CURRENT_SOURCE_DIR}/wcsph_3d.cpp
                                 ${CMAKE_CURRENT_SOURCE_DIR}/dfsph_solver.cpp PROPERTIES
-                                COMPILE_OPTIONS -march=native)
+                                COMPILE_OPTIONS "-march=native;-ffp-contract=off")
   endif()
 endif()

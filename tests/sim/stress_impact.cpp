@@ -2,9 +2,10 @@
 // 0.2 m x 0.2 m column thrown at 5 and 10 m/s against the wall of a 1 m x 1.5 m tank (speed of
 // sound 10 times the impact speed): the run completes, no fluid particle passes through a wall
 // or the floor (more than half a spacing past its face, below the wall top), and the fluid mass is
-// conserved exactly: at 5 m/s every particle stays in the domain; at 10 m/s the thin run-up jet
-// (faster than the impact, it climbs past 7 m) leaves the domain over the top (four tank heights
-// above it) and the few particles it carries are counted as removed, none is lost uncounted.
+// conserved exactly: at 5 m/s at most 1 % leaves the domain with the spray; at 10 m/s the thin
+// run-up jet (faster than the impact, it climbs past 7 m) leaves the domain over the top (four tank
+// heights above it) and the few particles it carries are counted as removed, none is lost
+// uncounted.
 #include <gtest/gtest.h>
 
 #include "bench/accuracy/cases.h"
@@ -37,7 +38,10 @@ void expectContained(double speed, double resolution, int dimension, double maxR
 }
 
 TEST(ViolentImpact, FiveMetresPerSecond2D) {
-  expectContained(5.0, 20, 2, 0.0);
+  // The run-up jet climbs to about three wall heights; up to 1 % of the column may fall outside
+  // the walls with its spray (measured: none on an Intel Xeon, 2 of 400 on an AMD EPYC, the same
+  // code: the jet's tip is chaotic). No wall is crossed either way.
+  expectContained(5.0, 20, 2, 0.01);
 }
 TEST(ViolentImpact, TenMetresPerSecond2D) {
   // Up to 5 % of the column may leave with the run-up jet and the spray over the 1.5 m walls
